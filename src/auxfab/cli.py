@@ -1,0 +1,83 @@
+"""Thin command-line interface: parse, hand over to a command module, report errors.
+
+Commands live in :mod:`auxfab.commands`, one module each with ``NAME``,
+``HELP``, ``add_parser(parser)`` and ``run(args) -> int`` (after ezdxf's
+command registry).  Command modules import heavy libraries only inside
+``run`` so that ``auxfab --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Sequence
+
+from .errors import AuxfabError
+
+__all__ = ["main", "COMMANDS", "ArgumentError"]
+
+#: Command modules, in the order ``--help`` lists them.
+COMMANDS = ("metric", "optimize", "deploy", "tessellate", "run", "sweep")
+
+
+class ArgumentError(AuxfabError):
+    """A command-line argument is malformed."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2, no usage dump
+        raise ArgumentError(f"{message} (see {self.prog} --help)")
+
+
+def _commands():
+    for name in COMMANDS:
+        try:
+            yield importlib.import_module(f"auxfab.commands.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"auxfab.commands.{name}":
+                raise
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    parser = _Parser(prog="auxfab", description="Auxetic dihedral Escher tessellations: metric, optimization, "
+                     "deployment checks and fabrication files.")
+    parser.add_argument("--version", action="version", version=f"auxfab {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for mod in _commands():
+        p = sub.add_parser(mod.NAME, help=mod.HELP, description=getattr(mod, "DESCRIPTION", mod.HELP))
+        mod.add_parser(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``auxfab`` console script; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        if getattr(args, "_run", None) is None:
+            parser.print_help()
+            return 2
+        return int(args._run(args) or 0)
+    except AuxfabError as exc:
+        print(f"auxfab: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except (FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+        print(f"auxfab: error: {_one_line(exc.strerror or exc)}: {exc.filename}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("auxfab: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

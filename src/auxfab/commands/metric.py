@@ -1,0 +1,57 @@
+"""``auxfab metric``: deployability metric of tessellations, ranked by DepDis."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import add_frame_options, finite_float
+
+NAME = "metric"
+HELP = "deployability metric (FDD, CDD, DepDis) of tessellations, best first"
+
+
+def add_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="tessellation files (.json, .txt) or example:")
+    add_frame_options(p)
+    p.add_argument("--tolerance", type=finite_float, default=0.01,
+                   help="frame_tolerance of the family choice (default 0.01)")
+    p.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+
+
+def _entry(spec, obj, args):
+    from ..metric import evaluate, shape_metric
+    from ..model import Shape
+
+    if isinstance(obj, Shape):
+        rot = args.rotation or "ccw"
+        m = shape_metric(obj, rot, args.frame, args.tolerance)
+        return {"input": spec, "rotation": rot, "depdis": m.depdis, "shapes": [m.to_dict()]}
+    if args.rotation:
+        obj = obj.replace(rotation=args.rotation)
+    m = evaluate(obj, args.frame, args.tolerance)
+    d = m.to_dict()
+    d["input"] = spec
+    return {"input": spec, "rotation": d["rotation"], "depdis": d["depdis"], "shapes": d["shapes"]}
+
+
+def run(args: argparse.Namespace) -> int:
+    import json
+
+    from ..io import read
+
+    results = [_entry(spec, read(spec, args.points), args) for spec in args.inputs]
+    results.sort(key=lambda r: r["depdis"])
+    if args.json:
+        print(json.dumps({"results": results}, indent=1))
+        return 0
+    head = f"{'rank':>4}  {'input':<28} {'rot':<4} {'shape':<10} {'frame':<13} {'FDD':>8} {'CDD':>8} {'DepDis':>8}"
+    print(head)
+    print("-" * len(head))
+    for i, r in enumerate(results, 1):
+        for j, s in enumerate(r["shapes"]):
+            first = j == 0
+            print(f"{(str(i) if first else ''):>4}  {(r['input'] if first else ''):<28.28} "
+                  f"{(r['rotation'] if first else ''):<4} {s['name']:<10.10} {s['frame']:<13} "
+                  f"{s['fdd_frame']:8.4f} {s['cdd']:8.4f} {s['depdis']:8.4f}")
+        print(f"{'':>4}  {'':<28} {'':<4} {'DepDis of the tessellation':<33} {r['depdis']:17.4f}")
+    return 0

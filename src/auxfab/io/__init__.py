@@ -1,0 +1,134 @@
+"""Readers and writers, looked up by suffix.
+
+``read("x.json")``, ``read("x.txt")``, ``read("example:")``; silhouette
+formats (SVG, PNG, glyphs) register themselves in :data:`READERS` too.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Callable
+
+from ..errors import InputFormatError
+from ..model import Shape, Tessellation
+from . import jsonfmt, txtfmt
+from .atomic import atomic_path, atomic_write_text, ensure_dir
+from .resample import resample
+
+__all__ = ["read", "read_text", "write", "resample", "READERS", "atomic_path", "atomic_write_text",
+           "ensure_dir", "input_label"]
+
+Reader = Callable[[str], "Tessellation | Shape"]
+
+
+def _read_text_file(path: Path) -> str:
+    data = path.read_bytes()
+    if not data.strip():
+        raise InputFormatError(f"{path}: the file is empty")
+    if b"\x00" in data[:4096]:
+        raise InputFormatError(f"{path}: binary data; expected a JSON or text contour file")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputFormatError(f"{path}: not UTF-8 text; expected a JSON or text contour file") from None
+
+
+def _json(path: str) -> Tessellation | Shape:
+    p = Path(path)
+    return jsonfmt.loads(_read_text_file(p), str(p))
+
+
+def _txt(path: str) -> Tessellation | Shape:
+    p = Path(path)
+    text = _read_text_file(p)
+    if text.lstrip().startswith("{"):
+        return jsonfmt.loads(text, str(p))
+    return txtfmt.loads(text, str(p))
+
+
+#: suffix -> reader; other modules add silhouette formats.
+READERS: dict[str, Reader] = {".json": _json, ".txt": _txt, ".dat": _txt, ".contour": _txt}
+
+
+def read_text(path: str) -> str:
+    return _read_text_file(Path(path))
+
+
+def read(spec: str | os.PathLike, points: int | None = None) -> Tessellation | Shape:
+    """Read a tessellation or single shape from a file or ``example:NAME``.
+
+    Parameters
+    ----------
+    spec : str or path
+        A file (picked by suffix), or ``example:`` for the built-in example.
+    points : int, optional
+        Resample every shape to this many points.
+    """
+    spec = str(spec)
+    if spec.startswith("example:"):
+        from ..examples import example
+
+        obj: Tessellation | Shape = example(spec.split(":", 1)[1])
+    elif spec.startswith("glyph:") and "glyph:" in READERS:
+        obj = READERS["glyph:"](spec)
+    else:
+        p = Path(spec)
+        if not p.exists():
+            raise InputFormatError(f"{spec}: no such file")
+        if p.is_dir():
+            raise InputFormatError(f"{spec}: is a folder; give a tessellation file")
+        suffix = p.suffix.lower()
+        reader = READERS.get(suffix)
+        if reader is None:
+            _load_silhouette_readers()
+            reader = READERS.get(suffix, _txt)
+        try:
+            obj = reader(spec)
+        except PermissionError:
+            raise InputFormatError(f"{spec}: permission denied") from None
+    if points is not None:
+        obj = _resample(obj, points)
+    return obj
+
+
+def _load_silhouette_readers() -> None:
+    """Import optional reader modules that register more suffixes."""
+    import importlib
+
+    for mod in ("silhouette",):
+        try:
+            importlib.import_module(f"{__name__}.{mod}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{mod}":
+                raise
+
+
+def _resample(obj: Tessellation | Shape, points: int) -> Tessellation | Shape:
+    if isinstance(obj, Shape):
+        return resample(obj, points)
+    return obj.replace(t1=resample(obj.t1, points), t2=resample(obj.t2, points))
+
+
+def input_label(spec: str) -> str:
+    """A short name for output folders: ``example:`` -> ``example``, ``a/fish.json`` -> ``fish``."""
+    if spec.startswith("example:"):
+        return "example" + ("-" + spec.split(":", 1)[1] if spec.split(":", 1)[1] else "")
+    if spec.startswith("glyph:"):
+        return "glyph-" + "".join(ch if ch.isalnum() else "_" for ch in spec[6:])[:40]
+    return Path(spec).stem or "input"
+
+
+def write(obj: Tessellation | Shape, path: str | os.PathLike, report: dict | None = None) -> Path:
+    """Write ``obj`` as ``.json`` (auxfab.tessellation/1) or ``.txt``, atomically."""
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix == ".json":
+        text = jsonfmt.dumps(obj, report)
+    elif suffix in (".txt", ".dat", ".contour"):
+        text = txtfmt.dumps(obj)
+    else:
+        from ..errors import ExportError
+
+        raise ExportError(f"{p}: unknown suffix {suffix!r} for a tessellation; use .json or .txt")
+    return atomic_write_text(p, text)

@@ -1,0 +1,60 @@
+"""Atomic writes: write to a temporary name next to the target, then rename."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Iterator
+
+from ..errors import ExportError
+
+__all__ = ["atomic_path", "atomic_write_text", "ensure_dir"]
+
+
+def ensure_dir(path: str | os.PathLike) -> Path:
+    """Create folder ``path`` (and parents); a clear error when it is a file or read-only."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ExportError(f"output folder {str(p)!r} is a file; give a folder path with -o")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ExportError(f"cannot create output folder {str(p)!r}: {exc.strerror or exc}") from None
+    if not os.access(p, os.W_OK | os.X_OK):
+        raise ExportError(f"output folder {str(p)!r} is not writable; choose another with -o or fix its permissions")
+    return p
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a temporary path; on success it is renamed to ``path``, on error removed.
+
+    >>> with atomic_path("/tmp/auxfab-doctest.txt") as tmp:
+    ...     _ = tmp.write_text("ok")
+    """
+    target = Path(path)
+    parent = target.parent if str(target.parent) else Path(".")
+    ensure_dir(parent)
+    fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            if tmp.is_dir():
+                shutil.rmtree(tmp)
+            else:
+                tmp.unlink()
+        raise
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically (UTF-8)."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return Path(path)

@@ -1,0 +1,112 @@
+"""The ``auxfab.tessellation/1`` JSON format (read and write, round-trip exact)."""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+import numpy as np
+
+from ..errors import AuxfabError, InputFormatError
+from ..model import Frame, Shape, Tessellation
+
+__all__ = ["FORMAT", "loads", "dumps", "to_document", "from_document"]
+
+FORMAT = "auxfab.tessellation/1"
+
+
+def _shape(doc: Any, index: int, source: str) -> Shape:
+    if not isinstance(doc, dict):
+        raise InputFormatError(f"{source}: shapes[{index}] must be an object with points and anchors")
+    name = str(doc.get("name", f"S{index + 1}"))
+    if "points" not in doc or "anchors" not in doc:
+        raise InputFormatError(f"{source}: shape {name!r} needs 'points' and 'anchors'")
+    try:
+        pts = np.array(doc["points"], dtype=float)
+    except (TypeError, ValueError):
+        raise InputFormatError(f"{source}: shape {name!r} points must be a list of [x, y] numbers") from None
+    anchors = doc["anchors"]
+    if not isinstance(anchors, list) or not all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in anchors):
+        raise InputFormatError(f"{source}: shape {name!r} anchors must be a list of 4 integers")
+    return Shape(pts, tuple(anchors), name)
+
+
+def from_document(doc: Any, source: str = "<json>") -> Tessellation | Shape:
+    """Build a tessellation (two shapes) or a single shape from a parsed document."""
+    if not isinstance(doc, dict):
+        raise InputFormatError(f"{source}: expected a JSON object with \"format\": \"{FORMAT}\"")
+    fmt = doc.get("format")
+    if fmt != FORMAT:
+        raise InputFormatError(f"{source}: format is {fmt!r}, expected {FORMAT!r}")
+    shapes = doc.get("shapes")
+    if not isinstance(shapes, list) or len(shapes) not in (1, 2):
+        raise InputFormatError(f"{source}: 'shapes' must list one shape or two (S1 and S2)")
+    parsed = [_shape(s, i, source) for i, s in enumerate(shapes)]
+    if len(parsed) == 1:
+        return parsed[0]
+    frame = None
+    if doc.get("frame") is not None:
+        f = doc["frame"]
+        try:
+            frame = Frame(str(f["family"]), np.array(f["u"], float), np.array(f["v"], float))
+        except (KeyError, TypeError, ValueError):
+            raise InputFormatError(f"{source}: 'frame' needs family, u [x, y] and v [x, y]") from None
+    report = doc.get("report") or {}
+    meta = {"report": report} if report else {}
+    rotation = doc.get("rotation", "ccw")
+    return Tessellation(parsed[0], parsed[1], rotation=rotation, frame=frame, metadata=meta,
+                        units=str(doc.get("units", "px")))
+
+
+def loads(text: str, source: str = "<json>") -> Tessellation | Shape:
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputFormatError(f"{source}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    return from_document(doc, source)
+
+
+def _clean(obj: Any) -> Any:
+    """Make a report JSON-safe: numpy scalars to Python, NaN/inf to None."""
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _clean(obj.tolist())
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    return obj
+
+
+def to_document(obj: Tessellation | Shape, report: dict | None = None) -> dict:
+    """The JSON document of a tessellation or a single shape."""
+    if isinstance(obj, Shape):
+        shapes, rotation, units, frame = [obj], "ccw", "px", None
+        rep = report or {}
+    else:
+        shapes, rotation, units, frame = [obj.t1, obj.t2], obj.rotation, obj.units, obj.frame
+        rep = report if report is not None else dict(obj.metadata.get("report", {}))
+    doc: dict[str, Any] = {
+        "format": FORMAT,
+        "rotation": rotation,
+        "units": units,
+        "shapes": [{"name": s.name, "points": s.points.tolist(), "anchors": list(s.anchors)} for s in shapes],
+    }
+    if frame is not None:
+        doc["frame"] = {"family": frame.family, "u": frame.u.tolist(), "v": frame.v.tolist()}
+    doc["report"] = _clean(rep)
+    return doc
+
+
+def dumps(obj: Tessellation | Shape, report: dict | None = None) -> str:
+    """Serialize; floats are written with ``repr`` precision so reading back is exact."""
+    return json.dumps(to_document(obj, report), indent=1)
+
+
+def _reraise(exc: AuxfabError) -> None:  # pragma: no cover - helper for type checkers
+    raise exc

@@ -1,0 +1,359 @@
+"""Deployability metric: FDD, CDD and DepDis (paper §4.1, CONVENTIONS.md).
+
+Everything here is vectorized over a batch axis ``B`` so that thousands of
+candidate shapes or anchor placements can be ranked per second.
+
+FDD of every family is solved in closed form.  For fixed template rotation
+the fit is linear least squares; the best rotation maximizes a quadratic form
+on the unit circle, i.e. it is the principal eigenvector of a ``2 x 2``
+matrix.  The residual is then measured directly (not as a difference of
+sums), so exact templates give 0 to rounding.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from .errors import InvalidShape
+from .model import FAMILIES, Shape, Tessellation
+
+__all__ = [
+    "FAMILIES",
+    "fdd",
+    "fdd_batch",
+    "nearest_frame",
+    "choose_family",
+    "cdd_edges",
+    "cdd_edges_batch",
+    "cdd",
+    "edge_walk",
+    "ShapeMetric",
+    "TessellationMetric",
+    "shape_metric",
+    "evaluate",
+    "depdis_batch",
+    "rank",
+    "opposite",
+]
+
+# Template corner signs: rectangle/square corners (-,-), (+,-), (+,+), (-,+);
+# rhombus corners on the axes.
+_RECT = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+_RHOMB = np.array([[-1.0, 0.0], [0.0, -1.0], [1.0, 0.0], [0.0, 1.0]])
+_PAR = np.array([1.0, -1.0, 1.0, -1.0])
+
+
+def opposite(turn: str) -> str:
+    """``"cw"`` for ``"ccw"`` and back."""
+    return "cw" if turn == "ccw" else "ccw"
+
+
+def _as_batch(anchor_points: np.ndarray) -> tuple[np.ndarray, bool]:
+    p = np.asarray(anchor_points, dtype=float)
+    single = p.ndim == 2
+    if single:
+        p = p[None]
+    if p.shape[1:] != (4, 2):
+        raise InvalidShape(f"anchor points must have shape (B, 4, 2), got {p.shape}")
+    return p, single
+
+
+def _principal_direction(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Unit ``w (B, 2)`` maximizing ``(a.w)^2 + (b'.w)^2`` with ``b' = (b_y, -b_x)``."""
+    bp = np.stack([b[:, 1], -b[:, 0]], axis=1)
+    mxx = a[:, 0] ** 2 + bp[:, 0] ** 2
+    myy = a[:, 1] ** 2 + bp[:, 1] ** 2
+    mxy = a[:, 0] * a[:, 1] + bp[:, 0] * bp[:, 1]
+    phi = 0.5 * np.arctan2(2.0 * mxy, mxx - myy)
+    return np.stack([np.cos(phi), np.sin(phi)], axis=1)
+
+
+def nearest_frame(anchor_points: np.ndarray, family: str) -> np.ndarray:
+    """The frame of ``family`` nearest (least squares) to the given corners.
+
+    Parameters
+    ----------
+    anchor_points : (4, 2) or (B, 4, 2) float
+        Corners ``P0..P3``; corner ``k`` maps to template corner ``k``.
+    family : {"square", "rectangle", "rhombus", "parallelogram"}
+
+    Returns
+    -------
+    Array of the same shape: the template corners.
+
+    >>> q = nearest_frame(np.array([[0, 0], [2, 0], [2.2, 1], [0, 1]], float), "rectangle")
+    >>> bool(abs(np.linalg.norm(q[2] - q[0]) - np.linalg.norm(q[3] - q[1])) < 1e-12)
+    True
+    """
+    p, single = _as_batch(anchor_points)
+    c = p.mean(axis=1, keepdims=True)
+    d = p - c
+    if family == "parallelogram":
+        r = np.einsum("k,bkj->bj", _PAR, p)
+        q = p - _PAR[None, :, None] * r[:, None, :] / 4.0
+    elif family == "square":
+        z = d[..., 0] + 1j * d[..., 1]
+        s = _RECT[:, 0] + 1j * _RECT[:, 1]
+        coef = (np.conj(s)[None] * z).sum(axis=1) / 8.0
+        w = coef[:, None] * s[None]
+        q = c + np.stack([w.real, w.imag], axis=-1)
+    elif family in ("rectangle", "rhombus"):
+        t = _RECT if family == "rectangle" else _RHOMB
+        norm = (t**2).sum(axis=0)  # (2,)
+        a = np.einsum("k,bkj->bj", t[:, 0], d)
+        b = np.einsum("k,bkj->bj", t[:, 1], d)
+        w = _principal_direction(a, b)
+        wp = np.stack([-w[:, 1], w[:, 0]], axis=1)
+        sa = (a * w).sum(axis=1) / norm[0]
+        sb = (b * wp).sum(axis=1) / norm[1]
+        q = c + (t[None, :, 0:1] * (sa[:, None, None] * w[:, None, :])
+                 + t[None, :, 1:2] * (sb[:, None, None] * wp[:, None, :]))
+    else:
+        raise InvalidShape(f"frame family {family!r} is unknown; use one of {', '.join(FAMILIES)}")
+    return q[0] if single else q
+
+
+def _frame_perimeter(p: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(np.roll(p, -1, axis=1) - p, axis=2).sum(axis=1)
+
+
+def fdd_batch(anchor_points: np.ndarray, families: Sequence[str] = FAMILIES) -> dict[str, np.ndarray]:
+    """FDD of each family for a batch of anchor frames.
+
+    Parameters
+    ----------
+    anchor_points : (B, 4, 2) float
+
+    Returns
+    -------
+    dict family -> (B,) float: ``sqrt(sum |P_k - Q_k|^2) / perimeter(P)``.
+    """
+    p, _ = _as_batch(anchor_points)
+    per = _frame_perimeter(p)
+    out = {}
+    for fam in families:
+        q = nearest_frame(p, fam)
+        out[fam] = np.sqrt(((p - q) ** 2).sum(axis=(1, 2))) / per
+    return out
+
+
+def fdd(shape: Shape | np.ndarray, family: str | None = None) -> dict[str, float] | float:
+    """FDD of one shape (or ``(4, 2)`` anchor frame): one family, or all as a dict."""
+    p = shape.anchor_points if isinstance(shape, Shape) else np.asarray(shape, float)
+    if family is not None:
+        return float(fdd_batch(p[None], (family,))[family][0])
+    return {k: float(v[0]) for k, v in fdd_batch(p[None]).items()}
+
+
+def choose_family(fdds: dict[str, float], tolerance: float = 0.01, forced: str | None = None) -> str:
+    """The most regular family whose FDD is within ``tolerance`` of the parallelogram's.
+
+    Square first, then the better of rectangle and rhombus, then parallelogram.
+    ``forced`` (a family name, or ``"auto"``/None) overrides the rule.
+    """
+    if forced not in (None, "auto"):
+        if forced not in FAMILIES:
+            raise InvalidShape(f"frame family {forced!r} is unknown; use auto or one of {', '.join(FAMILIES)}")
+        return forced
+    base = fdds["parallelogram"]
+    if fdds["square"] - base <= tolerance:
+        return "square"
+    mid = min(("rectangle", "rhombus"), key=lambda f: fdds[f])
+    if fdds[mid] - base <= tolerance:
+        return mid
+    return "parallelogram"
+
+
+# -- CDD ----------------------------------------------------------------------
+
+def edge_walk(points: np.ndarray, anchors: np.ndarray, turn: np.ndarray | str) -> tuple[np.ndarray, np.ndarray]:
+    """Edges of a batch of shapes, each walked from its hinge end.
+
+    Parameters
+    ----------
+    points : (B, N, 2) float
+    anchors : (B, 4) int
+    turn : "ccw", "cw" or (B,) array of +1 (CCW) / -1 (CW)
+        How each shape turns; a CCW-turning tile is hinged at the start of
+        each edge, a CW-turning one at the end.
+
+    Returns
+    -------
+    walk : (B, 4, M, 2) float, padded with the last point
+    valid : (B, 4, M) bool
+    """
+    pts = np.asarray(points, float)
+    anc = np.asarray(anchors, dtype=np.int64)
+    bsz, n = pts.shape[:2]
+    if isinstance(turn, str):
+        sign = np.full(bsz, 1 if turn == "ccw" else -1)
+    else:
+        sign = np.asarray(turn).reshape(bsz)
+    start, end = anc, np.roll(anc, -1, axis=1)
+    length = (end - start) % n + 1  # (B, 4)
+    m = int(length.max())
+    j = np.arange(m)[None, None, :]
+    valid = j < length[..., None]
+    jj = np.minimum(j, length[..., None] - 1)
+    fwd = (start[..., None] + jj) % n
+    bwd = (end[..., None] - jj) % n
+    idx = np.where((sign > 0)[:, None, None], fwd, bwd)
+    walk = np.take_along_axis(pts[:, None, :, :], idx[..., None], axis=2)
+    return walk, valid
+
+
+def cdd_edges_batch(points: np.ndarray, anchors: np.ndarray, turn: np.ndarray | str, chunk: int = 256) -> np.ndarray:
+    """CDD of every edge of a batch of shapes.
+
+    Parameters
+    ----------
+    points : (B, N, 2) float
+    anchors : (B, 4) int
+    turn : "ccw", "cw" or (B,) of +1 / -1
+
+    Returns
+    -------
+    (B, 4) float
+    """
+    pts = np.asarray(points, float)
+    bsz = len(pts)
+    sign = np.full(bsz, 1 if turn == "ccw" else -1) if isinstance(turn, str) else np.asarray(turn).reshape(bsz)
+    anc = np.asarray(anchors, dtype=np.int64)
+    out = np.zeros((bsz, 4))
+    for s in range(0, bsz, chunk):
+        sl = slice(s, s + chunk)
+        walk, valid = edge_walk(pts[sl], anc[sl], sign[sl])
+        out[sl] = _cdd_walk(walk, valid)
+    return out
+
+
+def _cdd_walk(walk: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    rel = walk - walk[:, :, :1, :]
+    r2 = (rel**2).sum(-1)  # (b, 4, m)
+    m = walk.shape[2]
+    later = np.triu(np.ones((m, m), bool), 1)  # k > i
+    obst = later & (r2[..., None, :] < r2[..., :, None]) & valid[..., :, None] & valid[..., None, :]
+    bi, ei, ii, kk = np.nonzero(obst)
+    res = np.zeros(walk.shape[:2])
+    if len(bi) == 0:
+        return res
+    pi = walk[bi, ei, ii]
+    d = walk[bi, ei, kk] - pi
+    t = rel[bi, ei, ii]
+    t = np.stack([-t[:, 1], t[:, 0]], axis=1)  # tangent of the circle about the hinge
+    dot = np.abs((d * t).sum(1))
+    cross = np.abs(d[:, 0] * t[:, 1] - d[:, 1] * t[:, 0])
+    theta = np.arctan2(cross, dot)  # in [0, pi/2]
+    # per obstructed point: mean angle / pi, then sum over points of the edge
+    flat = (bi * walk.shape[1] + ei) * m + ii
+    sums = np.bincount(flat, weights=theta, minlength=res.size * m)
+    counts = np.bincount(flat, minlength=res.size * m)
+    has = counts > 0
+    per_point = np.zeros_like(sums)
+    per_point[has] = sums[has] / (np.pi * counts[has])
+    return per_point.reshape(walk.shape[0], walk.shape[1], m).sum(-1)
+
+
+def cdd_edges(shape: Shape, turn: str = "ccw") -> np.ndarray:
+    """``(4,)`` CDD of the edges of one shape turning ``turn``."""
+    return cdd_edges_batch(shape.points[None], np.asarray(shape.anchors)[None], turn)[0]
+
+
+def cdd(shape: Shape, turn: str = "ccw") -> float:
+    """CDD of one shape: the sum over its four edges."""
+    return float(cdd_edges(shape, turn).sum())
+
+
+# -- DepDis -----------------------------------------------------------------
+
+@dataclass(frozen=True)
+class ShapeMetric:
+    """Metric values of one shape."""
+
+    name: str
+    turn: str
+    fdd: dict[str, float]
+    frame: str
+    fdd_frame: float
+    cdd_edges: tuple[float, float, float, float]
+    cdd: float
+    depdis: float
+
+    def to_dict(self) -> dict:
+        return {
+            "name": self.name, "turn": self.turn, "fdd": dict(self.fdd), "frame": self.frame,
+            "fdd_frame": self.fdd_frame, "cdd": self.cdd, "cdd_edges": list(self.cdd_edges),
+            "depdis": self.depdis,
+        }
+
+
+@dataclass(frozen=True)
+class TessellationMetric:
+    """Metric values of a tessellation: both shapes and the larger DepDis."""
+
+    rotation: str
+    shapes: tuple[ShapeMetric, ShapeMetric]
+    depdis: float
+    extra: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {"rotation": self.rotation, "depdis": self.depdis, "shapes": [s.to_dict() for s in self.shapes]}
+
+
+def shape_metric(shape: Shape, turn: str = "ccw", frame: str = "auto", tolerance: float = 0.01) -> ShapeMetric:
+    """FDD of all families, the chosen family, CDD per edge and DepDis of one shape."""
+    f = fdd(shape)
+    fam = choose_family(f, tolerance, frame)
+    e = cdd_edges(shape, turn)
+    c = float(e.sum())
+    return ShapeMetric(shape.name, turn, f, fam, f[fam], tuple(float(x) for x in e), c, f[fam] + c)
+
+
+def evaluate(tess: Tessellation, frame: str = "auto", tolerance: float = 0.01) -> TessellationMetric:
+    """Metric of both shapes (T1 turns ``tess.rotation``, T2 the other way)."""
+    m1 = shape_metric(tess.t1, tess.rotation, frame, tolerance)
+    m2 = shape_metric(tess.t2, opposite(tess.rotation), frame, tolerance)
+    return TessellationMetric(tess.rotation, (m1, m2), max(m1.depdis, m2.depdis))
+
+
+def depdis_batch(points: np.ndarray, anchors: np.ndarray, turn: np.ndarray | str = "ccw",
+                 frame: str = "auto", tolerance: float = 0.01) -> np.ndarray:
+    """DepDis of a batch of shapes or anchor placements.
+
+    Parameters
+    ----------
+    points : (B, N, 2) float
+        Contours (all with the same N; pad by resampling).
+    anchors : (B, 4) int
+        Anchor indices, CCW cyclic order.
+    turn : "ccw", "cw" or (B,) of +1 / -1
+    frame : "auto" or a family
+        ``auto`` picks the family per shape by :func:`choose_family`.
+
+    Returns
+    -------
+    (B,) float
+    """
+    pts = np.asarray(points, float)
+    anc = np.asarray(anchors, dtype=np.int64)
+    ap = np.take_along_axis(pts, anc[..., None], axis=1)
+    f = fdd_batch(ap)
+    if frame == "auto":
+        base = f["parallelogram"]
+        mid = np.minimum(f["rectangle"], f["rhombus"])
+        chosen = np.where(f["square"] - base <= tolerance, f["square"],
+                          np.where(mid - base <= tolerance, mid, base))
+    else:
+        chosen = f[choose_family(f, tolerance, frame)] if frame in FAMILIES else None
+        if chosen is None:
+            raise InvalidShape(f"frame family {frame!r} is unknown")
+    return chosen + cdd_edges_batch(pts, anc, turn).sum(axis=1)
+
+
+def rank(items: Iterable[tuple[str, Tessellation]], frame: str = "auto", tolerance: float = 0.01) -> list[tuple[str, TessellationMetric]]:
+    """Evaluate labelled tessellations and sort them by DepDis, best first."""
+    scored = [(label, evaluate(t, frame, tolerance)) for label, t in items]
+    return sorted(scored, key=lambda x: x[1].depdis)

@@ -1,0 +1,268 @@
+"""Checkerboard geometry: the T2 edge swap, closed patches, deployed placement.
+
+Cells are labelled ``(row, col)``.  The cell's closed-state corner is
+``C = P0 + col * u + row * v``; T1 sits where ``row + col`` is even, T2
+elsewhere.  Edge ``k`` of a tile borders the cell at
+``(row - 1, col)``, ``(row, col + 1)``, ``(row + 1, col)``, ``(row, col - 1)``
+for ``k = 0, 1, 2, 3``.  See ``shared/CONVENTIONS.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterator
+
+import numpy as np
+
+from .errors import InvalidTessellation
+from .geometry import rotation_matrix
+from .model import Shape, Tessellation
+
+__all__ = [
+    "swap_edges",
+    "dual_error",
+    "dual_tessellation",
+    "Placement",
+    "Hinge",
+    "cell_kind",
+    "neighbour",
+    "frame_corners",
+    "hinge_corner",
+    "tile_sign",
+    "placements",
+    "hinges",
+    "patch_polygons",
+    "lattice_vectors",
+    "parse_grid",
+]
+
+#: Offsets (drow, dcol) of the neighbour across edge k.
+NEIGHBOUR_STEP = ((-1, 0), (0, 1), (1, 0), (0, -1))
+
+
+def swap_edges(t1: Shape, name: str = "T2") -> Shape:
+    """The dual tile T2 of ``t1``: its opposite edges swapped (CONVENTIONS.md).
+
+    T2 edge 0 is T1 edge 2 translated by ``-v`` and reversed, edge 1 is
+    T1 edge 3 by ``+u``, edge 2 is T1 edge 0 by ``+v``, edge 3 is T1 edge 1
+    by ``-u``.  T2's anchor frame is then T1's frame when the frame is a
+    parallelogram.
+
+    >>> sq = np.array([[0, 0], [1, 0], [2, 0], [2, 1], [2, 2], [1, 2], [0, 2], [0, 1]], float)
+    >>> swap_edges(Shape(sq, (0, 2, 4, 6))).anchor_points.tolist()
+    [[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]]
+    """
+    p = t1.anchor_points
+    u, v = p[1] - p[0], p[3] - p[0]
+    e = t1.edges()
+    edges = [e[2][::-1] - v, e[3][::-1] + u, e[0][::-1] + v, e[1][::-1] - u]
+    # close the frame exactly: the translated ends meet only up to rounding
+    for k in range(4):
+        edges[k] = edges[k].copy()
+        edges[k][-1] = edges[(k + 1) % 4][0]
+    return Shape.from_edges(edges, name=name)
+
+
+def dual_error(t1: Shape, t2: Shape) -> float:
+    """Largest point distance between ``t2`` and the edge swap of ``t1``.
+
+    ``inf`` when the point counts per edge differ.  Both are taken with
+    ``t2``'s anchor frame moved onto ``t1``'s (a translate).
+    """
+    s = swap_edges(t1)
+    shift = s.anchor_points[0] - t2.anchor_points[0]
+    worst = 0.0
+    for k in range(4):
+        a, b = s.edge(k), t2.edge(k) + shift
+        if a.shape != b.shape:
+            return float("inf")
+        worst = max(worst, float(np.max(np.hypot(*(a - b).T))))
+    return worst
+
+
+def dual_tessellation(t1: Shape, rotation: str = "ccw", **kw) -> Tessellation:
+    """A tessellation of ``t1`` and its exact edge-swap dual."""
+    return Tessellation(t1, swap_edges(t1, name=kw.pop("t2_name", "T2")), rotation=rotation, **kw)
+
+
+def cell_kind(row: int, col: int) -> int:
+    """0 for a T1 cell (``row + col`` even), 1 for T2."""
+    return (row + col) % 2
+
+
+def neighbour(row: int, col: int, k: int) -> tuple[int, int]:
+    """The cell across edge ``k`` of cell ``(row, col)``."""
+    dr, dc = NEIGHBOUR_STEP[k]
+    return row + dr, col + dc
+
+
+def tile_sign(kind: int, rotation: str) -> int:
+    """+1 when a tile of ``kind`` (0: T1, 1: T2) turns CCW, -1 when CW."""
+    s = 1 if rotation == "ccw" else -1
+    return s if kind == 0 else -s
+
+
+def hinge_corner(kind: int, k: int, rotation: str) -> int:
+    """Frame corner at which edge ``k`` of a tile of ``kind`` is hinged.
+
+    A CCW-turning tile is hinged at the start of each CCW edge, a CW-turning
+    one at the end, so the two sides of every shared edge agree.
+    """
+    return k if tile_sign(kind, rotation) > 0 else (k + 1) % 4
+
+
+def frame_corners(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``(4, 2)`` corners of the parallelogram frame relative to ``P0``."""
+    u, v = np.asarray(u, float), np.asarray(v, float)
+    return np.array([[0.0, 0.0], u, u + v, v])
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where one tile of a patch goes: ``x -> R(angle) @ (x - P0) + offset``.
+
+    ``x`` is a point in the tile shape's own coordinates and ``P0`` its first
+    anchor; ``offset`` is the deployed position ``D_c`` of the cell's corner.
+    """
+
+    row: int
+    col: int
+    kind: int
+    angle: float
+    offset: tuple[float, float]
+    origin: tuple[float, float]
+
+    @property
+    def label(self) -> str:
+        """e.g. ``"T1_r0c2"``."""
+        return f"T{self.kind + 1}_r{self.row}c{self.col}"
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """``(3, 3)`` homogeneous transform from tile to patch coordinates."""
+        r = rotation_matrix(self.angle)
+        m = np.eye(3)
+        m[:2, :2] = r
+        m[:2, 2] = np.asarray(self.offset) - r @ np.asarray(self.origin)
+        return m
+
+    def apply(self, points: np.ndarray) -> np.ndarray:
+        """Map ``(M, 2)`` tile points to patch coordinates."""
+        r = rotation_matrix(self.angle)
+        return (np.asarray(points, float) - self.origin) @ r.T + self.offset
+
+
+@dataclass(frozen=True)
+class Hinge:
+    """A hinge between cells ``a`` and ``b`` (``a`` below or left of ``b``)."""
+
+    a: tuple[int, int]
+    b: tuple[int, int]
+    edge_a: int
+    edge_b: int
+    corner_a: int
+    corner_b: int
+    point: tuple[float, float]  # closed-state position
+
+
+def _cells(rows: int, cols: int) -> Iterator[tuple[int, int]]:
+    for r in range(rows):
+        for c in range(cols):
+            yield r, c
+
+
+def placements(tess: Tessellation, rows: int, cols: int, theta: float = 0.0) -> list[Placement]:
+    """Deployed placement of every tile of an ``rows x cols`` patch at angle ``theta``.
+
+    Parameters
+    ----------
+    tess : Tessellation
+        Its frame vectors ``u`` and ``v`` define the parallelogram lattice.
+    rows, cols : int
+        Patch size; cell ``(0, 0)`` is a T1 that turns about its ``P0``.
+    theta : float
+        Per-tile rotation in radians (the angle between neighbours is ``2 theta``).
+
+    Returns
+    -------
+    list of Placement, row-major.
+    """
+    if rows < 1 or cols < 1:
+        raise InvalidTessellation(f"patch size {rows}x{cols} is empty; use at least 1x1")
+    u, v = np.asarray(tess.u, float), np.asarray(tess.v, float)
+    f = frame_corners(u, v)
+    p0 = tess.t1.anchor_points[0]
+    origins = (tess.t1.anchor_points[0], tess.t2.anchor_points[0])
+    rot = [rotation_matrix(tile_sign(k, tess.rotation) * theta) for k in (0, 1)]
+
+    def corner(r, c):
+        return p0 + c * u + r * v
+
+    def step(d_a, a, b, k):
+        # D_b = D_a + R_a (H - C_a) - R_b (H - C_b)
+        ka, kb = cell_kind(*a), cell_kind(*b)
+        h = corner(*a) + f[hinge_corner(ka, k, tess.rotation)]
+        return d_a + rot[ka] @ (h - corner(*a)) - rot[kb] @ (h - corner(*b))
+
+    offsets: dict[tuple[int, int], np.ndarray] = {(0, 0): corner(0, 0)}
+    for c in range(1, cols):
+        offsets[(0, c)] = step(offsets[(0, c - 1)], (0, c - 1), (0, c), 1)
+    for r in range(1, rows):
+        for c in range(cols):
+            offsets[(r, c)] = step(offsets[(r - 1, c)], (r - 1, c), (r, c), 2)
+    out = []
+    for r, c in _cells(rows, cols):
+        k = cell_kind(r, c)
+        out.append(Placement(r, c, k, float(tile_sign(k, tess.rotation) * theta),
+                             tuple(map(float, offsets[(r, c)])), tuple(map(float, origins[k]))))
+    return out
+
+
+def hinges(tess: Tessellation, rows: int, cols: int) -> list[Hinge]:
+    """Every hinge inside an ``rows x cols`` patch (closed-state positions)."""
+    u, v = np.asarray(tess.u, float), np.asarray(tess.v, float)
+    f = frame_corners(u, v)
+    p0 = tess.t1.anchor_points[0]
+    out = []
+    for r, c in _cells(rows, cols):
+        ka = cell_kind(r, c)
+        for k, (dr, dc) in ((1, (0, 1)), (2, (1, 0))):
+            rb, cb = r + dr, c + dc
+            if rb >= rows or cb >= cols:
+                continue
+            ca = hinge_corner(ka, k, tess.rotation)
+            h = p0 + c * u + r * v + f[ca]
+            kb_edge = (k + 2) % 4
+            cb_corner = hinge_corner(1 - ka, kb_edge, tess.rotation)
+            out.append(Hinge((r, c), (rb, cb), k, kb_edge, ca, cb_corner, tuple(map(float, h))))
+    return out
+
+
+def patch_polygons(tess: Tessellation, rows: int, cols: int, theta: float = 0.0) -> list[tuple[Placement, np.ndarray]]:
+    """Placed tile contours ``(N_k, 2)`` of a patch at angle ``theta`` (0: closed)."""
+    shapes = (tess.t1.points, tess.t2.points)
+    return [(p, p.apply(shapes[p.kind])) for p in placements(tess, rows, cols, theta)]
+
+
+def lattice_vectors(tess: Tessellation, theta: float) -> np.ndarray:
+    """``(2, 2)`` T1-to-T1 lattice vectors (columns) at angle ``theta``.
+
+    They are ``D(1, 1) - D(0, 0)`` and ``D(-1, 1) - D(0, 0)`` in (row, col),
+    i.e. the diagonal T1 neighbours along ``u + v`` and ``u - v``.
+    """
+    pl = {(p.row, p.col): np.asarray(p.offset) for p in placements(tess, 3, 3, theta)}
+    # cell (-1, 1) follows from (1, 1) and (0, 0) by the lattice: use (2, 0) -> shift
+    a = pl[(1, 1)] - pl[(0, 0)]
+    b = pl[(0, 2)] - pl[(1, 1)]  # T1 at (0, 2) minus T1 at (1, 1): the u - v diagonal
+    return np.column_stack([a, b])
+
+
+def parse_grid(text: str) -> tuple[int, int]:
+    """Parse ``"RxC"`` (e.g. ``"4x4"``) into ``(rows, cols)``."""
+    try:
+        r, c = (int(x) for x in str(text).lower().split("x"))
+    except ValueError:
+        raise InvalidTessellation(f"grid {text!r} is not of the form RxC, e.g. 4x4") from None
+    if not (1 <= r <= 200 and 1 <= c <= 200):
+        raise InvalidTessellation(f"grid {text!r} is out of range; rows and columns run from 1 to 200")
+    return r, c

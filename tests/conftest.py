@@ -1,0 +1,61 @@
+"""Shared fixtures: exact tessellations of each frame family and the built-in example."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from auxfab.examples import edge_curve
+from auxfab.geometry import resample_polyline
+from auxfab.model import Shape, Tessellation
+from auxfab.tiling import dual_tessellation
+
+
+def wavy_tile(u, v, amplitude=0.06, per_edge=25, seed=0, name="T1") -> Shape:
+    """A T1 on the parallelogram frame ``(0, u, u + v, v)`` with gentle wavy edges.
+
+    The waves are small so that every edge stays radially monotone from both
+    ends (CDD = 0) and the tile stays simple.
+    """
+    rng = np.random.default_rng(seed)
+    u, v = np.asarray(u, float), np.asarray(v, float)
+    corners = np.array([[0.0, 0.0], u, u + v, v])
+    edges = []
+    for k in range(4):
+        c = rng.uniform(0.3, 0.7)
+        amp = amplitude * rng.choice([-1.0, 1.0])
+        e = edge_curve(corners[k], corners[(k + 1) % 4], [(amp, c, 0.15)])
+        edges.append(resample_polyline(e, per_edge + 1))
+    return Shape.from_edges(edges, name)
+
+
+def exact(u, v, rotation="ccw", **kw) -> Tessellation:
+    return dual_tessellation(wavy_tile(u, v, **kw), rotation=rotation)
+
+
+@pytest.fixture
+def square_tessellation() -> Tessellation:
+    return exact((1.0, 0.0), (0.0, 1.0))
+
+
+@pytest.fixture
+def rectangle_tessellation() -> Tessellation:
+    return exact((1.6, 0.0), (0.0, 1.0))
+
+
+@pytest.fixture
+def rhombus_tessellation() -> Tessellation:
+    a = np.deg2rad(70.0)
+    return exact((1.0, 0.0), (np.cos(a), np.sin(a)))
+
+
+@pytest.fixture
+def parallelogram_tessellation() -> Tessellation:
+    return exact((1.5, 0.1), (0.35, 1.0))
+
+
+@pytest.fixture
+def example_tessellation() -> Tessellation:
+    from auxfab.io import read
+
+    return read("example:")
