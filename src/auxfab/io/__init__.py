@@ -16,7 +16,7 @@ from . import jsonfmt, txtfmt
 from .atomic import atomic_path, atomic_write_text, ensure_dir
 from .resample import resample
 
-__all__ = ["read", "read_text", "write", "resample", "READERS", "atomic_path", "atomic_write_text",
+__all__ = ["read", "read_text", "load_tessellation", "SILHOUETTE_SUFFIXES", "write", "resample", "READERS", "atomic_path", "atomic_write_text",
            "ensure_dir", "input_label"]
 
 Reader = Callable[[str], "Tessellation | Shape"]
@@ -132,3 +132,39 @@ def write(obj: Tessellation | Shape, path: str | os.PathLike, report: dict | Non
 
         raise ExportError(f"{p}: unknown suffix {suffix!r} for a tessellation; use .json or .txt")
     return atomic_write_text(p, text)
+
+
+#: Suffixes of silhouette drawings (no anchors): they go through ``auxfab.tessellate``.
+SILHOUETTE_SUFFIXES = (".svg", ".png", ".jpg", ".jpeg", ".bmp", ".gif", ".tif", ".tiff")
+
+
+def is_silhouette(spec: str) -> bool:
+    """True for a drawing without anchors (SVG, raster image, ``glyph:``)."""
+    spec = str(spec)
+    return spec.startswith("glyph:") or Path(spec).suffix.lower() in SILHOUETTE_SUFFIXES
+
+
+def load_tessellation(specs, points: int | None = None, **tessellate_options) -> Tessellation:
+    """The tessellation a command works on, from one or two inputs.
+
+    One tessellation file (or ``example:``) is read as it is.  A single shape
+    (one-shape JSON/TXT, or a silhouette) or two silhouettes are first turned
+    into a tessellation by :mod:`auxfab.tessellate`; ``tessellate_options``
+    are passed on to it.
+    """
+    specs = [str(s) for s in ([specs] if isinstance(specs, (str, os.PathLike)) else specs)]
+    if not 1 <= len(specs) <= 2:
+        raise InputFormatError(f"give one tessellation or one or two shapes, not {len(specs)} inputs")
+    if len(specs) == 1 and not is_silhouette(specs[0]):
+        obj = read(specs[0], points)
+        if isinstance(obj, Tessellation):
+            return obj
+    try:
+        from .. import tessellate
+    except ModuleNotFoundError as exc:  # the silhouette stage is optional until it lands
+        if exc.name != f"{__package__.rsplit('.', 1)[0]}.tessellate":
+            raise
+        raise InputFormatError(
+            f"{' '.join(specs)}: single shapes and silhouettes need auxfab.tessellate, which this build lacks"
+        ) from None
+    return tessellate.from_inputs(specs, points=points, **tessellate_options)
