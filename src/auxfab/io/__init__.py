@@ -159,10 +159,12 @@ def load_tessellation(specs, points: int | None = None, **tessellate_options) ->
         obj = read(specs[0], points)
         if isinstance(obj, Tessellation):
             return obj
+    import importlib
+
     try:
-        from .. import tessellate
+        tessellate = importlib.import_module("auxfab.tessellate")
     except ModuleNotFoundError as exc:  # the silhouette stage is optional until it lands
-        if exc.name != f"{__package__.rsplit('.', 1)[0]}.tessellate":
+        if exc.name != "auxfab.tessellate":
             raise
         raise InputFormatError(
             f"{' '.join(specs)}: single shapes and silhouettes need auxfab.tessellate, which this build lacks"
