@@ -26,6 +26,8 @@ def signed_area(points: np.ndarray) -> float:
     1.0
     """
     p = np.asarray(points, dtype=float)
+    # centre first: far from the origin the shoelace terms cancel catastrophically
+    p = p - p.mean(axis=0)
     x, y = p[:, 0], p[:, 1]
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
 

@@ -78,7 +78,11 @@ class Shape:
             raise InvalidShape(f"{label}: {len(anchors)} anchors given; exactly 4 are needed (the frame corners P0..P3)")
         ints = []
         for a in anchors:
-            if isinstance(a, (bool, np.bool_)) or not float(a).is_integer():
+            try:
+                ok = not isinstance(a, (bool, np.bool_)) and float(a).is_integer()
+            except (TypeError, ValueError, OverflowError):
+                ok = False
+            if not ok:
                 raise InvalidShape(f"{label}: anchor {a!r} is not an integer point index")
             ints.append(int(a))
         for a in ints:
@@ -94,6 +98,10 @@ class Shape:
         area = signed_area(pts)
         scale = max(float(np.ptp(pts, axis=0).max()), 1e-300)
         if abs(area) <= 1e-12 * scale * scale:
+            # a figure-eight has zero signed area too: call it what it is
+            spread = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)
+            if spread[-1] > 1e-9 * scale and not is_simple(pts):
+                raise InvalidShape(f"{label}: the contour intersects itself; give a simple (non-crossing) outline")
             raise InvalidShape(f"{label}: the contour has zero area; give a closed outline, not a line")
         steps = [(ints[(k + 1) % 4] - ints[k]) % n for k in range(4)]
         if sum(steps) != n:
