@@ -1,0 +1,125 @@
+"""The 2D cut drawing shared by the DXF and SVG writers.
+
+A :class:`Drawing` lists what a laser cutter does, in the order it should do
+it: engrave the marks, cut the pin holes, cut every inner contour, and only
+then the outer contours, so that no part falls out of the sheet before its
+inner cuts are done.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .layout import Layout, placed_outline, placed_points
+
+__all__ = ["Drawing", "drawing", "label_height", "MARK_SIZE"]
+
+#: Half the arm length (mm) of a hinge cross on the MARK layer.
+MARK_SIZE = 1.0
+
+
+@dataclass(frozen=True, eq=False)
+class Drawing:
+    """Contours and marks of a layout, in mm, in cutting order.
+
+    Attributes
+    ----------
+    inner : tuple of (M, 2) float
+        Inner cut contours (holes of a part or of the sheet), clockwise.
+    outer : tuple of (M, 2) float
+        Outer cut contours, counter-clockwise; one per connected body.
+    holes : tuple of (x, y, r)
+        Pin holes (cut path radius, kerf included).
+    texts : tuple of (x, y, height, text)
+        Part labels.
+    crosses : tuple of (x, y)
+        Hinge marks, drawn as small crosses.
+    bounds : (4,) float
+        ``minx, miny, maxx, maxy`` of the outer contours.
+    """
+
+    inner: tuple[np.ndarray, ...]
+    outer: tuple[np.ndarray, ...]
+    holes: tuple[tuple[float, float, float], ...]
+    texts: tuple[tuple[float, float, float, str], ...]
+    crosses: tuple[tuple[float, float], ...]
+    bounds: np.ndarray
+
+
+def label_height(outline) -> float:
+    """Text height (mm) that fits a part label inside ``outline``."""
+    return float(np.clip(0.12 * np.sqrt(max(outline.area, 1e-9)), 1.5, 5.0))
+
+
+def _polygons(geom):
+    return list(geom.geoms) if hasattr(geom, "geoms") else [geom]
+
+
+def drawing(lay: Layout, *, kerf_mm: float = 0.0, labels: bool = True) -> Drawing:
+    """The cut drawing of a layout.
+
+    Parameters
+    ----------
+    lay : Layout
+    kerf_mm : float
+        Laser kerf width.  Cut paths move outward by ``kerf_mm / 2`` (outer
+        contours grow, inner contours and pin holes shrink) so the parts come
+        out at nominal size.
+    labels : bool
+        Add each part's name on the MARK layer.
+
+    Notes
+    -----
+    Marks whose text is empty become hinge crosses; the others are texts.
+    A part without a text mark naming it gets its name at its pole of
+    inaccessibility.
+    """
+    import shapely
+    from shapely.ops import polylabel
+
+    from ..errors import ExportError
+
+    if not np.isfinite(kerf_mm) or kerf_mm < 0:
+        raise ExportError(f"kerf {kerf_mm!r} mm is invalid; give a kerf width >= 0 (e.g. 0.15)")
+    half = 0.5 * float(kerf_mm)
+    inner, outer, holes, texts, crosses = [], [], [], [], []
+    for part, m in lay.items:
+        geom = placed_outline(part, m)
+        if geom.is_empty:
+            raise ExportError(f"part {part.name!r} has an empty outline; nothing to cut")
+        if half > 0:
+            geom = geom.buffer(half, join_style="round", quad_segs=8)
+        geom = shapely.make_valid(geom) if not geom.is_valid else geom
+        for poly in _polygons(geom):
+            if poly.geom_type != "Polygon" or poly.is_empty:
+                continue
+            poly = shapely.geometry.polygon.orient(poly, 1.0)
+            outer.append(np.asarray(poly.exterior.coords)[:-1])
+            inner.extend(np.asarray(r.coords)[:-1] for r in poly.interiors)
+        for x, y, r in part.holes:
+            (px, py), = placed_points([[x, y]], m)
+            if r - half <= 0:
+                raise ExportError(f"part {part.name!r}: pin hole radius {r} mm is not larger than half the kerf {half} mm")
+            holes.append((float(px), float(py), float(r) - half))
+        named = False
+        h = label_height(part.outline)
+        for x, y, text in part.marks:
+            (px, py), = placed_points([[x, y]], m)
+            if str(text).strip():
+                named |= str(text) == part.name
+                if labels or str(text) != part.name:
+                    texts.append((float(px), float(py), min(h, 3.0) if str(text) != part.name else h, str(text)))
+            else:
+                crosses.append((float(px), float(py)))
+        if labels and not named:
+            for poly in _polygons(part.outline):
+                if poly.area >= 0.5 * part.outline.area / max(1, len(_polygons(part.outline))):
+                    c = polylabel(poly, tolerance=0.1)
+                    (px, py), = placed_points([[c.x, c.y]], m)
+                    texts.append((float(px), float(py), h, part.name))
+                    break
+    pts = np.vstack(outer) if outer else np.zeros((1, 2))
+    bounds = np.array([*pts.min(axis=0), *pts.max(axis=0)])
+    return Drawing(tuple(inner), tuple(outer), tuple(holes), tuple(texts), tuple(crosses), bounds)

@@ -1,0 +1,51 @@
+"""DXF R2010 in millimetres (``$INSUNITS = 4``) for laser cutting.
+
+Layers:
+
+- ``MARK`` (blue, 5): part labels (TEXT) and hinge crosses, for engraving;
+- ``HOLES`` (red, 1): pin holes as CIRCLEs;
+- ``CUT`` (red, 1): closed LWPOLYLINE contours, every inner contour before
+  any outer one.
+
+Entities are written in that order, which is the order most laser software
+runs them in when "cut inner first" is off.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .drawing import MARK_SIZE, drawing
+from .layout import Layout
+
+__all__ = ["write", "LAYERS"]
+
+#: layer -> ACI colour
+LAYERS = {"MARK": 5, "HOLES": 1, "CUT": 1}
+
+
+def write(lay: Layout, path: Path, *, kerf_mm: float = 0.0, labels: bool = True) -> None:
+    """Write the cut drawing of ``lay`` (see :func:`auxfab.export.drawing.drawing`)."""
+    import ezdxf
+    from ezdxf import units
+    from ezdxf.enums import TextEntityAlignment
+
+    d = drawing(lay, kerf_mm=kerf_mm, labels=labels)
+    doc = ezdxf.new("R2010", units=units.MM)
+    doc.header["$MEASUREMENT"] = 1
+    doc.header["$EXTMIN"] = (float(d.bounds[0]), float(d.bounds[1]), 0.0)
+    doc.header["$EXTMAX"] = (float(d.bounds[2]), float(d.bounds[3]), 0.0)
+    for name, color in LAYERS.items():
+        doc.layers.add(name, color=color)
+    msp = doc.modelspace()
+    for x, y, h, text in d.texts:
+        msp.add_text(text, height=h, dxfattribs={"layer": "MARK"}).set_placement(
+            (x, y), align=TextEntityAlignment.MIDDLE_CENTER)
+    for x, y in d.crosses:
+        msp.add_line((x - MARK_SIZE, y), (x + MARK_SIZE, y), dxfattribs={"layer": "MARK"})
+        msp.add_line((x, y - MARK_SIZE), (x, y + MARK_SIZE), dxfattribs={"layer": "MARK"})
+    for x, y, r in d.holes:
+        msp.add_circle((x, y), r, dxfattribs={"layer": "HOLES"})
+    for ring in (*d.inner, *d.outer):
+        msp.add_lwpolyline(ring.tolist(), format="xy", close=True, dxfattribs={"layer": "CUT"})
+    doc.saveas(path)

@@ -1,0 +1,136 @@
+"""What an exporter writes: parts with the transforms that place them.
+
+A :class:`Layout` is the common input of every writer.  It is picked from a
+:class:`~auxfab.parts.Fabrication` (the deployed assembly, or one print
+plate) or a single :class:`~auxfab.parts.Part` by :func:`layout`.  Helpers
+here move meshes, outlines, holes and marks into layout coordinates; they
+are pure and touch no file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import ExportError
+from ..parts import Fabrication, Part, Plate
+
+__all__ = ["Layout", "layout", "mesh_arrays", "placed_vertices", "placed_outline", "placed_points", "affine2d"]
+
+
+@dataclass(frozen=True, eq=False)
+class Layout:
+    """Parts placed in one coordinate system (mm).
+
+    Attributes
+    ----------
+    items : tuple of (Part, (4, 4) float)
+        Each part with its part-to-layout transform.
+    name : str
+        ``"assembly"``, ``"plate1"``, a part name, ... (titles, 3MF metadata).
+    bed : (float, float) or None
+        Print bed size of a plate layout, else None.
+    deployed : bool
+        True when the parts sit where they are in the deployed assembly.
+    """
+
+    items: tuple[tuple[Part, np.ndarray], ...]
+    name: str
+    bed: tuple[float, float] | None = None
+    deployed: bool = False
+
+    @property
+    def parts(self) -> tuple[Part, ...]:
+        return tuple(p for p, _ in self.items)
+
+
+def layout(obj: Any, *, plate: int | None = None) -> Layout:
+    """The :class:`Layout` of a fabrication, a plate of it, or one part.
+
+    Parameters
+    ----------
+    obj : Fabrication, Part or Layout
+        A fabrication is laid out in the deployed state (each part at its
+        ``placement``) unless ``plate`` is given; a part sits in its own
+        coordinates.
+    plate : int, optional
+        Index (from 0) of a print plate of ``obj.plates``.
+    """
+    if isinstance(obj, Layout):
+        if plate is not None:
+            raise ExportError("plate= selects a plate of a Fabrication, not of a Layout")
+        return obj
+    if isinstance(obj, Part):
+        if plate is not None:
+            raise ExportError(f"plate= selects a plate of a Fabrication; {obj.name!r} is a single part")
+        return Layout(((obj, np.eye(4)),), obj.name, None, False)
+    if isinstance(obj, Fabrication):
+        if not obj.parts:
+            raise ExportError("the fabrication has no parts to export")
+        if plate is None:
+            return Layout(tuple((p, _matrix(p.placement)) for p in obj.parts), "assembly", None, True)
+        if isinstance(plate, bool) or not isinstance(plate, (int, np.integer)):
+            raise ExportError(f"plate must be a plate index, not {plate!r}")
+        if not 0 <= plate < len(obj.plates):
+            raise ExportError(f"plate {plate} does not exist; the fabrication has {len(obj.plates)} plate(s) (0 to {len(obj.plates) - 1})")
+        pl: Plate = obj.plates[plate]
+        items = []
+        for index, m in pl.items:
+            if not 0 <= index < len(obj.parts):
+                raise ExportError(f"plate {plate} refers to part {index}, but there are {len(obj.parts)} parts")
+            items.append((obj.parts[index], _matrix(m)))
+        return Layout(tuple(items), f"plate{plate + 1}", (float(pl.size[0]), float(pl.size[1])), False)
+    raise ExportError(f"cannot export a {type(obj).__name__}; give a Fabrication, a Part or a Layout")
+
+
+def _matrix(m: Any) -> np.ndarray:
+    a = np.asarray(m, dtype=float)
+    if a.shape != (4, 4) or not np.isfinite(a).all():
+        raise ExportError(f"a part transform must be a finite (4, 4) matrix, got shape {a.shape}")
+    return a
+
+
+def mesh_arrays(mesh: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices ``(V, 3)`` float and triangles ``(F, 3)`` int of a manifold3d solid.
+
+    Accepts a ``manifold3d.Manifold`` or anything with ``vertices`` and
+    ``faces`` (a trimesh).
+    """
+    if hasattr(mesh, "to_mesh"):
+        gl = mesh.to_mesh()
+        v = np.asarray(gl.vert_properties, dtype=float)[:, :3]
+        f = np.asarray(gl.tri_verts, dtype=np.int64).reshape(-1, 3)
+        return v, f
+    return np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64)
+
+
+def placed_vertices(vertices: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """Apply a ``(4, 4)`` transform to ``(V, 3)`` points."""
+    m = np.asarray(matrix, float)
+    return np.asarray(vertices, float) @ m[:3, :3].T + m[:3, 3]
+
+
+def affine2d(matrix: np.ndarray) -> list[float]:
+    """The plan (x, y) part of a ``(4, 4)`` transform as shapely's ``[a, b, d, e, xoff, yoff]``.
+
+    Only meaningful for transforms that map the z axis to ``±z`` (parts laid
+    flat or flipped), which is what layouts use.
+    """
+    m = np.asarray(matrix, float)
+    return [m[0, 0], m[0, 1], m[1, 0], m[1, 1], m[0, 3], m[1, 3]]
+
+
+def placed_outline(part: Part, matrix: np.ndarray):
+    """The part's footprint (shapely Polygon/MultiPolygon) in layout coordinates."""
+    from shapely import affinity
+
+    return affinity.affine_transform(part.outline, affine2d(matrix))
+
+
+def placed_points(xy: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """Map ``(M, 2)`` plan points with the plan part of a ``(4, 4)`` transform."""
+    m = np.asarray(matrix, float)
+    p = np.asarray(xy, float).reshape(-1, 2)
+    return p @ m[:2, :2].T + m[:2, 3]

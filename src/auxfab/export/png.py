@@ -1,0 +1,74 @@
+"""PNG previews (matplotlib, Agg): the deployed panel or a print plate, seen from above.
+
+Parts are filled with their T1/T2 colours, holes and pin holes left white;
+a plate preview also draws the bed.  Axes are in mm.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .drawing import drawing
+from .layout import Layout, placed_outline
+
+__all__ = ["write"]
+
+
+def _patch(poly, color):
+    from matplotlib.patches import PathPatch
+    from matplotlib.path import Path as MPath
+
+    verts, codes = [], []
+    for ring in (poly.exterior, *poly.interiors):
+        xy = np.asarray(ring.coords)
+        verts.extend(xy)
+        codes.extend([MPath.MOVETO] + [MPath.LINETO] * (len(xy) - 2) + [MPath.CLOSEPOLY])
+    return PathPatch(MPath(np.asarray(verts), codes), facecolor=color, edgecolor="#222222", linewidth=0.4)
+
+
+def write(lay: Layout, path: Path, *, dpi: int = 150, title: str | None = None) -> None:
+    """Write a preview of ``lay``.
+
+    Parameters
+    ----------
+    lay : Layout
+    path : Path
+    dpi : int
+        Resolution; the figure is 8 inches on its long side.
+    title : str, optional
+        Default: the layout's name and part count.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle, Rectangle
+
+    d = drawing(lay, labels=True)
+    x0, y0, x1, y1 = d.bounds
+    if lay.bed is not None:
+        x0, y0, x1, y1 = min(x0, 0.0), min(y0, 0.0), max(x1, lay.bed[0]), max(y1, lay.bed[1])
+    w, h = max(x1 - x0, 1.0), max(y1 - y0, 1.0)
+    scale = 8.0 / max(w, h)
+    fig = Figure(figsize=(max(w * scale, 3.0) + 0.8, max(h * scale, 3.0) + 0.8))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    if lay.bed is not None:
+        ax.add_patch(Rectangle((0, 0), *lay.bed, facecolor="#f4f4f4", edgecolor="#888888", linewidth=0.8))
+    for part, m in lay.items:
+        geom = placed_outline(part, m)
+        color = np.asarray(part.color, float) / 255.0
+        for poly in getattr(geom, "geoms", [geom]):
+            ax.add_patch(_patch(poly, color))
+    for x, y, r in d.holes:
+        ax.add_patch(Circle((x, y), r, facecolor="white", edgecolor="#222222", linewidth=0.3))
+    fontsize = float(np.clip(3.0 * scale * 72 / 25.4 * 0.6, 3.0, 9.0))
+    for x, y, _, text in d.texts:
+        ax.text(x, y, text, ha="center", va="center", fontsize=fontsize, color="#111111")
+    ax.set_xlim(x0 - 2, x1 + 2)
+    ax.set_ylim(y0 - 2, y1 + 2)
+    ax.set_aspect("equal")
+    ax.set_xlabel("mm")
+    ax.set_title(title or f"{lay.name}: {len(lay.items)} part(s)" + (" (deployed)" if lay.deployed else ""))
+    fig.tight_layout()
+    fig.savefig(path, format="png", dpi=dpi)

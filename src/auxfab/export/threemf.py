@@ -1,0 +1,90 @@
+"""3MF (unit millimeter): one named, coloured mesh object per part.
+
+Each part is stored once in its own coordinates and placed by its build
+item's transform: the deployed assembly for a fabrication, the bed
+positions for a plate.  T1 and T2 carry their display colours through a
+``basematerials`` group; objects are named after the parts (``T1_r0c1``).
+
+trimesh's 3MF writer keeps names but drops colours, so this writer uses
+lib3mf, the 3MF Consortium's reference library.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ExportError
+from .layout import Layout, mesh_arrays
+
+__all__ = ["write"]
+
+
+def _lib3mf():
+    try:
+        import lib3mf
+    except ImportError as exc:  # a real dependency: say so, never skip silently
+        raise ImportError(f"writing 3MF needs lib3mf (pip install lib3mf): {exc}") from exc
+    return lib3mf
+
+
+def _transform(lib3mf, m: np.ndarray):
+    # 3MF multiplies row vectors: p' = p @ M with M (4, 3) = [R^T ; t]
+    t = lib3mf.Transform()
+    a = np.asarray(m, float)
+    for i in range(3):
+        for j in range(3):
+            t.Fields[i][j] = a[j, i]
+    for j in range(3):
+        t.Fields[3][j] = a[j, 3]
+    return t
+
+
+def _set_geometry(lib3mf, obj, vertices: np.ndarray, faces: np.ndarray) -> None:
+    # build the ctypes buffers straight from numpy: element-wise Python loops are slow
+    v = np.ascontiguousarray(vertices, dtype=np.float32)
+    f = np.ascontiguousarray(faces, dtype=np.uint32)
+    pos = (lib3mf.Position * len(v)).from_buffer_copy(v.tobytes())
+    tri = (lib3mf.Triangle * len(f)).from_buffer_copy(f.tobytes())
+    w = obj._wrapper
+    w.checkError(obj, w.lib.lib3mf_meshobject_setgeometry(
+        obj._handle, ctypes.c_uint64(len(v)), pos, ctypes.c_uint64(len(f)), tri))
+
+
+def write(lay: Layout, path: Path, *, title: str | None = None) -> None:
+    """Write ``lay`` as a 3MF package to ``path``.
+
+    Parameters
+    ----------
+    lay : Layout
+    path : Path
+    title : str, optional
+        ``Title`` metadata (default: the layout's name).
+    """
+    lib3mf = _lib3mf()
+    wrapper = lib3mf.get_wrapper()
+    model = wrapper.CreateModel()
+    model.SetUnit(lib3mf.ModelUnit.MilliMeter)
+    meta = model.GetMetaDataGroup()
+    meta.AddMetaData("", "Title", title or lay.name, "string", False)
+    meta.AddMetaData("", "Application", "auxfab", "string", False)
+    materials = model.AddBaseMaterialGroup()
+    slots: dict[tuple, int] = {}
+    for part, m in lay.items:
+        color = tuple(int(c) for c in part.color)
+        if color not in slots:
+            label = {0: "T1", 1: "T2"}.get(part.kind, "sheet")
+            slots[color] = materials.AddMaterial(label, wrapper.RGBAToColor(*color))
+        v, f = mesh_arrays(part.mesh)
+        if len(f) == 0:
+            raise ExportError(f"part {part.name!r} has an empty mesh; nothing to write")
+        obj = model.AddMeshObject()
+        obj.SetName(part.name)
+        _set_geometry(lib3mf, obj, v, f)
+        obj.SetObjectLevelProperty(materials.GetResourceID(), slots[color])
+        if np.linalg.det(np.asarray(m, float)[:3, :3]) <= 0:
+            raise ExportError(f"part {part.name!r}: 3MF build transforms must keep orientation (no mirror)")
+        model.AddBuildItem(obj, _transform(lib3mf, m))
+    model.QueryWriter("3mf").WriteToFile(str(path))
