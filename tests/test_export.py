@@ -349,3 +349,25 @@ def test_prusaslicer_slices_the_plate_stl_and_the_3mf(fab, tmp_path):
         text = out.read_text()
         layers = text.count(";LAYER_CHANGE")
         assert layers == pytest.approx(HEIGHT / 0.3, abs=1)
+
+
+# -- STEP --------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_step_assembly_reads_back_with_the_part_volumes(fab, tmp_path):
+    import build123d as bd
+
+    path = export(fab, tmp_path / "assembly.step")
+    shape = bd.import_step(path)
+    solids = shape.solids()
+    assert len(solids) == len(fab.parts)
+    assert all(s.is_valid for s in solids)
+    got = sorted(s.volume for s in solids)
+    want = sorted(p.mesh.volume() for p in fab.parts)
+    assert got == pytest.approx(want, rel=1e-6)
+    # placed as in the deployed assembly
+    lo = np.min([tuple(s.bounding_box().min) for s in solids], axis=0)
+    placed = shapely.union_all([shapely.affinity.affine_transform(p.outline, [*p.placement[:2, :2].ravel(), *p.placement[:2, 3]])
+                                for p in fab.parts])
+    assert np.allclose(lo[:2], placed.bounds[:2], atol=1e-4)
+    assert sorted(c.label for c in shape.children) == sorted(p.name for p in fab.parts)
