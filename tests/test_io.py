@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from auxfab import io
-from auxfab.errors import AuxfabError, ExportError, InputFormatError, InvalidShape
+from auxfab.errors import ExportError, InputFormatError, InvalidShape
 from auxfab.geometry import is_simple, perimeter, signed_area
 from auxfab.io import jsonfmt, txtfmt
 from auxfab.io.resample import resample
