@@ -223,6 +223,11 @@ def cdd_edges_batch(points: np.ndarray, anchors: np.ndarray, turn: np.ndarray | 
     sign = np.full(bsz, 1 if turn == "ccw" else -1) if isinstance(turn, str) else np.asarray(turn).reshape(bsz)
     anc = np.asarray(anchors, dtype=np.int64)
     out = np.zeros((bsz, 4))
+    if bsz == 0:
+        return out
+    # the pairwise tables are (chunk, 4, M, M): keep them near 2**24 entries for long edges
+    m = int(((np.roll(anc, -1, axis=1) - anc) % pts.shape[1] + 1).max())
+    chunk = max(1, min(int(chunk), (1 << 24) // (4 * m * m)))
     for s in range(0, bsz, chunk):
         sl = slice(s, s + chunk)
         walk, valid = edge_walk(pts[sl], anc[sl], sign[sl])
