@@ -1,0 +1,149 @@
+"""Correspondence, similarity measures and the λ merge (auxfab.merge)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from auxfab.errors import InvalidTessellation
+from auxfab.geometry import rotation_matrix
+from auxfab.merge import (
+    aligned_iou,
+    contour_of,
+    correspond_edges,
+    edge_deviation,
+    insec,
+    match_anchors,
+    merge_edges,
+    relabel,
+    search_lambda,
+    similarity,
+    similarity_transform,
+    swap_edge_arrays,
+    tar_descriptor,
+    tar_similarity,
+)
+from auxfab.model import Shape
+from auxfab.tiling import swap_edges
+from conftest import exact, wavy_tile
+
+
+def _moved(shape, angle=0.8, scale=1.7, offset=(40.0, -3.0)):
+    return shape.transformed(rotation_matrix(angle) * scale, offset)
+
+
+def test_similarity_transform_recovers_a_similarity():
+    rng = np.random.default_rng(1)
+    src = rng.normal(size=(7, 2))
+    m0 = rotation_matrix(-2.1) * 0.6
+    dst = src @ m0.T + [3.0, 4.0]
+    m, o = similarity_transform(src, dst)
+    assert np.allclose(m, m0) and np.allclose(o, [3.0, 4.0])
+
+
+@pytest.mark.parametrize("shift", range(4))
+def test_match_anchors_finds_the_labelling_and_aligns(shift):
+    t = exact((1.4, 0.1), (0.3, 1.0), amplitude=0.1, seed=3)
+    s2 = relabel(_moved(t.t2), shift)
+    m = match_anchors(t.t1, s2)
+    assert (m.shift + shift) % 4 == 0
+    assert m.deviation.max() < 1e-9
+    assert np.allclose(m.s2.anchor_points, t.t1.anchor_points, atol=1e-9)
+    # the other labellings are clearly worse
+    assert np.sort(m.costs)[1] > 10 * m.costs[m.shift] + 1e-3
+
+
+def test_forced_shift_is_used():
+    t = exact((1.0, 0.0), (0.0, 1.0), amplitude=0.05)
+    m = match_anchors(t.t1, t.t2, shift=2, limit=10.0)
+    assert m.shift == 2
+    assert m.s2.anchors == relabel(t.t2, 2).anchors
+
+
+def test_unmatched_s2_is_rejected():
+    t = exact((1.0, 0.0), (0.0, 1.0), amplitude=0.05, seed=0)
+    # an S2 with large bulges of its own cannot be the dual of a nearly straight S1
+    other = wavy_tile((1.0, 0.0), (0.0, 1.0), amplitude=0.4, seed=7)
+    with pytest.raises(InvalidTessellation, match="does not match S1's swapped edges"):
+        match_anchors(t.t1, other)
+    with pytest.raises(InvalidTessellation, match="forced labelling"):
+        match_anchors(t.t1, other, shift=1)
+
+
+def test_edge_deviation_is_zero_for_the_exact_swap():
+    t = exact((1.2, 0.0), (0.2, 0.9), amplitude=0.08, seed=5)
+    assert edge_deviation(t.t1, t.t2).max() < 1e-12
+    assert edge_deviation(t.t1, _moved(t.t2)).max() < 1e-9
+
+
+def test_tar_is_similarity_invariant_and_discriminates(example_tessellation):
+    a = example_tessellation.t1
+    b = _moved(a)
+    d = tar_descriptor(a.points[:96])
+    assert d.shape == (96, 24) and np.abs(d).max() <= 1.0 + 1e-12
+    assert tar_similarity(a.points, b.points, a.anchors[0], b.anchors[0]) > 0.999
+    square = exact((1.0, 0.0), (0.0, 1.0), amplitude=0.0).t1
+    phi = tar_similarity(a.points, square.points, a.anchors[0], square.anchors[0])
+    assert 0.0 <= phi < 0.9
+
+
+def test_iou_after_alignment(example_tessellation):
+    a = example_tessellation.t1
+    b = _moved(a)
+    assert aligned_iou(a.points, b.points, a.anchors[0], b.anchors[0]) > 0.999
+    fat = exact((1.0, 0.0), (0.0, 1.0), amplitude=0.0).t1
+    iou = aligned_iou(a.points, fat.points, a.anchors[0], fat.anchors[0])
+    assert 0.5 < iou < 0.99
+
+
+def test_insec_penalizes_self_intersection():
+    sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    assert insec(sq) == 1.0
+    bow = np.array([[0, 0], [1, 1], [1, 0], [0, 1]], float)
+    assert 0.0 <= insec(bow) <= 0.5
+    # a small fold costs less than a large one
+    small = np.array([[0, 0], [2, 0], [2, 2], [1.05, 2], [0.95, 2.2], [0.95, 1.9], [1.0, 2], [0, 2]], float)
+    assert insec(bow) < insec(small) <= 0.5
+
+
+def test_merge_endpoints_and_limits():
+    t = exact((1.0, 0.0), (0.2, 1.0), amplitude=0.08, seed=2)
+    corners = t.t1.anchor_points
+    other = exact((1.0, 0.0), (0.2, 1.0), amplitude=0.05, seed=9)
+    ea, eb = correspond_edges(t.t1, swap_edge_arrays(other.t1.edges(), corners), 90)
+    assert sum(len(e) - 1 for e in ea) == 90
+    for lam in (0.0, 0.3, 1.0):
+        edges = merge_edges(ea, eb, lam, corners)
+        for k, e in enumerate(edges):
+            assert np.array_equal(e[0], corners[k]) and np.array_equal(e[-1], corners[(k + 1) % 4])
+            assert np.allclose(e, lam * ea[k] + (1 - lam) * eb[k])
+    # swapping twice gives the edges back
+    back = swap_edge_arrays(swap_edge_arrays(ea, corners), corners)
+    assert all(np.allclose(a, b) for a, b in zip(ea, back))
+    p, anchors = contour_of(ea)
+    assert Shape(p, anchors).isclose(Shape.from_edges(ea))
+
+
+def test_search_lambda_maximizes_e_sim(example_tessellation):
+    from auxfab.io import resample
+    from auxfab.optimize import optimize_stages
+
+    r = optimize_stages(example_tessellation)
+    s1 = r.s1
+    s1p = Shape(r.deformed[0], s1.anchors, "S1'")
+    s2p = Shape(r.deformed[1], r.s2.anchors, "S2'")
+    m = search_lambda(s1, r.s2, s1p, s2p, r.corners, s1.n)
+    assert 0.0 <= m.lam <= 1.0
+    assert m.e_sim == pytest.approx(min(m.sim1.total, m.sim2.total))
+    assert m.e_sim >= m.curve[:, 1].max() - 1e-12
+    assert len(m.curve) > 11  # coarse and fine passes
+    for s in (m.sim1, m.sim2):
+        assert 0 <= s.tar <= 1 and 0 <= s.iou <= 1 and 0 <= s.insec <= 1
+    # the reported λ is the one the optimizer used
+    assert r.report["lambda"] == m.lam
+    # the merged S2'' is the exact swap of S1''
+    merged = Shape(*contour_of(m.edges))
+    s2m = swap_edges(merged)
+    direct = similarity(r.s2.points, s2m.points, r.s2.anchors[0], s2m.anchors[0])
+    assert direct.total == pytest.approx(m.sim2.total, abs=1e-9)
+    del resample
