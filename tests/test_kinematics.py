@@ -1,0 +1,257 @@
+"""Deployment kinematics: patches, exact collisions, free angle, the paper's inequality, repair."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+
+from auxfab.errors import NotDeployable
+from auxfab.examples import edge_curve
+from auxfab.geometry import is_simple, resample_polyline
+from auxfab.kinematics import (
+    collision_kind,
+    collisions,
+    deployed_patch,
+    hinge_gap,
+    inequality_free_angle,
+    max_free_angle,
+    paper_inequality,
+    repair,
+    require_exact_dual,
+)
+from auxfab.metric import cdd
+from auxfab.model import Shape
+from auxfab.tiling import dual_error, dual_tessellation, placements
+
+from conftest import exact
+
+FAMILY_FRAMES = {
+    "square": ((1.0, 0.0), (0.0, 1.0)),
+    "rectangle": ((1.6, 0.0), (0.0, 1.0)),
+    "rectangle-tall": ((0.7, 0.0), (0.0, 1.5)),
+    "rhombus": ((1.0, 0.0), (math.cos(1.2), math.sin(1.2))),
+    "parallelogram": ((1.5, 0.1), (0.35, 1.0)),
+}
+
+
+def designed(bumps: dict, u=(1.0, 0.0), v=(0.0, 1.0), per_edge: int = 25, rotation: str = "ccw"):
+    """An exact dual pair whose T1 edge ``k`` carries Gaussian ``bumps[k]`` (see ``edge_curve``)."""
+    u, v = np.asarray(u, float), np.asarray(v, float)
+    c = np.array([[0.0, 0.0], u, u + v, v])
+    edges = [resample_polyline(edge_curve(c[k], c[(k + 1) % 4], bumps.get(k, [])), per_edge + 1) for k in range(4)]
+    return dual_tessellation(Shape.from_edges(edges, "T1"), rotation=rotation)
+
+
+def non_adjacent_design(**kw):
+    """Bumps near corner P2 on T1's edge 1 and near P0 on edge 3, both toward +x.
+
+    In the patch, tile (0, 0)'s edge 1 and tile (1, 0)'s edge 1 (a copy of T1's
+    edge 3) both reach into the hole at their common hinge: a collision of
+    hinged neighbours through edges other than their shared one.
+    """
+    return designed({1: [(-0.25, 0.9, 0.05)], 3: [(0.25, 0.9, 0.05)]}, **kw)
+
+
+def opposite_design(**kw):
+    """Outward bumps near the far ends of T1's edges 1 and 3: they meet across a hole."""
+    return designed({1: [(-0.35, 0.9, 0.05)], 3: [(-0.35, 0.9, 0.05)]}, **kw)
+
+
+def _naive_collides(tess, rows, cols, theta, rel=1e-6):
+    """Every pair of tiles, no spatial index: an independent collision test."""
+    pls = placements(tess, rows, cols, theta)
+    polys = [shapely.Polygon(p.apply(tess.shapes[p.kind].points)) for p in pls]
+    limit = rel * min(tess.t1.area, tess.t2.area)
+    for i in range(len(polys)):
+        for j in range(i + 1, len(polys)):
+            if polys[i].intersection(polys[j]).area > limit:
+                return True
+    return False
+
+
+# -- the deployed patch -------------------------------------------------------
+
+@pytest.mark.parametrize("family", FAMILY_FRAMES)
+@pytest.mark.parametrize("rotation", ["ccw", "cw"])
+def test_every_hinge_stays_connected(family, rotation):
+    tess = exact(*FAMILY_FRAMES[family], rotation=rotation)
+    scale = max(np.hypot(*tess.u), np.hypot(*tess.v))
+    for theta in (0.0, 0.2, 0.6, 1.1):
+        assert hinge_gap(tess, 4, 5, theta) < 1e-12 * scale * 20
+
+
+@pytest.mark.parametrize("family", FAMILY_FRAMES)
+def test_closed_patch_tiles_without_gap_or_overlap(family):
+    tess = exact(*FAMILY_FRAMES[family])
+    patch = deployed_patch(tess, 4, 4, 0.0)
+    polys = [shapely.Polygon(p) for p in patch.polygons]
+    union = shapely.union_all(polys)
+    cell = abs(tess.u[0] * tess.v[1] - tess.u[1] * tess.v[0])
+    assert union.area == pytest.approx(16 * cell, rel=1e-9)
+    assert sum(p.area for p in polys) == pytest.approx(16 * cell, rel=1e-9)
+    assert collisions(tess, 4, 4, 0.0) == []
+
+
+def test_rotation_override_turns_tiles_the_other_way(square_tessellation):
+    a = deployed_patch(square_tessellation, 2, 2, 0.3)
+    b = deployed_patch(square_tessellation, 2, 2, 0.3, rotation="cw")
+    assert a.rotation == "ccw" and b.rotation == "cw"
+    for pa, pb in zip(a.placements, b.placements):
+        assert pa.angle == pytest.approx(-pb.angle)
+
+
+# -- free angle ---------------------------------------------------------------
+
+@pytest.mark.parametrize("frame", [FAMILY_FRAMES["square"], FAMILY_FRAMES["rectangle"], FAMILY_FRAMES["rectangle-tall"],
+                                   ((2.5, 0.0), (0.0, 1.0))])
+@pytest.mark.parametrize("rotation", ["ccw", "cw"])
+def test_straight_squares_and_rectangles_never_collide_up_to_45(frame, rotation):
+    tess = exact(*frame, rotation=rotation, amplitude=0.0)
+    res = max_free_angle(tess, 4, 4, 45.0)
+    assert res.free and res.limit is None
+    assert res.angle_deg == pytest.approx(45.0)
+    assert not _naive_collides(tess, 4, 4, math.radians(45.0))
+
+
+def test_gently_wavy_tiles_with_zero_cdd_deploy_freely(square_tessellation, parallelogram_tessellation):
+    for tess in (square_tessellation, parallelogram_tessellation):
+        assert cdd(tess.t1, tess.rotation) == 0.0
+        assert max_free_angle(tess, 4, 4, 45.0).free
+
+
+def test_non_adjacent_collision_reports_the_pair_and_kind():
+    tess = non_adjacent_design()
+    assert cdd(tess.t1, "ccw") == 0.0 and cdd(tess.t2, "cw") == 0.0
+    res = max_free_angle(tess, 4, 4, 45.0)
+    assert 5.0 < res.angle_deg < 40.0
+    lim = res.limit
+    assert lim.kind == "non-adjacent"
+    assert set(lim.cells) == {(0, 0), (1, 0)}
+    assert lim.edges == (1, 1)
+    # just past the limit the overlap exists, just below nothing overlaps
+    assert _naive_collides(tess, 4, 4, lim.theta)
+    assert not _naive_collides(tess, 4, 4, res.angle)
+
+
+def test_opposite_collision_reports_the_pair_and_kind():
+    res = max_free_angle(opposite_design(), 4, 4, 45.0)
+    assert res.limit.kind == "opposite"
+    assert res.limit.cells == ((0, 0), (1, 1))
+    assert res.limit.edges == (1, 3)
+
+
+@pytest.mark.parametrize("make", [non_adjacent_design, opposite_design])
+def test_free_angle_matches_an_independent_dense_sweep(make):
+    tess = make()
+    res = max_free_angle(tess, 3, 3, 45.0)
+    dense = None
+    for deg in np.arange(0.0, 45.0, 0.05):
+        if _naive_collides(tess, 3, 3, math.radians(deg)):
+            dense = deg - 0.05
+            break
+    assert dense is not None
+    assert abs(res.angle_deg - dense) <= 0.1
+
+
+def test_collision_kinds_follow_figure_9():
+    assert collision_kind((2, 2), (2, 3), 1, 3) == "adjacent"
+    assert collision_kind((2, 2), (1, 2), 0, 2) == "adjacent"
+    assert collision_kind((2, 2), (2, 3), 1, 2) == "non-adjacent"
+    assert collision_kind((2, 2), (3, 2), 1, 1) == "non-adjacent"
+    assert collision_kind((2, 2), (3, 3), 1, 3) == "opposite"
+    assert collision_kind((2, 2), (2, 4), 1, 3) == "distant"
+
+
+def test_adjacent_collision_from_an_obstructing_edge():
+    # a hook on edge 1 that turns back toward its hinge P1 (CDD > 0): the two copies of the edge collide at once
+    c = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    hook = np.array([(1, 0), (1, 0.5), (1.15, 0.6), (1.3, 0.45), (1.35, 0.6), (1.1, 0.75), (1, 0.8), (1, 1)], float)
+    edges = [resample_polyline(hook if k == 1 else c[[k, (k + 1) % 4]], 40) for k in range(4)]
+    tess = dual_tessellation(Shape.from_edges(edges, "T1"))
+    assert cdd(tess.t1, "ccw") > 0
+    res = max_free_angle(tess, 3, 3, 45.0)
+    assert res.limit.kind == "adjacent"
+    assert res.angle_deg < 10.0
+
+
+# -- the paper's inequality ---------------------------------------------------
+
+def test_inequality_agrees_with_the_exact_check_on_opposite_edges():
+    tess = opposite_design()
+    exact_angle = max_free_angle(tess, 4, 4, 45.0).angle_deg
+    pre = math.degrees(inequality_free_angle(tess, 4, 4, 45.0, step_deg=0.25))
+    # the tiles reach past each other along the hole's diagonal right where they collide
+    assert abs(pre - exact_angle) <= 1.0
+    assert paper_inequality(tess, 4, 4, math.radians(pre))
+    assert _naive_collides(tess, 4, 4, math.radians(pre))
+
+
+def test_inequality_is_silent_on_straight_tiles_and_misses_off_diagonal_collisions():
+    for frame in (FAMILY_FRAMES["square"], FAMILY_FRAMES["rectangle"]):
+        tess = exact(*frame, amplitude=0.0)
+        assert all(not paper_inequality(tess, 4, 4, math.radians(d)) for d in (5, 20, 44))
+    # the non-adjacent bumps meet beside the diagonals: only the exact check sees them
+    tess = non_adjacent_design()
+    exact_angle = max_free_angle(tess, 4, 4, 45.0).angle_deg
+    assert math.degrees(inequality_free_angle(tess, 4, 4, 45.0)) > exact_angle + 5.0
+
+
+# -- input checks -------------------------------------------------------------
+
+def test_require_exact_dual_rejects_drawings(example_tessellation, square_tessellation):
+    require_exact_dual(square_tessellation)
+    with pytest.raises(NotDeployable, match="auxfab optimize"):
+        require_exact_dual(example_tessellation)
+    t2 = square_tessellation.t2
+    pts = t2.points.copy()
+    pts[3] += (0.0, 1e-3)
+    bad = square_tessellation.replace(t2=Shape(pts, t2.anchors, t2.name))
+    with pytest.raises(NotDeployable, match="not an exact dual pair.*auxfab optimize"):
+        require_exact_dual(bad)
+
+
+# -- repair -------------------------------------------------------------------
+
+@pytest.mark.parametrize("make", [non_adjacent_design, opposite_design])
+def test_repair_reaches_the_target_and_keeps_the_pair_exact(make):
+    tess = make()
+    before = max_free_angle(tess, 4, 4, 45.0).angle_deg
+    assert before < 30.0
+    out, rep = repair(tess, 30.0)
+    assert rep["status"] == "reached" and rep["reached"]
+    assert rep["free_angle_before_deg"] == pytest.approx(before, abs=1e-3)
+    after = max_free_angle(out, 4, 4, 30.0)
+    assert after.free and rep["free_angle_after_deg"] >= 30.0
+    assert dual_error(out.t1, out.t2) <= 1e-9
+    assert cdd(out.t1, out.rotation) == 0.0 and cdd(out.t2, "cw") == 0.0
+    assert is_simple(out.t1.points) and is_simple(out.t2.points)
+    # the anchor frame and the point counts are kept; the change is small
+    assert np.allclose(out.t1.anchor_points, tess.t1.anchor_points, atol=1e-12)
+    assert out.t1.anchors == tess.t1.anchors
+    assert 0.9 < rep["iou"]["T1"] < 1.0 and 0.9 < rep["iou"]["T2"] < 1.0
+    assert rep["max_move_rel"] < 0.1
+    assert out.metadata["repair"]["status"] == "reached"
+
+
+def test_repair_leaves_a_free_tessellation_alone(square_tessellation):
+    out, rep = repair(square_tessellation, 30.0)
+    assert rep["status"] == "already-free"
+    assert out.isclose(square_tessellation, atol=0.0)
+    assert rep["iou"] == {"T1": 1.0, "T2": 1.0}
+
+
+def test_repair_never_loses_ground_when_stopped_early():
+    tess = non_adjacent_design()
+    out, rep = repair(tess, 30.0, max_iter=1)
+    assert rep["iterations"] == 1
+    assert rep["status"] in ("max-iterations", "reached")
+    assert rep["free_angle_after_deg"] >= rep["free_angle_before_deg"]
+    assert dual_error(out.t1, out.t2) <= 1e-9
+
+
+def test_repair_rejects_inexact_input(example_tessellation):
+    with pytest.raises(NotDeployable, match="auxfab optimize"):
+        repair(example_tessellation, 30.0)
