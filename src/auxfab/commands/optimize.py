@@ -1,0 +1,121 @@
+"""``auxfab optimize``: make an imperfect dihedral tessellation exact and deployable (paper §4.2)."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import FRAME_CHOICES, positive_int
+
+NAME = "optimize"
+HELP = "frame template, bounding-box ARAP, merge with lambda and contour optimization"
+DESCRIPTION = (
+    "Turn S1/S2 (a tessellation file, example:, or two shapes) into an exact, deployable T1/T2: "
+    "anchor frames on a template of one family, T2 the exact edge swap of T1, CDD = 0 for both. "
+    "Without -o, print a one-line summary in the columns of the paper's Table 1."
+)
+
+
+def add_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("inputs", nargs="+", metavar="INPUT",
+                   help="a tessellation (.json, .txt, example:), or one or two shapes (INPUT INPUT2)")
+    p.add_argument("-o", "--output", metavar="OUT.json", default=None,
+                   help="write the optimized tessellation (auxfab.tessellation/1 with a report)")
+    p.add_argument("--frame", choices=FRAME_CHOICES, default="auto",
+                   help="frame template family (default: auto, the most regular within tolerance)")
+    p.add_argument("--rotation", choices=("ccw", "cw"), default=None,
+                   help="direction in which T1 turns when deploying (default: the input's, else ccw)")
+    p.add_argument("--points", type=positive_int, default=100, metavar="N",
+                   help="points per shape (default 100, as in the paper)")
+    p.add_argument("--plot", metavar="OUT.png", default=None,
+                   help="draw the stages side by side: input, after ARAP, merged, final, closed patch")
+    p.add_argument("--s2-anchor-shift", type=int, default=None, metavar="K",
+                   help="label S2's anchors from its K-th anchor (default: the best match to S1's swapped edges)")
+
+
+def summary_line(label: str, report: dict) -> str:
+    """One row of the paper's Table 1: input, frame, FDD, lambda, E_sim, CDD, time.
+
+    FDD and CDD are the input's (the larger of S1 and S2), as in the paper;
+    the arrow gives the value after optimization.
+    """
+    fdd_b, cdd_b = max(report["fdd_before"]), max(report["cdd_before"])
+    fdd_a, cdd_a = max(report["fdd_after"]), max(report["cdd_after"])
+    return (f"{label}  frame {report['frame']}  FDD {fdd_b:.3f} -> {fdd_a:.0e}  lambda {report['lambda']:.2f}  "
+            f"E_sim {report['e_sim']:.3f}  CDD {cdd_b:.3f} -> {cdd_a:g}  time {report['seconds']['total']:.2f}s")
+
+
+def plot_stages(result, path) -> None:
+    """Draw the stages of an :class:`~auxfab.optimize.OptimizationResult` side by side (PNG, Agg)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from ..io import atomic_path
+    from ..merge import contour_of, swap_edge_arrays
+    from ..tiling import patch_polygons
+
+    corners = np.asarray(result.corners)
+    n1 = len(result.merged)
+    tess = result.tessellation
+
+    def t2_of(points):
+        from ..optimize import _walk
+
+        edges = [points[_walk(tess.t1.anchors, n1, k, 1)] for k in range(4)]
+        return contour_of(swap_edge_arrays(edges, corners))[0]
+
+    panels = [
+        ("input (S2 aligned)", [result.s1.points, result.s2.points], [result.s1.anchor_points, result.s2.anchor_points]),
+        ("after ARAP + recovery", list(result.deformed), [corners, corners]),
+        ("merged (lambda = %.2f)" % result.report["lambda"], [result.merged, t2_of(result.merged)], [corners]),
+        ("final T1 / T2", [tess.t1.points, tess.t2.points], [corners]),
+    ]
+    fig, axes = plt.subplots(1, 5, figsize=(20, 4.4))
+    colors = ("#e76f51", "#2a9d8f")
+    for ax, (title, shapes, frames) in zip(axes, panels):
+        for i, pts in enumerate(shapes):
+            c = np.vstack([pts, pts[:1]])
+            ax.fill(c[:, 0], c[:, 1], color=colors[i % 2], alpha=0.25)
+            ax.plot(c[:, 0], c[:, 1], color=colors[i % 2], lw=1.2)
+        for f in frames:
+            q = np.vstack([f, f[:1]])
+            ax.plot(q[:, 0], q[:, 1], "k--", lw=0.7)
+            ax.plot(f[:, 0], f[:, 1], "ko", ms=3)
+        ax.set_title(title, fontsize=10)
+    ax = axes[4]
+    for pl, pts in patch_polygons(tess, 4, 4):
+        c = np.vstack([pts, pts[:1]])
+        ax.fill(c[:, 0], c[:, 1], color=colors[pl.kind], alpha=0.6, lw=0)
+        ax.plot(c[:, 0], c[:, 1], color="k", lw=0.4)
+    ax.set_title("closed 4x4 patch", fontsize=10)
+    for ax in axes:
+        ax.set_aspect("equal")
+        ax.axis("off")
+    fig.suptitle(summary_line("", result.report).strip(), fontsize=9)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..errors import ExportError
+    from ..io import load_tessellation, write
+    from ..optimize import optimize_stages
+
+    for target, suffixes in ((args.output, (".json",)), (args.plot, (".png",))):
+        if target is not None and not str(target).lower().endswith(suffixes):
+            raise ExportError(f"{target}: expected a {' or '.join(suffixes)} file name")
+    tess = load_tessellation(args.inputs, points=args.points)
+    result = optimize_stages(tess, frame=args.frame, rotation=args.rotation, points=args.points,
+                             s2_anchor_shift=args.s2_anchor_shift)
+    if args.plot:
+        plot_stages(result, args.plot)
+    if args.output:
+        write(result.tessellation, args.output, result.report)
+        print(f"wrote {args.output}")
+    else:
+        print(summary_line(" ".join(args.inputs), result.report))
+    return 0

@@ -1,0 +1,518 @@
+"""The optimization stage (paper §4.2): from an imperfect S1/S2 to an exact, deployable T1/T2.
+
+Steps, each a pure function:
+
+1. correspondence (:func:`auxfab.merge.match_anchors`): S2 relabelled and
+   moved by a similarity onto S1's anchor frame;
+2. frame template (:func:`template_frame`): the family (auto or forced) and
+   one common frame of that family for both shapes;
+3. bounding-box ARAP and boundary recovery (:mod:`auxfab.deform`);
+4. merge with λ (:func:`auxfab.merge.search_lambda`);
+5. contour deployability: the paper's iterative pair rotation
+   (:func:`contour_heuristic`), then an exact enforcement
+   (:func:`enforce_deployable`) that makes the distance to the hinge strictly
+   increasing along every edge with the least radial change, keeping T1 and
+   T2 simple and the closed tiling free of overlaps.
+
+Only T1's curves are edited; T2 is always ``swap_edges(T1)``, so the two
+stay exact duals.  T1 edge ``k`` is hinged at one end; seen from T2 (which
+turns the other way) the same curve is hinged at the same physical point, so
+making it radially monotone from that point makes both CDDs exactly 0.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .errors import InvalidTessellation, OptimizationError
+from .geometry import is_simple, perimeter, signed_area
+from .metric import cdd, choose_family, fdd, nearest_frame, opposite
+from .model import FAMILIES, Frame, Shape, Tessellation
+from .tiling import hinge_corner, swap_edges
+
+__all__ = [
+    "optimize",
+    "optimize_stages",
+    "OptimizationResult",
+    "template_frame",
+    "check_frame",
+    "contour_heuristic",
+    "enforce_deployable",
+    "tiling_is_valid",
+]
+
+
+# -- frame ---------------------------------------------------------------------
+
+def check_frame(corners: np.ndarray, name: str) -> None:
+    """Raise :class:`InvalidTessellation` for a degenerate or self-intersecting anchor frame.
+
+    Parameters
+    ----------
+    corners : (4, 2) float
+        ``P0..P3``.
+    """
+    p = np.asarray(corners, float)
+    per = perimeter(p)
+    area = signed_area(p)
+    if not per > 0:
+        raise InvalidTessellation(f"shape {name!r}: its anchor frame is degenerate (all anchors at one point)")
+
+    def crosses(a, b, c, d) -> bool:
+        def orient(x, y, z):
+            return np.sign((y[0] - x[0]) * (z[1] - x[1]) - (y[1] - x[1]) * (z[0] - x[0]))
+        return orient(a, b, c) * orient(a, b, d) < 0 and orient(c, d, a) * orient(c, d, b) < 0
+
+    if crosses(p[0], p[1], p[2], p[3]) or crosses(p[1], p[2], p[3], p[0]):
+        raise InvalidTessellation(
+            f"shape {name!r}: its anchor frame P0 P1 P2 P3 intersects itself; "
+            f"the anchors must be the frame corners in counter-clockwise order"
+        )
+    # a square has area (perimeter / 4)^2; far below that the frame is a sliver
+    if abs(area) < 0.02 * (per / 4.0) ** 2:
+        raise InvalidTessellation(
+            f"shape {name!r}: its anchor frame is degenerate (area {abs(area):.3g} for perimeter {per:.3g}); "
+            f"three anchors are nearly collinear, move them to the frame corners"
+        )
+    if area < 0:
+        raise InvalidTessellation(
+            f"shape {name!r}: its anchor frame turns clockwise while the contour turns counter-clockwise; "
+            f"the anchors must be the frame corners in counter-clockwise order"
+        )
+
+
+def template_frame(frames: np.ndarray, family: str) -> np.ndarray:
+    """One exact frame of ``family`` for several aligned anchor frames.
+
+    The nearest frame of the family to the mean of the frames, written as
+    ``P0, P0 + u, P0 + u + v, P0 + v`` so it is an exact parallelogram.
+
+    Parameters
+    ----------
+    frames : (K, 4, 2) float
+        Anchor frames in a common pose.
+
+    Returns
+    -------
+    (4, 2) float
+    """
+    q = nearest_frame(np.asarray(frames, float).mean(axis=0), family)
+    u, v = q[1] - q[0], q[3] - q[0]
+    return np.array([q[0], q[0] + u, q[0] + u + v, q[0] + v])
+
+
+# -- edges walked from the hinge -------------------------------------------------
+
+def _walk(anchors, n: int, k: int, sign: int) -> np.ndarray:
+    a, b = anchors[k], anchors[(k + 1) % 4]
+    idx = np.arange(a, a + (b - a) % n + 1) % n
+    return idx if sign > 0 else idx[::-1]
+
+
+def _sign(rotation: str) -> int:
+    return 1 if hinge_corner(0, 0, rotation) == 0 else -1
+
+
+def _t2_points(points: np.ndarray, anchors, corners: np.ndarray) -> np.ndarray:
+    from .merge import contour_of, swap_edge_arrays
+
+    n = len(points)
+    edges = [points[_walk(anchors, n, k, 1)] for k in range(4)]
+    return contour_of(swap_edge_arrays(edges, corners))[0]
+
+
+def tiling_is_valid(points: np.ndarray, anchors, corners: np.ndarray, rtol: float = 1e-9) -> bool:
+    """T1 and its swap T2 are simple and their closed checkerboard has no overlaps.
+
+    Checks T1 against its four T2 neighbours and both tiles against their
+    diagonal copies (the other neighbours follow by translation).
+
+    Parameters
+    ----------
+    points : (N, 2) float
+        T1 contour on the frame ``corners (4, 2)``.
+    """
+    import shapely
+
+    p1 = np.asarray(points, float)
+    if not is_simple(p1):
+        return False
+    p2 = _t2_points(p1, anchors, corners)
+    if not is_simple(p2):
+        return False
+    u, v = corners[1] - corners[0], corners[3] - corners[0]
+    a1, a2 = shapely.Polygon(p1), shapely.Polygon(p2)
+    tol = rtol * (a1.area + a2.area)
+    shapely.prepare(a1)
+    shapely.prepare(a2)
+    pairs = [(a1, p2 + d) for d in (u, -u, v, -v)] + [(a1, p1 + d) for d in (u + v, u - v)] \
+        + [(a2, p2 + d) for d in (u + v, u - v)]
+    for poly, other in pairs:
+        o = shapely.Polygon(other)
+        if poly.intersects(o) and poly.intersection(o).area > tol:
+            return False
+    return True
+
+
+# -- contour heuristic (paper Fig. 8) ------------------------------------------
+
+def _rotate_about(p: np.ndarray, centre: np.ndarray, angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    d = p - centre
+    return centre + np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]])
+
+
+def contour_heuristic(points: np.ndarray, anchors, rotation: str, corners: np.ndarray, *,
+                      alpha0: float = 0.5, t_max: int | None = None, max_iterations: int = 30
+                      ) -> tuple[np.ndarray, int]:
+    """The paper's iterative rotation of obstructing point pairs.
+
+    On every edge of T1, walked from its hinge ``c``, each consecutive pair
+    ``(p_i, p_{i+1})`` whose distance to ``c`` does not increase is rotated
+    about its midpoint by ``alpha0 * theta`` toward the tangent of the
+    circle about ``c`` (``theta`` is the angle between the pair and the
+    tangent at ``p_i``); the neighbouring pairs ``(p_{i-t}, p_{i+1+t})``,
+    ``t <= t_max``, turn by ``alpha0 / (t + 1)^2 * theta`` about their own
+    midpoints.  Each point's rotation is damped by ``Δindex / n_e``, its
+    index distance to the nearer anchor over the edge's segment count, so the
+    anchors never move.  Iterations stop when no pair obstructs, at
+    ``max_iterations``, or before a step that would make T1 or T2
+    self-intersect (that step is undone).
+
+    Parameters
+    ----------
+    points : (N, 2) float
+        T1 contour with its anchors on the template ``corners (4, 2)``.
+    rotation : {"ccw", "cw"}
+        How T1 turns.
+
+    Returns
+    -------
+    points : (N, 2) float
+    iterations : int
+        Completed iterations.
+    """
+    p = np.array(points, float, copy=True)
+    n = len(p)
+    if t_max is None:
+        t_max = max(1, int(round(0.05 * n)))
+    sign = _sign(rotation)
+    walks = [_walk(anchors, n, k, sign) for k in range(4)]
+    done = 0
+    for _ in range(max_iterations):
+        prev = p.copy()
+        found = False
+        for idx in walks:
+            w = p[idx]
+            c = w[0]
+            m = len(w) - 1
+            r = np.hypot(*(w - c).T)
+            obst = np.flatnonzero(r[2:] <= r[1:-1]) + 1
+            if len(obst) == 0:
+                continue
+            found = True
+            coef = np.minimum(np.arange(m + 1), m - np.arange(m + 1)) / m
+            for i in obst:
+                d = w[i + 1] - w[i]
+                rel = w[i] - c
+                tau = np.array([-rel[1], rel[0]])
+                if d @ tau < 0:
+                    tau = -tau
+                cross = d[0] * tau[1] - d[1] * tau[0]
+                theta = np.arctan2(abs(cross), d @ tau)
+                turn = np.sign(cross) * theta
+                for t in range(t_max + 1):
+                    lo, hi = i - t, i + 1 + t
+                    if lo < 0 or hi > m:
+                        break
+                    mid = 0.5 * (w[lo] + w[hi])
+                    a = alpha0 / (t + 1) ** 2 * turn
+                    w[lo] = _rotate_about(w[lo], mid, coef[lo] * a)
+                    w[hi] = _rotate_about(w[hi], mid, coef[hi] * a)
+            p[idx[1:-1]] = w[1:-1]
+        if not found:
+            break
+        if not (is_simple(p) and is_simple(_t2_points(p, anchors, corners))):
+            p = prev
+            break
+        done += 1
+    return p, done
+
+
+# -- exact enforcement -------------------------------------------------------------
+
+def _monotone_radii(r: np.ndarray, delta: float) -> np.ndarray:
+    """Least-squares radii ``rho (m+1,)`` with ``rho_0 = 0``, ``rho_m = r_m`` and steps ``>= delta``."""
+    from scipy.optimize import isotonic_regression
+
+    m = len(r) - 1
+    rho = np.array(r, float)
+    if m < 2:
+        return rho
+    j = np.arange(1, m)
+    y = r[1:m] - j * delta
+    iso = isotonic_regression(y).x
+    iso = np.clip(iso, 0.0, r[m] - m * delta)
+    rho[1:m] = iso + j * delta
+    rho[0] = 0.0
+    return rho
+
+
+def enforce_deployable(points: np.ndarray, anchors, rotation: str, corners: np.ndarray, *,
+                       margin: float = 1e-6, bisections: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    """Make CDD exactly 0 with the least change, keeping the tiling valid.
+
+    Along every edge of T1, walked from its hinge ``c``, the distances
+    ``r_j = |p_j - c|`` are replaced by the nearest (least squares) sequence
+    that increases by at least ``margin * size`` per point and ends at the
+    fixed far anchor (isotonic regression); each point moves along its ray
+    from ``c``, which is the smallest move that achieves those radii.
+
+    If that makes T1 or T2 self-intersect, or the closed tiling overlap, the
+    edge's angular coordinates about ``c`` are blended toward its chord by a
+    factor ``s`` in ``[0, 1]`` (the radii are kept, so monotonicity is kept;
+    ``s = 0`` is the straight chord, and all chords give the anchor frame
+    itself, which is always valid).  ``s`` is found by bisection, first for
+    all edges together, then raised edge by edge.
+
+    Parameters
+    ----------
+    points : (N, 2) float
+        T1 contour, anchors on the template ``corners (4, 2)``.
+    rotation : {"ccw", "cw"}
+
+    Returns
+    -------
+    points : (N, 2) float
+        T1 with strictly increasing distance to the hinge along every edge.
+    s : (4,) float
+        The blend kept per edge (1: pure radial projection).
+    """
+    p = np.asarray(points, float)
+    n = len(p)
+    sign = _sign(rotation)
+    size = float(np.ptp(np.asarray(corners), axis=0).max())
+    parts = []
+    for k in range(4):
+        idx = _walk(anchors, n, k, sign)
+        w = p[idx]
+        c = w[0]
+        m = len(w) - 1
+        rel = w - c
+        r = np.hypot(rel[:, 0], rel[:, 1])
+        delta = min(margin * size, r[m] / (4.0 * m))
+        rho = _monotone_radii(r, delta)
+        base = np.arctan2(rel[m, 1], rel[m, 0])
+        ang = np.arctan2(rel[1:, 1], rel[1:, 0]) - base
+        ang = np.angle(np.exp(1j * ang))
+        # unwrap backwards from the far anchor (angle 0) so blending is continuous
+        psi = np.unwrap(ang[::-1])[::-1]
+        psi = psi - psi[-1]
+        parts.append((idx, c, rho, base, psi))
+
+    def build(s: np.ndarray) -> np.ndarray:
+        q = p.copy()
+        for (idx, c, rho, base, psi), sk in zip(parts, s):
+            a = base + sk * psi[:-1]
+            q[idx[1:-1]] = c + rho[1:-1, None] * np.column_stack([np.cos(a), np.sin(a)])
+        return q
+
+    def ok(s: np.ndarray) -> bool:
+        return tiling_is_valid(build(s), anchors, corners)
+
+    s = np.ones(4)
+    if not ok(s):
+        lo, hi = 0.0, 1.0
+        for _ in range(bisections):
+            mid = 0.5 * (lo + hi)
+            if ok(np.full(4, mid)):
+                lo = mid
+            else:
+                hi = mid
+        s = np.full(4, lo)
+        for k in range(4):
+            lo_k, hi_k = s[k], 1.0
+            for _ in range(bisections):
+                trial = s.copy()
+                trial[k] = 0.5 * (lo_k + hi_k)
+                if ok(trial):
+                    lo_k = trial[k]
+                else:
+                    hi_k = trial[k]
+            s[k] = lo_k
+        if not ok(s):  # pragma: no cover - s = 0 is the frame itself
+            s = np.zeros(4)
+    return build(s), s
+
+
+# -- the stage ---------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class OptimizationResult:
+    """The optimized tessellation and every intermediate stage (for plots).
+
+    Attributes
+    ----------
+    tessellation : Tessellation
+        T1/T2 on the template frame, report in ``metadata["report"]``.
+    s1, s2 : Shape
+        Inputs after resampling; ``s2`` relabelled and aligned onto S1's frame.
+    corners : (4, 2) float
+        Template frame.
+    arap : tuple of 2 (N, 2) float
+        S1 and S2 after bounding-box ARAP alone.
+    deformed : tuple of 2 (N, 2) float
+        ``S1'`` and ``S2'`` (ARAP and boundary recovery).
+    merged : (N, 2) float
+        ``S1''``.
+    heuristic : (N, 2) float
+        T1 after the paper's iterative contour step.
+    blend : (4,) float
+        Per-edge blend kept by :func:`enforce_deployable`.
+    s2_anchor_shift : int
+    report : dict
+    """
+
+    tessellation: Tessellation
+    s1: Shape
+    s2: Shape
+    corners: np.ndarray
+    arap: tuple
+    deformed: tuple
+    merged: np.ndarray
+    heuristic: np.ndarray
+    blend: np.ndarray
+    s2_anchor_shift: int
+    report: dict = field(default_factory=dict)
+
+
+def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | None = None,
+                    points: int | None = 100, s2_anchor_shift: int | None = None, w_margin: float = 0.15,
+                    alpha0: float = 0.5, max_iterations: int = 30, tolerance: float = 0.01) -> OptimizationResult:
+    """Run the optimization and keep the intermediate stages.  See :func:`optimize`."""
+    from .deform import deform_to_template
+    from .io.resample import resample
+    from .merge import contour_of, match_anchors, search_lambda
+
+    t_start = time.perf_counter()
+    if frame not in ("auto",) + FAMILIES:
+        raise InvalidTessellation(f"frame {frame!r} is unknown; use auto or one of {', '.join(FAMILIES)}")
+    rotation = rotation or tess.rotation
+    if rotation not in ("ccw", "cw"):
+        raise InvalidTessellation(f"rotation {rotation!r} is unknown; use ccw or cw")
+    s1, s2 = tess.t1, tess.t2
+    if points is not None:
+        s1, s2 = resample(s1, int(points)), resample(s2, int(points))
+    total = s1.n
+    check_frame(s1.anchor_points, s1.name)
+    check_frame(s2.anchor_points, s2.name)
+
+    # 1. correspondence and alignment
+    match = match_anchors(s1, s2, s2_anchor_shift)
+    s2a = match.s2
+
+    # 2. template frame
+    f1, f2 = fdd(s1), fdd(s2a)
+    worst = {fam: max(f1[fam], f2[fam]) for fam in FAMILIES}
+    family = choose_family(worst, tolerance, frame)
+    corners = template_frame(np.stack([s1.anchor_points, s2a.anchor_points]), family)
+    check_frame(corners, f"{family} template")
+
+    # 3. bounding-box ARAP and boundary recovery
+    d1 = deform_to_template(s1.points, s1.anchors, corners, w_margin=w_margin)
+    d2 = deform_to_template(s2a.points, s2a.anchors, corners, w_margin=w_margin)
+    s1p = _shape_or_error(d1.recovered, s1.anchors, s1.name, "after the frame deformation")
+    s2p = _shape_or_error(d2.recovered, s2a.anchors, s2a.name, "after the frame deformation")
+    t_frame = time.perf_counter()
+
+    # 4. merge
+    merge = search_lambda(s1, s2a, s1p, s2p, corners, total)
+    merged, anchors = contour_of(merge.edges)
+    t_merge = time.perf_counter()
+
+    # 5. contour deployability: the paper's heuristic, then exact enforcement
+    heur, iterations = contour_heuristic(merged, anchors, rotation, corners, alpha0=alpha0,
+                                         max_iterations=max_iterations)
+    final, blend = enforce_deployable(heur, anchors, rotation, corners)
+    t1 = Shape(final, anchors, s1.name)
+    t2 = swap_edges(t1, name=s2.name)
+    t_contour = time.perf_counter()
+
+    cdd_after = [cdd(t1, rotation), cdd(t2, opposite(rotation))]
+    if max(cdd_after) != 0.0:  # pragma: no cover - enforce_deployable guarantees it
+        raise OptimizationError(f"internal error: CDD after optimization is {cdd_after}, expected 0")
+    report: dict[str, Any] = {
+        "frame": family,
+        "fdd_before": [f1[family], f2[family]],
+        "fdd_after": [fdd(t1, family), fdd(t2, family)],
+        "lambda": merge.lam,
+        "e_sim": merge.e_sim,
+        "sim": {"S1": merge.sim1.to_dict(), "S2": merge.sim2.to_dict()},
+        "cdd_before": [cdd(s1, rotation), cdd(s2a, opposite(rotation))],
+        "cdd_after": cdd_after,
+        "iterations": iterations,
+        "seconds": {"frame": t_frame - t_start, "merge": t_merge - t_frame, "contour": t_contour - t_merge,
+                    "total": time.perf_counter() - t_start},
+    }
+    ap = t1.anchor_points
+    out = Tessellation(t1, t2, rotation=rotation, frame=Frame(family, ap[1] - ap[0], ap[3] - ap[0]),
+                       metadata={"report": report}, units=tess.units)
+    return OptimizationResult(out, s1, s2a, corners, (d1.arap, d2.arap), (d1.recovered, d2.recovered),
+                              merged, heur, blend, match.shift, report)
+
+
+def _shape_or_error(points: np.ndarray, anchors, name: str, when: str) -> Shape:
+    if not is_simple(points):
+        raise OptimizationError(
+            f"shape {name!r} intersects itself {when}: its anchor frame is too far from a template frame "
+            f"for this contour; force another --frame or fix the anchors"
+        )
+    return Shape(points, anchors, name)
+
+
+def optimize(tess: Tessellation, *, frame: str = "auto", rotation: str | None = None, points: int | None = 100,
+             s2_anchor_shift: int | None = None, **options: Any) -> Tessellation:
+    """Turn an imperfect S1/S2 into an exact, deployable T1/T2 (paper §4.2).
+
+    Parameters
+    ----------
+    tess : Tessellation
+        S1 (``t1``) and S2 (``t2``); S2 may sit anywhere, at any rotation and
+        scale, with its anchors labelled from any corner.
+    frame : {"auto", "square", "rectangle", "rhombus", "parallelogram"}
+        Template family; ``auto`` takes the most regular family whose FDD
+        (the larger of the two shapes') is within ``tolerance`` of the
+        parallelogram's.
+    rotation : {"ccw", "cw"}, optional
+        How T1 turns when deploying (default: the input's).
+    points : int or None
+        Resample both shapes to this many points first (None: keep S1's).
+    s2_anchor_shift : int, optional
+        Force the labelling of S2's anchors (new ``P_k`` = old ``P_{k+shift}``).
+    **options
+        ``w_margin`` (ARAP box margin, 0.15), ``alpha0`` (0.5),
+        ``max_iterations`` (30), ``tolerance`` (0.01).
+
+    Returns
+    -------
+    Tessellation
+        ``t1`` on an exact frame of the family, ``t2 == swap_edges(t1)``,
+        ``frame = Frame(family, u, v)``, CDD exactly 0 for both shapes (T1
+        turning ``rotation``, T2 the other way), and ``metadata["report"]``
+        with ``frame, fdd_before, fdd_after, lambda, e_sim, sim, cdd_before,
+        cdd_after, iterations, seconds``.
+
+    Raises
+    ------
+    InvalidTessellation
+        Degenerate or self-intersecting anchor frames, or an S2 whose edges
+        do not match S1's swapped edges.
+    OptimizationError
+        A shape cannot be deformed onto the template without self-intersection.
+    """
+    return optimize_stages(tess, frame=frame, rotation=rotation, points=points,
+                           s2_anchor_shift=s2_anchor_shift, **options).tessellation

@@ -1,0 +1,367 @@
+"""The optimization stage and ``auxfab optimize`` (issue 3 acceptance)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from auxfab.errors import InvalidShape, InvalidTessellation
+from auxfab.examples import edge_curve
+from auxfab.geometry import is_simple, resample_polyline, rotation_matrix
+from auxfab.merge import aligned_iou, relabel
+from auxfab.metric import cdd, fdd, opposite
+from auxfab.model import FAMILIES, Shape, Tessellation
+from auxfab.optimize import (
+    contour_heuristic,
+    enforce_deployable,
+    optimize,
+    optimize_stages,
+    tiling_is_valid,
+)
+from auxfab.tiling import dual_error, patch_polygons, swap_edges
+
+REPORT_KEYS = {"frame", "fdd_before", "fdd_after", "lambda", "e_sim", "sim", "cdd_before", "cdd_after",
+               "iterations", "seconds"}
+POINTS = 80
+
+
+def imperfect(seed, u, v, *, hooks=None, jitter=0.04, mismatch=0.1, s2_shift=0, rotation="ccw",
+              per_edge=30) -> Tessellation:
+    """A hand-drawn-like S1/S2: irregular frames, mismatched shared edges, hooks, S2 posed anywhere.
+
+    S2's edge ``k`` follows S1's edge ``k + 2`` reversed (the swap), with its
+    own frame jitter and perturbed bumps; S2 is then rotated, scaled, moved
+    and its anchors relabelled by ``s2_shift``.  Draws that cross themselves
+    are redrawn (deterministically, from the same seeded generator).
+    """
+    rng = np.random.default_rng(seed)
+    for _ in range(50):
+        try:
+            return _draw(rng, u, v, hooks, jitter, mismatch, s2_shift, rotation, per_edge)
+        except InvalidShape:
+            continue
+    raise AssertionError("could not draw a simple imperfect tessellation")
+
+
+def _draw(rng, u, v, hooks, jitter, mismatch, s2_shift, rotation, per_edge):
+    hooks = hooks or {}
+    u, v = np.asarray(u, float), np.asarray(v, float)
+    base = np.array([[0.0, 0.0], u, u + v, v])
+    size = max(np.hypot(*u), np.hypot(*v))
+    c1 = base + rng.normal(0.0, jitter * size, (4, 2))
+    c2 = base + rng.normal(0.0, jitter * size, (4, 2))
+    specs1 = []
+    for k in range(4):
+        bumps = [(rng.choice([-1, 1]) * rng.uniform(0.05, 0.13), rng.uniform(0.3, 0.7), rng.uniform(0.09, 0.15))
+                 for _ in range(rng.integers(1, 3))]
+        specs1.append((bumps, hooks.get(k, 0.0)))
+    specs2 = []
+    for k in range(4):
+        bumps, hook = specs1[(k + 2) % 4]
+        b2 = [(-a * (1 + mismatch * rng.normal()), 1 - c + 0.2 * mismatch * rng.normal(), w * (1 + mismatch * rng.normal()))
+              for a, c, w in bumps]
+        specs2.append((b2, hook * (1 + mismatch * rng.normal())))
+
+    def shape(corners, specs, name):
+        edges = [resample_polyline(edge_curve(corners[k], corners[(k + 1) % 4], *specs[k]), per_edge + 1)
+                 for k in range(4)]
+        return Shape.from_edges(edges, name)
+
+    s1 = shape(c1, specs1, "S1")
+    s2 = shape(c2, specs2, "S2")
+    s2 = s2.transformed(rotation_matrix(rng.uniform(-np.pi, np.pi)) * rng.uniform(0.6, 1.5),
+                        rng.uniform(-5, 5, 2) * size)
+    return Tessellation(s1, relabel(s2, s2_shift), rotation=rotation)
+
+
+_rh = np.deg2rad(65.0)
+#: (label, tessellation, forced frame or "auto")
+CASES = [
+    ("square-hook-ccw", imperfect(1, (1.0, 0.0), (0.0, 1.0), hooks={0: 0.22}), "square"),
+    ("rectangle-hook-cw", imperfect(2, (1.5, 0.0), (0.0, 1.0), hooks={1: 0.2}, rotation="cw"), "rectangle"),
+    ("rhombus-2hooks-ccw", imperfect(3, (1.0, 0.0), (np.cos(_rh), np.sin(_rh)), hooks={2: 0.22, 3: 0.2}), "rhombus"),
+    ("parallelogram-cw", imperfect(4, (1.4, 0.15), (0.35, 1.0), hooks={0: 0.2}, rotation="cw"), "parallelogram"),
+    ("auto-sloppy-shifted", imperfect(5, (1.2, 0.0), (0.1, 1.0), jitter=0.07, mismatch=0.25, s2_shift=1), "auto"),
+    ("parallelogram-as-square-cw", imperfect(6, (1.3, 0.2), (0.3, 1.1), hooks={3: 0.22}, rotation="cw"), "square"),
+    ("rectangle-auto-shift3", imperfect(7, (1.6, 0.0), (0.0, 1.0), hooks={0: 0.21, 2: 0.2}, s2_shift=3), "auto"),
+    ("rhombus-as-parallelogram-cw", imperfect(8, (1.0, 0.0), (np.cos(_rh), np.sin(_rh)), hooks={1: 0.22},
+                                              rotation="cw"), "parallelogram"),
+]
+
+
+@pytest.fixture(scope="module")
+def results():
+    from auxfab.io import read
+
+    out = {}
+    ex = read("example:")
+    for rot in ("ccw", "cw"):
+        out[f"example-{rot}"] = (ex.replace(rotation=rot), "auto", optimize_stages(ex, rotation=rot, points=POINTS))
+    for label, tess, frame in CASES:
+        out[label] = (tess, frame, optimize_stages(tess, frame=frame, points=POINTS))
+    return out
+
+
+LABELS = ["example-ccw", "example-cw"] + [c[0] for c in CASES]
+
+
+@pytest.mark.parametrize("label", LABELS)
+def test_acceptance(results, label):
+    tess, frame, res = results[label]
+    out = res.tessellation
+    t1, t2 = out.t1, out.t2
+    family = out.frame.family
+    if frame != "auto":
+        assert family == frame
+    assert family in FAMILIES and res.report["frame"] == family
+    # the frame is exactly of its family, for both shapes
+    assert fdd(t1, family) <= 1e-9 and fdd(t2, family) <= 1e-9
+    ap = t1.anchor_points
+    assert np.array_equal(out.frame.u, ap[1] - ap[0]) and np.array_equal(out.frame.v, ap[3] - ap[0])
+    # T2 is exactly the edge swap of T1
+    assert dual_error(t1, t2) <= 1e-9
+    assert t2.isclose(swap_edges(t1), atol=0.0)
+    # simple shapes, CDD exactly 0 (T1 turning `rotation`, T2 the other way)
+    assert is_simple(t1.points) and is_simple(t2.points)
+    assert out.rotation == tess.rotation
+    assert cdd(t1, out.rotation) == 0.0
+    assert cdd(t2, opposite(out.rotation)) == 0.0
+    assert t1.n == POINTS and t2.n == POINTS
+    # a 4x4 closed patch has no gaps or overlaps
+    import shapely
+
+    polys = [shapely.Polygon(p) for _, p in patch_polygons(out, 4, 4)]
+    total = sum(p.area for p in polys)
+    union = shapely.union_all(polys)
+    assert abs(union.area - total) <= 1e-9 * total
+    assert union.geom_type == "Polygon"
+    holes = sum(shapely.Polygon(r).area for r in union.interiors)  # rounding slivers only
+    assert holes <= 1e-9 * total
+    cell = abs(out.frame.u[0] * out.frame.v[1] - out.frame.u[1] * out.frame.v[0])
+    assert abs(total - 16 * cell) <= 1e-9 * total
+
+
+@pytest.mark.parametrize("label", LABELS)
+def test_report(results, label):
+    tess, _, res = results[label]
+    rep = res.tessellation.metadata["report"]
+    assert set(rep) == REPORT_KEYS
+    assert rep["cdd_after"] == [0.0, 0.0]
+    assert max(rep["fdd_after"]) <= 1e-9
+    fam = rep["frame"]
+    assert rep["fdd_before"][0] == pytest.approx(fdd(res.s1, fam))
+    assert rep["cdd_before"][0] == pytest.approx(cdd(res.s1, tess.rotation))
+    assert 0.0 <= rep["lambda"] <= 1.0
+    for key in ("S1", "S2"):
+        sim = rep["sim"][key]
+        assert set(sim) == {"tar", "iou", "insec"}
+        assert all(0.0 <= sim[t] <= 1.0 for t in sim)
+    assert rep["e_sim"] == pytest.approx(min(sum(rep["sim"]["S1"].values()), sum(rep["sim"]["S2"].values())))
+    s = rep["seconds"]
+    assert set(s) == {"frame", "merge", "contour", "total"}
+    assert s["total"] >= s["frame"] + s["merge"] + s["contour"] - 1e-9
+    assert isinstance(rep["iterations"], int) and rep["iterations"] >= 0
+    # the report survives the JSON format
+    from auxfab.io import jsonfmt
+
+    back = jsonfmt.loads(jsonfmt.dumps(res.tessellation))
+    assert back.isclose(res.tessellation) and set(back.metadata["report"]) == REPORT_KEYS
+
+
+def test_similarity_to_the_inputs(results, capsys):
+    """Median and worst IoU between each input shape (aligned) and its output."""
+    ious = []
+    for label in LABELS:
+        _, _, res = results[label]
+        out = res.tessellation
+        for src, dst in ((res.s1, out.t1), (res.s2, out.t2)):
+            ious.append(aligned_iou(src.points, dst.points, src.anchors[0], dst.anchors[0]))
+    ious = np.array(ious)
+    with capsys.disabled():
+        lams = [results[k][2].report["lambda"] for k in LABELS]
+        print(f"\n[optimize] IoU input->output over {len(ious)} shapes: median {np.median(ious):.3f}, "
+              f"worst {ious.min():.3f}; lambda {min(lams):.2f}..{max(lams):.2f}")
+    assert np.median(ious) >= 0.8
+    assert ious.min() > 0.5
+
+
+def test_s2_labelling_is_found_and_can_be_forced(results):
+    tess, frame, res = results["rectangle-auto-shift3"]
+    assert res.s2_anchor_shift == 1  # undoes the relabelling by 3
+    forced = optimize(tess, frame=frame, points=POINTS, s2_anchor_shift=1)
+    assert forced.isclose(res.tessellation, atol=0.0)
+    wrong = optimize(tess, frame=frame, points=POINTS, s2_anchor_shift=0)
+    assert not wrong.isclose(res.tessellation, atol=1e-6)
+    assert cdd(wrong.t1, wrong.rotation) == 0.0
+
+
+def test_rotation_argument_overrides_the_input():
+    tess = CASES[0][1]
+    out = optimize(tess, rotation="cw", points=POINTS)
+    assert out.rotation == "cw"
+    assert cdd(out.t1, "cw") == 0.0 and cdd(out.t2, "ccw") == 0.0
+
+
+# -- the contour steps -----------------------------------------------------------
+
+def _hooked_t1(seed=0, hook=0.2, rotation="ccw"):
+    """A T1 exactly on a square frame with strongly hooked edges (not deployable)."""
+    rng = np.random.default_rng(seed)
+    corners = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    edges = []
+    for k in range(4):
+        h = hook if k % 2 == 0 else 0.0
+        if h:  # a fin like the example's: a lobe and a dip, with a hook
+            f, dc = rng.uniform(0.9, 1.1), rng.uniform(-0.04, 0.04)
+            bumps = [(0.16 * f, 0.38 + dc, 0.11), (-0.07 * f, 0.78 + dc, 0.08)]
+        else:
+            bumps = [(rng.uniform(-0.06, 0.06), rng.uniform(0.4, 0.6), 0.14)]
+        edges.append(resample_polyline(edge_curve(corners[k], corners[(k + 1) % 4], bumps, h), 31))
+    return Shape.from_edges(edges), corners
+
+
+@pytest.mark.parametrize("rotation", ["ccw", "cw"])
+def test_heuristic_keeps_anchors_and_validity(rotation):
+    t1, corners = _hooked_t1(1, rotation=rotation)
+    before = cdd(t1, rotation)
+    assert before > 0
+    p, it = contour_heuristic(t1.points, t1.anchors, rotation, corners, max_iterations=40)
+    assert np.array_equal(p[list(t1.anchors)], t1.points[list(t1.anchors)])
+    assert 0 < it <= 40
+    assert tiling_is_valid(p, t1.anchors, corners) or not tiling_is_valid(t1.points, t1.anchors, corners)
+    assert cdd(Shape(p, t1.anchors), rotation) < before
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("rotation", ["ccw", "cw"])
+def test_enforcement_gives_cdd_exactly_zero(seed, rotation):
+    t1, corners = _hooked_t1(seed, rotation=rotation)
+    p, blend = enforce_deployable(t1.points, t1.anchors, rotation, corners)
+    out = Shape(p, t1.anchors)
+    t2 = swap_edges(out)
+    assert cdd(out, rotation) == 0.0 and cdd(t2, opposite(rotation)) == 0.0
+    assert tiling_is_valid(p, t1.anchors, corners)
+    assert np.array_equal(p[list(t1.anchors)], t1.points[list(t1.anchors)])
+    assert np.all((blend >= 0) & (blend <= 1))
+
+
+def test_enforcement_moves_points_radially_and_leaves_deployable_edges_alone():
+    from conftest import wavy_tile
+
+    t1 = wavy_tile((1.0, 0.0), (0.0, 1.0), amplitude=0.05)
+    corners = t1.anchor_points
+    assert cdd(t1, "ccw") == 0.0
+    p, blend = enforce_deployable(t1.points, t1.anchors, "ccw", corners)
+    assert np.abs(p - t1.points).max() <= 1e-4  # only the 1e-6 margin can move points
+    hooked, corners = _hooked_t1(3)
+    q, blend = enforce_deployable(hooked.points, hooked.anchors, "ccw", corners)
+    if np.all(blend == 1.0):
+        # along each edge, points moved along their ray from the hinge (the start, for ccw)
+        for k in range(4):
+            idx = hooked.edge_indices(k)
+            c = hooked.points[idx[0]]
+            a, b = hooked.points[idx] - c, q[idx] - c
+            assert np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).max() <= 1e-9
+    moved = np.hypot(*(q - hooked.points).T)
+    assert moved.max() < 0.5 and moved.max() > 0
+
+
+def test_tiling_check_detects_overlap():
+    t1, corners = _hooked_t1(0, hook=0.0)
+    assert tiling_is_valid(t1.points, t1.anchors, corners)
+    # a bulge that reaches past the opposite edge of the neighbour overlaps it
+    p = t1.points.copy()
+    idx = t1.edge_indices(1)
+    mid = idx[len(idx) // 2]
+    p[mid] = p[mid] + np.array([1.6, 0.0])
+    assert not tiling_is_valid(p, t1.anchors, corners)
+
+
+# -- bad input ---------------------------------------------------------------------
+
+def _densify(corners, per=4):
+    c = np.asarray(corners, float)
+    pts = []
+    for k in range(len(c)):
+        a, b = c[k], c[(k + 1) % len(c)]
+        pts.extend(a + (b - a) * t for t in np.arange(per) / per)
+    return np.array(pts)
+
+
+def test_degenerate_anchor_frame_is_rejected():
+    # a square contour with three anchors nearly on one side
+    pts = _densify([[0, 0], [4, 0], [4, 4], [0, 4]])
+    s = Shape(pts, (0, 1, 2, 3), "flat")
+    with pytest.raises(InvalidTessellation, match="degenerate"):
+        optimize(Tessellation(s, s), points=None)
+
+
+def test_self_intersecting_anchor_frame_is_rejected():
+    # a simple contour visiting the anchors (0,0) (2,2) (2,0) (0,2) in this order: a bow-tie frame
+    poly = [[0, 0], [3, -1], [3, 3], [2, 2], [2, 0], [0, 2]]
+    pts = _densify(poly, 3)
+    anchors = (0, 9, 12, 15)
+    s = Shape(pts, anchors, "bowtie")
+    with pytest.raises(InvalidTessellation, match="intersects itself"):
+        optimize(Tessellation(s, s), points=None)
+
+
+def test_unmatched_s2_is_rejected():
+    from conftest import exact, wavy_tile
+
+    t = exact((1.0, 0.0), (0.0, 1.0), amplitude=0.05)
+    other = wavy_tile((1.0, 0.0), (0.0, 1.0), amplitude=0.4, seed=7)
+    with pytest.raises(InvalidTessellation, match="S2"):
+        optimize(Tessellation(t.t1, other), points=POINTS)
+
+
+# -- CLI ---------------------------------------------------------------------------
+
+def test_cli_writes_the_tessellation(tmp_path, capsys):
+    from auxfab.cli import main
+    from auxfab.io import read
+
+    out = tmp_path / "opt.json"
+    png = tmp_path / "stages.png"
+    assert main(["optimize", "example:", "-o", str(out), "--frame", "rhombus", "--rotation", "cw",
+                 "--points", "80", "--plot", str(png)]) == 0
+    t = read(str(out))
+    assert t.frame.family == "rhombus" and t.rotation == "cw"
+    assert fdd(t.t1, "rhombus") <= 1e-9 and dual_error(t.t1, t.t2) <= 1e-9
+    assert cdd(t.t1, "cw") == 0.0 and cdd(t.t2, "ccw") == 0.0
+    doc = json.loads(out.read_text())
+    assert set(doc["report"]) == REPORT_KEYS
+    from PIL import Image
+
+    with Image.open(png) as im:
+        assert im.format == "PNG" and im.size[0] > 3 * im.size[1]
+    assert not list(tmp_path.glob(".*part"))
+
+
+def test_cli_summary_line(capsys):
+    from auxfab.cli import main
+
+    assert main(["optimize", "example:", "--points", "60"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 1
+    line = lines[0]
+    for word in ("example:", "frame", "FDD", "lambda", "E_sim", "CDD", "time"):
+        assert word in line
+
+
+def test_cli_bad_input_exits_2_without_output(tmp_path, capsys):
+    from auxfab.cli import main
+    from auxfab.io import write
+
+    pts = _densify([[0, 0], [3, -1], [3, 3], [2, 2], [2, 0], [0, 2]], 3)
+    s = Shape(pts, (0, 9, 12, 15), "bowtie")
+    bad = tmp_path / "bad.json"
+    write(Tessellation(s, s), bad)
+    out = tmp_path / "out.json"
+    assert main(["optimize", str(bad), "-o", str(out), "--points", "40"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("auxfab: error:") and "anchor frame" in err and len(err.strip().splitlines()) == 1
+    assert not out.exists() and not list(tmp_path.glob(".*part"))
+    assert main(["optimize", "example:", "-o", str(tmp_path / "x.txt")]) == 2
