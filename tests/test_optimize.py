@@ -365,3 +365,23 @@ def test_cli_bad_input_exits_2_without_output(tmp_path, capsys):
     assert err.startswith("auxfab: error:") and "anchor frame" in err and len(err.strip().splitlines()) == 1
     assert not out.exists() and not list(tmp_path.glob(".*part"))
     assert main(["optimize", "example:", "-o", str(tmp_path / "x.txt")]) == 2
+
+
+@pytest.mark.parametrize("label", LABELS)
+def test_shared_edges_separate_when_deploying(results, label):
+    """CDD = 0 made segment-exact: tiles sharing an edge never overlap at small angles."""
+    kinematics = pytest.importorskip("auxfab.kinematics")
+    out = results[label][2].tessellation
+    for deg in (0.25, 2.0):
+        kinds = {c.kind for c in kinematics.collisions(out, 4, 4, np.deg2rad(deg))}
+        assert "adjacent" not in kinds
+
+
+def test_target_angle_runs_the_collision_repair():
+    pytest.importorskip("auxfab.kinematics")
+    from auxfab.io import read
+
+    out = optimize(read("example:"), points=60, target_angle=15.0)
+    assert "repair" in out.metadata and set(out.metadata["report"]) == REPORT_KEYS
+    assert cdd(out.t1, out.rotation) == 0.0 and cdd(out.t2, opposite(out.rotation)) == 0.0
+    assert dual_error(out.t1, out.t2) <= 1e-9

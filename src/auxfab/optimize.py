@@ -245,20 +245,36 @@ def contour_heuristic(points: np.ndarray, anchors, rotation: str, corners: np.nd
 
 # -- exact enforcement -------------------------------------------------------------
 
-def _monotone_radii(r: np.ndarray, delta: float) -> np.ndarray:
-    """Least-squares radii ``rho (m+1,)`` with ``rho_0 = 0``, ``rho_m = r_m`` and steps ``>= delta``."""
+def _outward_radii(r: np.ndarray, angles: np.ndarray, margin: float) -> np.ndarray | None:
+    """Radii ``rho (m+1,)`` nearest to ``r`` that make every segment of the edge move away from the hinge.
+
+    The edge has its hinge at ``rho_0 = 0`` and point ``j >= 1`` at polar
+    angle ``angles[j - 1]``.  The segment from point ``j`` to ``j + 1``
+    gets farther from the hinge all along (not only at its ends) exactly
+    when ``rho_{j+1} cos(a_{j+1} - a_j) > rho_j``; with ``margin`` that is
+    ``log rho_{j+1} - log rho_j >= -log cos(a_{j+1} - a_j) + log(1 + margin)``.
+    The last radius (the far anchor) is fixed.  Solved as a weighted
+    isotonic regression of ``log r`` (weights ``r^2``, so close to least
+    squares in ``r``), clipped below the far anchor.  None when a segment
+    turns by 90 degrees or more about the hinge (no radii can fix it).
+    """
     from scipy.optimize import isotonic_regression
 
     m = len(r) - 1
     rho = np.array(r, float)
+    rho[0] = 0.0
     if m < 2:
         return rho
-    j = np.arange(1, m)
-    y = r[1:m] - j * delta
-    iso = isotonic_regression(y).x
-    iso = np.clip(iso, 0.0, r[m] - m * delta)
-    rho[1:m] = iso + j * delta
-    rho[0] = 0.0
+    cosd = np.cos(np.diff(angles))
+    if np.any(cosd <= 1e-6):
+        return None
+    g = np.log1p(margin) - np.log(cosd)  # (m - 1,)
+    big_g = np.concatenate([[0.0], np.cumsum(g)])  # (m,) offsets of points 1..m
+    tiny = 1e-300
+    z0 = np.log(np.maximum(r[1:], tiny)) - big_g
+    iso = isotonic_regression(z0[:-1], weights=np.maximum(r[1:m], tiny) ** 2).x
+    iso = np.minimum(iso, z0[-1])
+    rho[1:m] = np.exp(iso + big_g[:-1])
     return rho
 
 
@@ -267,17 +283,22 @@ def enforce_deployable(points: np.ndarray, anchors, rotation: str, corners: np.n
     """Make CDD exactly 0 with the least change, keeping the tiling valid.
 
     Along every edge of T1, walked from its hinge ``c``, the distances
-    ``r_j = |p_j - c|`` are replaced by the nearest (least squares) sequence
-    that increases by at least ``margin * size`` per point and ends at the
-    fixed far anchor (isotonic regression); each point moves along its ray
-    from ``c``, which is the smallest move that achieves those radii.
+    ``r_j = |p_j - c|`` are replaced by the nearest radii (weighted least
+    squares in ``log r``, :func:`_outward_radii`) for which every segment of
+    the polyline moves away from ``c`` along its whole length, by a relative
+    ``margin`` at least; the far anchor is fixed.  Each point moves along its
+    ray from ``c``, the smallest move that gives it a new radius.  This is
+    stronger than CDD = 0 (which looks at the points only): it also keeps
+    the two tiles sharing the edge from touching between the points at
+    small deployed angles.
 
-    If that makes T1 or T2 self-intersect, or the closed tiling overlap, the
-    edge's angular coordinates about ``c`` are blended toward its chord by a
-    factor ``s`` in ``[0, 1]`` (the radii are kept, so monotonicity is kept;
-    ``s = 0`` is the straight chord, and all chords give the anchor frame
-    itself, which is always valid).  ``s`` is found by bisection, first for
-    all edges together, then raised edge by edge.
+    If the result makes T1 or T2 self-intersect, or the closed tiling
+    overlap, or a segment turns too far about ``c``, the edge's angular
+    coordinates about ``c`` are blended toward its chord by a factor ``s``
+    in ``[0, 1]`` and the radii recomputed (``s = 0`` is the straight chord;
+    all chords give the anchor frame itself, which is always valid).  ``s``
+    is found by bisection, first for all edges together, then raised edge by
+    edge.
 
     Parameters
     ----------
@@ -295,34 +316,34 @@ def enforce_deployable(points: np.ndarray, anchors, rotation: str, corners: np.n
     p = np.asarray(points, float)
     n = len(p)
     sign = _sign(rotation)
-    size = float(np.ptp(np.asarray(corners), axis=0).max())
     parts = []
     for k in range(4):
         idx = _walk(anchors, n, k, sign)
         w = p[idx]
         c = w[0]
-        m = len(w) - 1
         rel = w - c
         r = np.hypot(rel[:, 0], rel[:, 1])
-        delta = min(margin * size, r[m] / (4.0 * m))
-        rho = _monotone_radii(r, delta)
-        base = np.arctan2(rel[m, 1], rel[m, 0])
-        ang = np.arctan2(rel[1:, 1], rel[1:, 0]) - base
-        ang = np.angle(np.exp(1j * ang))
+        base = np.arctan2(rel[-1, 1], rel[-1, 0])
+        ang = np.angle(np.exp(1j * (np.arctan2(rel[1:, 1], rel[1:, 0]) - base)))
         # unwrap backwards from the far anchor (angle 0) so blending is continuous
         psi = np.unwrap(ang[::-1])[::-1]
         psi = psi - psi[-1]
-        parts.append((idx, c, rho, base, psi))
+        parts.append((idx, c, r, base, psi))
 
-    def build(s: np.ndarray) -> np.ndarray:
+    def build(s: np.ndarray) -> np.ndarray | None:
         q = p.copy()
-        for (idx, c, rho, base, psi), sk in zip(parts, s):
-            a = base + sk * psi[:-1]
+        for (idx, c, r, base, psi), sk in zip(parts, s):
+            a = sk * psi
+            rho = _outward_radii(r, a, margin)
+            if rho is None:
+                return None
+            a = base + a[:-1]
             q[idx[1:-1]] = c + rho[1:-1, None] * np.column_stack([np.cos(a), np.sin(a)])
         return q
 
     def ok(s: np.ndarray) -> bool:
-        return tiling_is_valid(build(s), anchors, corners)
+        q = build(s)
+        return q is not None and tiling_is_valid(q, anchors, corners)
 
     s = np.ones(4)
     if not ok(s):
@@ -392,7 +413,8 @@ class OptimizationResult:
 
 def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | None = None,
                     points: int | None = 100, s2_anchor_shift: int | None = None, w_margin: float = 0.15,
-                    alpha0: float = 0.5, max_iterations: int = 30, tolerance: float = 0.01) -> OptimizationResult:
+                    alpha0: float = 0.5, max_iterations: int = 30, tolerance: float = 0.01,
+                    target_angle: float | None = None) -> OptimizationResult:
     """Run the optimization and keep the intermediate stages.  See :func:`optimize`."""
     from .deform import deform_to_template
     from .io.resample import resample
@@ -461,8 +483,24 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     ap = t1.anchor_points
     out = Tessellation(t1, t2, rotation=rotation, frame=Frame(family, ap[1] - ap[0], ap[3] - ap[0]),
                        metadata={"report": report}, units=tess.units)
+    if target_angle is not None:
+        out = _repair(out, float(target_angle), (s1, s2a))
     return OptimizationResult(out, s1, s2a, corners, (d1.arap, d2.arap), (d1.recovered, d2.recovered),
                               merged, heur, blend, match.shift, report)
+
+
+def _repair(out: Tessellation, target_angle: float, reference: tuple[Shape, Shape]) -> Tessellation:
+    """Non-adjacent edge repair (paper §4.3) up to ``target_angle`` degrees, by :mod:`auxfab.kinematics`."""
+    from . import kinematics
+
+    repaired, info = kinematics.repair(out, target_angle, reference=reference)
+    t1 = repaired.t1
+    t2 = swap_edges(t1, name=out.t2.name)
+    if cdd(t1, out.rotation) != 0.0 or cdd(t2, opposite(out.rotation)) != 0.0:  # pragma: no cover
+        raise OptimizationError("internal error: the collision repair broke contour deployability")
+    meta = dict(out.metadata)
+    meta["repair"] = info
+    return out.replace(t1=t1, t2=t2, metadata=meta)
 
 
 def _shape_or_error(points: np.ndarray, anchors, name: str, when: str) -> Shape:
@@ -495,7 +533,11 @@ def optimize(tess: Tessellation, *, frame: str = "auto", rotation: str | None = 
         Force the labelling of S2's anchors (new ``P_k`` = old ``P_{k+shift}``).
     **options
         ``w_margin`` (ARAP box margin, 0.15), ``alpha0`` (0.5),
-        ``max_iterations`` (30), ``tolerance`` (0.01).
+        ``max_iterations`` (30), ``tolerance`` (0.01), and ``target_angle``
+        (degrees, default None): when given, the non-adjacent edge repair
+        of :func:`auxfab.kinematics.repair` runs last so the closed patch
+        deploys freely up to that per-tile angle; its report goes to
+        ``metadata["repair"]``.
 
     Returns
     -------
