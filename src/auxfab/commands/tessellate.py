@@ -1,0 +1,42 @@
+"""``auxfab tessellate``: silhouettes (SVG, PNG/JPG, glyph:CHAR@FONT, one-shape files) to a tessellation."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import FRAME_CHOICES, positive_int
+
+NAME = "tessellate"
+HELP = "choose anchors (and B's rotation and scale) for one or two silhouettes; write a tessellation"
+
+
+def add_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("inputs", nargs="+", metavar="SHAPE",
+                   help="one or two silhouettes: .svg, .png/.jpg, glyph:CHAR@FONT, or a one-shape .json/.txt")
+    p.add_argument("-o", "--output", required=True, metavar="TESS.json",
+                   help="the tessellation to write (auxfab.tessellation/1, input of auxfab optimize)")
+    p.add_argument("--frame", choices=FRAME_CHOICES, default="auto", help="frame template family (default auto)")
+    p.add_argument("--rotation", choices=("ccw", "cw", "auto"), default="ccw",
+                   help="direction in which T1 turns (auto tries both; default ccw)")
+    p.add_argument("--candidates", type=positive_int, default=3, metavar="K",
+                   help="how many of the best anchor placements go through the full optimize (default 3)")
+    p.add_argument("--points", type=positive_int, default=None, metavar="N",
+                   help="points per output shape (default 160)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..errors import InputFormatError
+    from ..io import write
+    from ..tessellate import from_inputs
+
+    if len(args.inputs) > 2:
+        raise InputFormatError(f"give one or two shapes to tessellate, not {len(args.inputs)}")
+    tess = from_inputs(args.inputs, points=args.points, frame=args.frame, rotation=args.rotation,
+                       candidates=args.candidates)
+    info = dict(tess.metadata["tessellate"])
+    write(tess, args.output, report={"tessellate": info})
+    anchors = "  ".join(f"{n}: {a}" for n, a in zip(("S1", "S2"), info["anchors"]))
+    e_sim = "n/a (optimize unavailable)" if info["e_sim"] is None else f"{info['e_sim']:.3f}"
+    print(f"anchors {anchors}")
+    print(f"E_sim {e_sim}  rotation {info['rotation']}  time {info['seconds']['total']:.2f} s  -> {args.output}")
+    return 0
