@@ -1,0 +1,44 @@
+"""Benchmark: tessellate + optimize per pair of DejaVu glyph silhouettes (target <= 10 s median).
+
+Prints per pair the search and optimize times, E_sim and the IoU of each input with its tile.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+
+from auxfab.optimize import optimize
+from auxfab.tessellate import _apply, aligned_iou, from_inputs, outline_from_spec
+
+PAIRS = ["♞✈", "☂♥", "♣❄", "✿★", "♠☃", "♛⚓"]
+
+
+def main() -> None:
+    times, ious, esims = [], [], []
+    for pair in PAIRS:
+        specs = [f"glyph:{c}@DejaVu Sans" for c in pair]
+        t0 = time.perf_counter()
+        tess = from_inputs(specs)
+        t1 = time.perf_counter()
+        out = optimize(tess, rotation=tess.rotation)
+        t2 = time.perf_counter()
+        info = tess.metadata["tessellate"]
+        sb = info["similarity_b"]
+        z = sb["scale"] * np.exp(1j * np.deg2rad(sb["angle_deg"]))
+        b = _apply(np.array([z]), np.array([complex(*sb["offset"])]), outline_from_spec(specs[1]).contour[None])[0]
+        i = (aligned_iou(outline_from_spec(specs[0]).contour, out.t1.points), aligned_iou(b, out.t2.points))
+        times.append(t2 - t0)
+        ious += i
+        esims.append(info["e_sim"])
+        print(f"{pair}: tessellate {t1 - t0:5.2f} s  optimize {t2 - t1:5.2f} s  E_sim {info['e_sim']:.3f}  "
+              f"IoU {i[0]:.3f} {i[1]:.3f}")
+    print(f"median time per pair {statistics.median(times):.2f} s (max {max(times):.2f} s); "
+          f"median E_sim {statistics.median(esims):.3f}; IoU median {statistics.median(ious):.3f} "
+          f"worst {min(ious):.3f}")
+
+
+if __name__ == "__main__":
+    main()
