@@ -165,16 +165,22 @@ def test_collision_kinds_follow_figure_9():
     assert collision_kind((2, 2), (2, 4), 1, 3) == "distant"
 
 
-def test_adjacent_collision_from_an_obstructing_edge():
-    # a hook on edge 1 that turns back toward its hinge P1 (CDD > 0): the two copies of the edge collide at once
+def hooked_design():
+    """A hook on T1's edge 1 that turns back toward its hinge P1 (CDD > 0)."""
     c = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     hook = np.array([(1, 0), (1, 0.5), (1.15, 0.6), (1.3, 0.45), (1.35, 0.6), (1.1, 0.75), (1, 0.8), (1, 1)], float)
     edges = [resample_polyline(hook if k == 1 else c[[k, (k + 1) % 4]], 40) for k in range(4)]
-    tess = dual_tessellation(Shape.from_edges(edges, "T1"))
+    return dual_tessellation(Shape.from_edges(edges, "T1"))
+
+
+def test_adjacent_collision_from_an_obstructing_edge():
+    # the two copies of the hooked edge collide as soon as they turn
+    tess = hooked_design()
     assert cdd(tess.t1, "ccw") > 0
     res = max_free_angle(tess, 3, 3, 45.0)
     assert res.limit.kind == "adjacent"
-    assert res.angle_deg < 10.0
+    assert set(res.limit.cells) == {(0, 0), (0, 1)} and res.limit.edges == (1, 3)
+    assert res.angle_deg < 1.0
 
 
 # -- the paper's inequality ---------------------------------------------------
@@ -215,7 +221,7 @@ def test_require_exact_dual_rejects_drawings(example_tessellation, square_tessel
 
 # -- repair -------------------------------------------------------------------
 
-@pytest.mark.parametrize("make", [non_adjacent_design, opposite_design])
+@pytest.mark.parametrize("make", [non_adjacent_design, opposite_design, hooked_design])
 def test_repair_reaches_the_target_and_keeps_the_pair_exact(make):
     tess = make()
     before = max_free_angle(tess, 4, 4, 45.0).angle_deg
@@ -225,6 +231,7 @@ def test_repair_reaches_the_target_and_keeps_the_pair_exact(make):
     assert rep["free_angle_before_deg"] == pytest.approx(before, abs=1e-3)
     after = max_free_angle(out, 4, 4, 30.0)
     assert after.free and rep["free_angle_after_deg"] >= 30.0
+    assert not any(_naive_collides(out, 4, 4, math.radians(d)) for d in (5.0, 15.0, 25.0, 30.0))
     assert dual_error(out.t1, out.t2) <= 1e-9
     assert cdd(out.t1, out.rotation) == 0.0 and cdd(out.t2, "cw") == 0.0
     assert is_simple(out.t1.points) and is_simple(out.t2.points)
@@ -232,6 +239,7 @@ def test_repair_reaches_the_target_and_keeps_the_pair_exact(make):
     assert np.allclose(out.t1.anchor_points, tess.t1.anchor_points, atol=1e-12)
     assert out.t1.anchors == tess.t1.anchors
     assert 0.9 < rep["iou"]["T1"] < 1.0 and 0.9 < rep["iou"]["T2"] < 1.0
+    assert rep["cdd"] == {"T1": 0.0, "T2": 0.0} and rep["dual_error"] <= 1e-9
     assert rep["max_move_rel"] < 0.1
     assert out.metadata["repair"]["status"] == "reached"
 

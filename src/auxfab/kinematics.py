@@ -535,24 +535,31 @@ def _smooth_field(m: int, index: np.ndarray, disp: np.ndarray, width: float) -> 
 
 
 def _radially_monotone(edge: np.ndarray, eps: float = 1e-4) -> np.ndarray:
-    """Move points of an edge (walked from its hinge) radially so their distance to the hinge increases strictly.
+    """Move points of an edge (walked from its hinge) outward so the distance to the hinge grows along it.
 
-    Angles about the hinge are kept; both ends stay.  This makes CDD exactly 0.
+    Not only at the points (which makes CDD exactly 0) but along every
+    segment: ``(p_{j+1} - p_j) . (p_j - c) > 0``, i.e. ``r_{j+1} cos(dphi) > r_j``,
+    so that no chord dips back toward the hinge.  Angles about the hinge are
+    kept and both ends stay; near the far end the radii are capped below the
+    end's, which can leave a violation for the caller's checks to reject.
     """
     c = edge[0]
     rel = edge - c
     r = np.hypot(*rel.T)
     m = len(edge)
     length = r[-1]
-    if np.all(np.diff(r) > 0):
+    phi = np.arctan2(rel[:, 1], rel[:, 0])
+    steps = rel[1:] - rel[:-1]
+    if np.all(np.einsum("ij,ij->i", steps[1:], rel[1:-1]) > 0) and np.all(np.diff(r) > 0):
         return edge
     delta = eps * length / m
     new = r.copy()
-    for j in range(1, m):
-        new[j] = max(new[j], new[j - 1] + delta)
+    for j in range(2, m - 1):
+        cos = math.cos(phi[j] - phi[j - 1])
+        need = new[j - 1] / cos if cos > 1e-3 else new[j - 1]
+        new[j] = max(new[j], need + delta)
     new = np.minimum(new, length - (m - 1 - np.arange(m)) * delta)
     new[0], new[-1] = 0.0, length
-    phi = np.arctan2(rel[:, 1], rel[:, 0])
     out = c + np.column_stack([new * np.cos(phi), new * np.sin(phi)])
     out[0], out[-1] = edge[0], edge[-1]
     return out
@@ -610,24 +617,25 @@ def _desired_moves(tess: Tessellation, rows: int, cols: int, theta: float, share
     return moves
 
 
+def _smooth_edge_moves(m: int, moves, width_frac: float, scale: float) -> np.ndarray:
+    """The smooth ``(m, 2)`` displacement of one edge from its point wishes (averaged per point)."""
+    pos = np.array([p for p, _ in moves])
+    disp = np.array([d for _, d in moves]) * scale
+    uniq, inv = np.unique(pos, return_inverse=True)
+    mean = np.zeros((len(uniq), 2))
+    np.add.at(mean, inv, disp)
+    mean /= np.bincount(inv)[:, None]
+    return _smooth_field(m, uniq, mean, max(2.0, width_frac * m))
+
+
 def _apply_moves(tess: Tessellation, moves, width_frac: float, scale: float) -> Tessellation:
     """New exact-dual tessellation with T1's edges moved (smoothly, CDD kept 0)."""
     edges = [tess.t1.edge(k).copy() for k in range(4)]
     hinged_start = _hinge_walks(tess)
     for k in range(4):
-        if not moves[k]:
-            continue
-        m = len(edges[k])
-        pos = np.array([p for p, _ in moves[k]])
-        disp = np.array([d for _, d in moves[k]]) * scale
-        # average several wishes for the same point
-        uniq, inv = np.unique(pos, return_inverse=True)
-        mean = np.zeros((len(uniq), 2))
-        np.add.at(mean, inv, disp)
-        mean /= np.bincount(inv)[:, None]
-        field_ = _smooth_field(m, uniq, mean, max(2.0, width_frac * m))
-        e = edges[k] + field_
-        walk = e if hinged_start[k] else e[::-1]
+        if moves[k]:
+            edges[k] = edges[k] + _smooth_edge_moves(len(edges[k]), moves[k], width_frac, scale)
+        walk = edges[k] if hinged_start[k] else edges[k][::-1]
         walk = _radially_monotone(walk)
         edges[k] = walk if hinged_start[k] else walk[::-1]
     t1 = Shape.from_edges(edges, tess.t1.name)
