@@ -62,9 +62,9 @@ def write(lay: Layout, path: Path, *, dpi: int = 150, title: str | None = None) 
             ax.add_patch(_patch(poly, color))
     for x, y, r in d.holes:
         ax.add_patch(Circle((x, y), r, facecolor="white", edgecolor="#222222", linewidth=0.3))
-    fontsize = float(np.clip(3.0 * scale * 72 / 25.4 * 0.6, 3.0, 9.0))
-    for x, y, _, text in d.texts:
-        ax.text(x, y, text, ha="center", va="center", fontsize=fontsize, color="#111111")
+    for x, y, th, text in d.texts:  # th in mm; the figure shows `scale` inches per mm
+        ax.text(x, y, text, ha="center", va="center", fontsize=float(np.clip(th * scale * 72.0 * 0.7, 3.0, 10.0)),
+                color="#111111")
     ax.set_xlim(x0 - 2, x1 + 2)
     ax.set_ylim(y0 - 2, y1 + 2)
     ax.set_aspect("equal")

@@ -1,0 +1,82 @@
+"""``auxfab run``: from a tessellation to files you can print or cut."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import add_frame_options, finite_float
+
+NAME = "run"
+HELP = "optimize, check deployment, build the joints and write STL/3MF/DXF/SVG/PNG (the whole pipeline)"
+DESCRIPTION = (
+    "Chain optimize -> deploy check (with repair) -> fabricate -> export and write the output folder "
+    "(manifest.json, parts/*.stl, plate*.stl/.3mf/.png, assembly.3mf, layout.dxf/.svg, deployed.png). "
+    "With no INPUT the built-in example is used."
+)
+
+
+def _size(text: str) -> tuple[float, float]:
+    from ..cli import ArgumentError
+
+    try:
+        w, h = (float(x) for x in str(text).lower().split("x"))
+    except ValueError:
+        raise ArgumentError(f"bed {text!r} is not of the form WxH in mm, e.g. 256x256") from None
+    return w, h
+
+
+def _grid(text: str) -> tuple[int, int]:
+    from ..tiling import parse_grid
+
+    return parse_grid(text)
+
+
+def add_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("inputs", nargs="*", metavar="INPUT",
+                   help="a tessellation (.json, .txt, example:), or one or two shapes/silhouettes (default: example:)")
+    p.add_argument("--joint", default="snap-ring", metavar="NAME|PATH",
+                   help="joint preset: snap-ring, bridge-pla, bridge-leather, or a preset .toml file (default snap-ring)")
+    p.add_argument("--grid", type=_grid, default=(4, 4), metavar="RxC", help="patch rows x columns (default 4x4)")
+    p.add_argument("--cell", type=finite_float, default=40.0, metavar="MM", help="length of the frame vector u in mm (default 40)")
+    p.add_argument("--height", type=finite_float, default=6.0, metavar="MM", help="unit thickness in mm (default 6)")
+    p.add_argument("--angle", type=finite_float, default=None, metavar="DEG",
+                   help="assembly / fabrication angle per tile (default: middle of the joint's range)")
+    p.add_argument("--kerf", type=finite_float, default=0.0, metavar="MM",
+                   help="laser kerf: the DXF/SVG cut moves out by kerf/2 (default 0)")
+    p.add_argument("--bed", type=_size, default=(256.0, 256.0), metavar="WxH", help="print bed in mm (default 256x256)")
+    p.add_argument("--step", action="store_true", help="also write assembly.step (build123d; slower)")
+    p.add_argument("-o", "--output", default=None, metavar="DIR", help="output folder (default outputs/<input>-<joint>/)")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_frame_options(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..pipeline import RunConfig, run as run_pipeline
+
+    config = RunConfig(
+        inputs=tuple(args.inputs) or ("example:",),
+        joint=args.joint,
+        grid=tuple(args.grid),
+        cell_mm=args.cell,
+        height_mm=args.height,
+        angle_deg=args.angle,
+        kerf_mm=args.kerf,
+        bed_mm=tuple(args.bed),
+        step=args.step,
+        output=args.output,
+        frame=args.frame,
+        rotation=args.rotation,
+        points=args.points if args.points is not None else 100,
+        progress=not args.quiet,
+    )
+    result = run_pipeline(config)
+    m = result.manifest
+    lo_hi = m.get("angle_range_deg")
+    rng = f", range {lo_hi[0]:.1f}-{lo_hi[1]:.1f} deg" if isinstance(lo_hi, list) and len(lo_hi) == 2 else ""
+    print(f"{result.output}/  ({m['joint'].get('kind', args.joint)}, {m['grid'][0]}x{m['grid'][1]}, "
+          f"angle {m['assembly_angle_deg']:.1f} deg{rng})")
+    for path in result.files:
+        print(f"  {path.relative_to(result.output)}")
+    c = m["checks"]
+    print("checks: " + ", ".join(f"{k}={v}" for k, v in c.items()))
+    return 0

@@ -1,0 +1,372 @@
+"""``auxfab run``: optimize -> deploy check (with repair) -> fabricate -> export.
+
+:func:`run` only chains the stages and writes the output folder.  Everything
+is written into a temporary sibling folder first and moved into place at the
+end, so a failure (bad parameter, a stage that cannot succeed, a full disk)
+leaves the output folder as it was: absent, or holding the previous run.
+
+The folder holds::
+
+    manifest.json            what was run, the stage reports, the checks, the files
+    parts/<name>.stl         one file per part (the whole sheet for bridges)
+    plate<i>.stl, .3mf, .png the print plates, parts laid flat on the bed
+    assembly.3mf             the assembly in the deployed state, one object per part
+    layout.dxf, layout.svg   the cut drawing, deployed (kerf-compensated with --kerf)
+    deployed.png             preview of the deployed panel
+    assembly.step            with --step: one B-rep solid per part
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import shutil
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+from .errors import ExportError, FabricationError
+
+__all__ = ["RunConfig", "RunResult", "run", "default_output"]
+
+#: Default joint preset of ``auxfab run``.
+DEFAULT_JOINT = "snap-ring"
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Parameters of one ``auxfab run``.
+
+    Attributes
+    ----------
+    inputs : tuple of str
+        One tessellation (or ``example:``), or one or two shapes/silhouettes.
+    joint : str
+        Preset name (``snap-ring``, ``bridge-pla``, ``bridge-leather``) or a
+        path to a preset TOML file.
+    grid : (int, int)
+        Patch rows and columns.
+    cell_mm, height_mm : float
+        Length of the frame vector ``u`` and unit thickness, mm.
+    angle_deg : float or None
+        Assembly (snap rings) or fabrication (bridges) angle per tile;
+        None: the middle of the joint's range.
+    kerf_mm : float
+        Laser kerf for the cut drawing (0: none).
+    bed_mm : (float, float)
+        Print bed size for the plates.
+    step : bool
+        Also write ``assembly.step``.
+    output : str or None
+        Output folder; None: ``outputs/<input>-<joint>/``.
+    frame, rotation, points
+        Passed to :func:`auxfab.optimize.optimize`.
+    repair_target_deg : float
+        Free angle the deploy check asks :func:`auxfab.kinematics.repair`
+        for when the optimized patch collides earlier.
+    max_angle_deg : float
+        End of the range the deploy summary examines.
+    progress : bool
+        Report the stages on stderr.
+    """
+
+    inputs: tuple[str, ...] = ("example:",)
+    joint: str = DEFAULT_JOINT
+    grid: tuple[int, int] = (4, 4)
+    cell_mm: float = 40.0
+    height_mm: float = 6.0
+    angle_deg: float | None = None
+    kerf_mm: float = 0.0
+    bed_mm: tuple[float, float] = (256.0, 256.0)
+    step: bool = False
+    output: str | None = None
+    frame: str = "auto"
+    rotation: str | None = None
+    points: int | None = 100
+    repair_target_deg: float = 30.0
+    max_angle_deg: float = 45.0
+    progress: bool = True
+
+    def validate(self) -> None:
+        """Raise an :class:`~auxfab.errors.AuxfabError` for a parameter out of range."""
+        from .errors import InvalidTessellation
+
+        if not 1 <= len(self.inputs) <= 2:
+            raise InvalidTessellation(f"give one tessellation or one or two shapes, not {len(self.inputs)} inputs")
+        r, c = self.grid
+        if not (1 <= int(r) <= 200 and 1 <= int(c) <= 200):
+            raise InvalidTessellation(f"grid {r}x{c} is out of range; rows and columns run from 1 to 200")
+        for name, value, lo in (("--cell", self.cell_mm, 0.0), ("--height", self.height_mm, 0.0)):
+            if not (math.isfinite(value) and value > lo):
+                raise FabricationError(f"{name} {value:g} mm is invalid; give a positive size in mm")
+        if not (math.isfinite(self.kerf_mm) and 0.0 <= self.kerf_mm < 5.0):
+            raise FabricationError(f"--kerf {self.kerf_mm:g} mm is invalid; give a laser kerf in [0, 5) mm, e.g. 0.15")
+        if not all(math.isfinite(b) and b > 0 for b in self.bed_mm):
+            raise FabricationError(f"--bed {self.bed_mm[0]:g}x{self.bed_mm[1]:g} is invalid; give a positive bed size in mm")
+        if self.angle_deg is not None and not (math.isfinite(self.angle_deg) and 0.0 <= self.angle_deg < 90.0):
+            raise FabricationError(f"--angle {self.angle_deg:g} is invalid; give a per-tile angle in [0, 90) degrees")
+
+
+@dataclass(frozen=True, eq=False)
+class RunResult:
+    """What :func:`run` produced.
+
+    Attributes
+    ----------
+    output : Path
+        The output folder.
+    manifest : mapping
+        The content of ``manifest.json``.
+    tessellation : Tessellation
+        The optimized (and repaired) tessellation that was fabricated.
+    fabrication : Fabrication
+    timings : mapping
+        Seconds per stage.
+    """
+
+    output: Path
+    manifest: Mapping[str, Any]
+    tessellation: Any
+    fabrication: Any
+    timings: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def files(self) -> list[Path]:
+        """Every written file, manifest first."""
+        rel = [name for names in self.manifest["files"].values() for name in names]
+        return [self.output / "manifest.json", *(self.output / n for n in rel)]
+
+
+def default_output(config: RunConfig) -> Path:
+    """``outputs/<input-label>-<joint>/`` (the joint's file stem for a path)."""
+    from .io import input_label
+
+    label = input_label(config.inputs[0]) if config.inputs else "input"
+    joint = Path(config.joint).stem if config.joint.endswith(".toml") else config.joint
+    return Path("outputs") / f"{label}-{joint}"
+
+
+class _Progress:
+    """Plain progress lines on stderr: ``auxfab: optimize ... 0.52 s``."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self.timings: dict[str, float] = {}
+
+    @contextlib.contextmanager
+    def stage(self, name: str, what: str) -> Any:
+        if self.enabled:
+            print(f"auxfab: {what} ...", file=sys.stderr, flush=True)
+        t = time.perf_counter()
+        yield
+        self.timings[name] = round(time.perf_counter() - t, 3)
+        if self.enabled:
+            print(f"auxfab: {what} done in {self.timings[name]:.2f} s", file=sys.stderr, flush=True)
+
+
+def _check_output(out: Path) -> None:
+    """Refuse to replace a folder that is not an earlier auxfab output."""
+    if out.exists():
+        if not out.is_dir():
+            raise ExportError(f"output {str(out)!r} is a file; give a folder with -o")
+        if any(out.iterdir()) and not (out / "manifest.json").is_file():
+            raise ExportError(f"output folder {str(out)!r} is not empty and holds no auxfab manifest; "
+                              f"choose another folder with -o")
+
+
+def _json_safe(value: Any) -> Any:
+    """Make stage reports JSON-serialisable (numpy scalars, tuples, non-finite floats)."""
+    import numpy as np
+
+    if isinstance(value, Mapping):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _json_safe(value.tolist())
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, (str, int)) or value is None:
+        return value
+    return str(value)
+
+
+def _deploy_check(tess, config: RunConfig, progress: _Progress):
+    """Repair the optimized patch when it collides before the target angle; the deploy summary."""
+    from . import kinematics
+
+    rows, cols = config.grid
+    target = min(config.repair_target_deg, config.max_angle_deg)
+    with progress.stage("deploy", "deploy check"):
+        free = kinematics.max_free_angle(tess, rows, cols, config.max_angle_deg)
+    repair_report = None
+    if free.angle_deg < target:
+        with progress.stage("repair", f"repair (free up to {free.angle_deg:.2f} deg, target {target:g} deg)"):
+            tess, repair_report = kinematics.repair(tess, target, rows=min(rows, 4) if rows > 1 else rows,
+                                                    cols=min(cols, 4) if cols > 1 else cols)
+        free = kinematics.max_free_angle(tess, rows, cols, config.max_angle_deg)
+    summary = kinematics.deploy_summary(tess, rows, cols, config.max_angle_deg, free=free)
+    if repair_report is not None:
+        summary = {**summary, "repair": repair_report}
+    return tess, summary
+
+
+def _write_outputs(fab, folder: Path, config: RunConfig, progress: _Progress) -> dict[str, list[str]]:
+    """Write every file of ``fab`` into ``folder``; the manifest's ``files``."""
+    from .export import export
+
+    files: dict[str, list[str]] = {"stl": [], "3mf": [], "dxf": [], "svg": [], "png": []}
+
+    def put(obj, rel: str, key: str, **kw) -> None:
+        export(obj, folder / rel, **kw)
+        files[key].append(rel)
+
+    with progress.stage("export", f"writing {len(fab.parts)} part(s) and {len(fab.plates)} plate(s)"):
+        for part in fab.parts:
+            put(part, f"parts/{part.name}.stl", "stl")
+        for i in range(len(fab.plates)):
+            put(fab, f"plate{i + 1}.stl", "stl", plate=i)
+        put(fab, "assembly.3mf", "3mf")
+        for i in range(len(fab.plates)):
+            put(fab, f"plate{i + 1}.3mf", "3mf", plate=i)
+        kerf = float(fab.info.get("kerf_mm", config.kerf_mm))  # a cut preset carries its own kerf
+        put(fab, "layout.dxf", "dxf", kerf_mm=kerf)
+        put(fab, "layout.svg", "svg", kerf_mm=kerf)
+        put(fab, "deployed.png", "png")
+        for i in range(len(fab.plates)):
+            put(fab, f"plate{i + 1}.png", "png", plate=i)
+    if config.step:
+        files["step"] = []
+        with progress.stage("step", "writing assembly.step (build123d)"):
+            put(fab, "assembly.step", "step")
+    return files
+
+
+def _watertight(fab) -> bool:
+    """Every part's solid is a valid manifold and a closed, consistently wound mesh."""
+    import manifold3d
+    import trimesh
+
+    from .export.layout import mesh_arrays
+
+    for part in fab.parts:
+        if hasattr(part.mesh, "status") and part.mesh.status() != manifold3d.Error.NoError:
+            return False
+        v, f = mesh_arrays(part.mesh)
+        m = trimesh.Trimesh(v, f, process=True)
+        if not (m.is_watertight and m.is_winding_consistent and m.volume > 0):
+            return False
+    return True
+
+
+def _checks(fab) -> dict[str, Any]:
+    given = dict(fab.info.get("checks", {}))
+    watertight = _watertight(fab) and bool(given.get("watertight", True))
+    return {
+        "watertight": watertight,
+        "max_interference_mm3": given.get("max_interference_mm3"),
+        "min_wall_mm": given.get("min_wall_mm"),
+        "peak_bridge_strain": given.get("peak_bridge_strain"),
+        **{k: v for k, v in given.items() if k not in ("watertight", "max_interference_mm3", "min_wall_mm",
+                                                       "peak_bridge_strain")},
+    }
+
+
+def _install(tmp: Path, out: Path) -> None:
+    """Move the finished folder ``tmp`` to ``out``, replacing an earlier run."""
+    old = None
+    if out.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+        os.replace(out, old / out.name)
+    try:
+        os.replace(tmp, out)
+    except OSError:
+        if old is not None:
+            os.replace(old / out.name, out)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def run(config: RunConfig) -> RunResult:
+    """Run the whole pipeline and write the output folder.
+
+    Parameters
+    ----------
+    config : RunConfig
+        Progress goes to stderr when ``config.progress``.
+
+    Returns
+    -------
+    RunResult
+
+    Raises
+    ------
+    AuxfabError
+        A bad parameter, an unreadable input, a joint preset error, a patch
+        that cannot be made deployable or solids that cannot be built; the
+        output folder is left untouched.
+    """
+    config.validate()
+    out = Path(config.output) if config.output else default_output(config)
+    _check_output(out)
+    from .fabricate import fabricate
+    from .io import ensure_dir, load_tessellation
+    from .joints import load_preset
+    from .optimize import optimize
+
+    preset = load_preset(config.joint)  # a bad preset fails before any long stage
+    progress = _Progress(config.progress)
+    started = time.perf_counter()
+
+    with progress.stage("load", "reading " + " ".join(config.inputs)):
+        source = load_tessellation(list(config.inputs))
+    with progress.stage("optimize", "optimize"):
+        tess = optimize(source, frame=config.frame, rotation=config.rotation, points=config.points)
+    report = dict(tess.metadata.get("report", {}))
+    tess, deploy = _deploy_check(tess, config, progress)
+    with progress.stage("fabricate", f"fabricate ({config.joint}, {config.grid[0]}x{config.grid[1]})"):
+        fab = fabricate(tess, joint=preset, grid=tuple(config.grid), cell_mm=config.cell_mm,
+                        height_mm=config.height_mm, angle_deg=config.angle_deg, kerf_mm=config.kerf_mm,
+                        bed=tuple(config.bed_mm))
+
+    ensure_dir(out.parent)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    try:
+        files = _write_outputs(fab, tmp, config, progress)
+        info = dict(fab.info)
+        manifest = {
+            "input": " ".join(config.inputs),
+            "joint": _json_safe(info.get("joint", preset.as_dict())),
+            "units": "mm",
+            "grid": list(config.grid),
+            "cell_mm": config.cell_mm,
+            "height_mm": config.height_mm,
+            "assembly_angle_deg": _json_safe(fab.angle_deg),
+            "angle_range_deg": _json_safe(info.get("angle_range_deg")),
+            "report": _json_safe(report),
+            "deploy": _json_safe(deploy),
+            "files": files,
+            "checks": _json_safe(_checks(fab)),
+        }
+        if info.get("kerf_mm", config.kerf_mm):
+            manifest["kerf_mm"] = float(info.get("kerf_mm", config.kerf_mm))
+        if info.get("warnings"):
+            manifest["warnings"] = _json_safe(info["warnings"])
+        manifest["seconds"] = {**progress.timings, "total": round(time.perf_counter() - started, 3)}
+        (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1, allow_nan=False) + "\n", encoding="utf-8")
+        _install(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return RunResult(out, manifest, tess, fab, dict(progress.timings))
+
