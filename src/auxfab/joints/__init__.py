@@ -1,0 +1,259 @@
+"""Joint presets: TOML files in the top-level ``joints/`` folder, validated.
+
+A preset names a joint ``kind`` (``"snap-ring"`` or ``"bridge"``) and its
+parameters.  :func:`load_preset` takes a preset name (``"snap-ring"``,
+``"bridge-pla"``, ``"bridge-leather"``) or a path to a ``.toml`` file and
+returns a frozen :class:`JointPreset`; an unknown key, a wrong type or a value
+out of range raises :class:`~auxfab.errors.JointError` with the key, the value
+and the allowed range.
+
+Where presets are found
+-----------------------
+1. An existing file path (or a name ending in ``.toml``) is read directly.
+2. Otherwise ``<name>.toml`` is looked up in the repository's top-level
+   ``joints/`` folder, found relative to this package in a source checkout or
+   an editable install (``src/auxfab/joints/`` -> ``../../../joints``).
+3. Failing that, in ``auxfab/joints/presets/``: a symlink to the top-level
+   folder that setuptools copies into wheels as package data, so a
+   non-editable install ships the same files.
+
+Keys whose value may be ``"auto"`` (bridge width, length, thickness) or
+``"mid"`` (fabrication angle) are resolved by the fabrication stage.
+
+>>> p = load_preset("snap-ring")
+>>> p.kind, p["clearance_mm"]
+('snap-ring', 0.3)
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Mapping
+
+from ..errors import JointError
+
+__all__ = ["JointPreset", "Key", "SCHEMAS", "load_preset", "preset_names", "preset_dirs"]
+
+_HERE = Path(__file__).resolve().parent
+
+
+@dataclass(frozen=True)
+class Key:
+    """One preset key: default, type and allowed range (``lo``/``hi`` inclusive unless open)."""
+
+    default: Any
+    doc: str
+    kind: str = "float"  # float | int | str | choice | auto-float | angle
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    choices: tuple[str, ...] = ()
+
+
+_SNAP = {
+    "ring_height_mm": Key(2.8, "height of each ring (at most h/2)", lo=0.0, lo_open=True, hi=50.0),
+    "pin_radius_mm": Key(1.8, "radius of the slotted pin", lo=0.5, hi=20.0),
+    "ring_wall_mm": Key(1.2, "radial wall of the upper ring at its thinnest", lo=0.1, hi=20.0),
+    "clearance_mm": Key(0.3, "radial and axial play between moving surfaces", lo=0.0, hi=2.0),
+    "lip_mm": Key(0.5, "radial depth of the snap lip (45 degree cones)", lo=0.05, hi=5.0),
+    "slot_width_mm": Key(1.0, "width of the slot that lets the pin flex", lo=0.1, hi=10.0),
+    "nozzle_mm": Key(0.4, "printer nozzle width", lo=0.1, hi=2.0),
+    "min_wall_mm": Key(0.8, "thinnest wall allowed (2 nozzle widths)", lo=0.1, hi=10.0),
+    "min_corner_mm": Key(3.0, "tile material where a ring joins its tile; thinner is warned", lo=0.0, hi=100.0),
+    "max_angle_deg": Key(45.0, "upper end of the deployment range considered", lo=0.0, lo_open=True, hi=89.0),
+    "angle_step_deg": Key(1.0, "sampling step of the interference check", lo=0.01, hi=1.0),
+    "segments": Key(48, "polygon segments of a full circle", kind="int", lo=12, hi=512),
+}
+
+_BRIDGE = {
+    "process": Key("print", "print (FDM) or cut (laser)", kind="choice", choices=("print", "cut")),
+    "material": Key("PLA", "material name, for the report", kind="str"),
+    "width_mm": Key("auto", "neck width w, or auto", kind="auto-float", lo=0.05, hi=50.0),
+    "length_mm": Key("auto", "neck length L, or auto", kind="auto-float", lo=0.1, hi=200.0),
+    "allowable_strain": Key(0.03, "allowable bending strain of the material", lo=0.0, lo_open=True, hi=0.5),
+    "nozzle_mm": Key(0.4, "printer nozzle width (print: w >= 2 nozzles)", lo=0.1, hi=2.0),
+    "thickness_mm": Key("auto", "sheet thickness; auto uses --height", kind="auto-float", lo=0.1, hi=100.0),
+    "kerf_mm": Key(0.0, "laser kerf (cut: gaps >= 2 kerf)", lo=0.0, hi=5.0),
+    "fabrication_angle_deg": Key("mid", "per-tile angle of the layout, or mid", kind="angle", lo=0.0, hi=89.0),
+    "min_angle_deg": Key(0.0, "lower end of the deployment range", lo=0.0, hi=89.0),
+    "max_angle_deg": Key(45.0, "upper end of the deployment range", lo=0.0, lo_open=True, hi=89.0),
+    "max_length_fraction": Key(0.3, "longest neck as a fraction of the shortest frame side", lo=0.01, hi=0.5),
+    "corner_width_factor": Key(2.0, "tile material at a neck root, in neck widths; less is warned", lo=1.0, hi=20.0),
+    "segments": Key(32, "polygon segments of a full circle", kind="int", lo=12, hi=512),
+}
+
+#: Schema of every joint kind.
+SCHEMAS: Mapping[str, Mapping[str, Key]] = MappingProxyType({"snap-ring": _SNAP, "bridge": _BRIDGE})
+
+
+@dataclass(frozen=True, eq=False)
+class JointPreset:
+    """A validated joint preset.
+
+    Attributes
+    ----------
+    name : str
+        Preset name (file stem).
+    kind : str
+        ``"snap-ring"`` or ``"bridge"``.
+    params : mapping
+        Every key of the kind's schema, defaults filled in.
+    source : str
+        Where it was read from (path), or ``"<defaults>"``.
+    """
+
+    name: str
+    kind: str
+    params: Mapping[str, Any]
+    source: str = "<defaults>"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "params", MappingProxyType(validate(self.kind, dict(self.params), self.name)))
+
+    def __getitem__(self, key: str) -> Any:
+        return self.params[key]
+
+    def get(self, key: str, default: Any = None) -> Any:
+        return self.params.get(key, default)
+
+    def replace(self, **changes: Any) -> "JointPreset":
+        """A copy with some parameters changed (validated again)."""
+        p = dict(self.params)
+        p.update(changes)
+        return JointPreset(self.name, self.kind, p, self.source)
+
+    def as_dict(self) -> dict[str, Any]:
+        """``{"kind": ..., "name": ..., **params}`` for the manifest."""
+        return {"kind": self.kind, "name": self.name, **dict(self.params)}
+
+
+def _check_value(kind: str, key: str, spec: Key, value: Any, where: str) -> Any:
+    def rng() -> str:
+        lo = "-inf" if spec.lo is None else f"{spec.lo:g}"
+        hi = "inf" if spec.hi is None else f"{spec.hi:g}"
+        return f"{'(' if spec.lo_open else '['}{lo}, {hi}]"
+
+    if spec.kind == "choice":
+        if value not in spec.choices:
+            raise JointError(f"{where}: {key} = {value!r} is not one of {', '.join(map(repr, spec.choices))}")
+        return value
+    if spec.kind == "str":
+        if not isinstance(value, str):
+            raise JointError(f"{where}: {key} must be a string, got {value!r}")
+        return value
+    if spec.kind == "auto-float" and value == "auto":
+        return value
+    if spec.kind == "angle" and value == "mid":
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        word = {"auto-float": ' or "auto"', "angle": ' or "mid"'}.get(spec.kind, "")
+        raise JointError(f"{where}: {key} = {value!r} must be a number{word}")
+    if spec.kind == "int":
+        if float(value) != int(value):
+            raise JointError(f"{where}: {key} = {value!r} must be a whole number")
+        value = int(value)
+    else:
+        value = float(value)
+    if not math.isfinite(value):
+        raise JointError(f"{where}: {key} = {value!r} must be finite")
+    too_low = spec.lo is not None and (value <= spec.lo if spec.lo_open else value < spec.lo)
+    too_high = spec.hi is not None and value > spec.hi
+    if too_low or too_high:
+        raise JointError(f"{where}: {key} = {value:g} is out of range; allowed {rng()} ({spec.doc})")
+    return value
+
+
+def validate(kind: str, params: dict[str, Any], name: str = "preset") -> dict[str, Any]:
+    """Fill defaults and check every key of a ``kind`` preset; returns a new dict.
+
+    Checks that need the unit height (ring height <= h/2) are done by the
+    fabrication stage, which knows ``h``.
+    """
+    where = f"joint preset {name!r}"
+    if kind not in SCHEMAS:
+        raise JointError(f"{where}: kind {kind!r} is unknown; use one of {', '.join(SCHEMAS)}")
+    schema = SCHEMAS[kind]
+    unknown = sorted(set(params) - set(schema) - {"kind"})
+    if unknown:
+        raise JointError(f"{where}: unknown key {unknown[0]!r} for kind {kind!r}; known keys: {', '.join(schema)}")
+    out = {}
+    for key, spec in schema.items():
+        out[key] = _check_value(kind, key, spec, params.get(key, spec.default), where)
+    if kind == "snap-ring":
+        half_pin = out["pin_radius_mm"] - out["slot_width_mm"] / 2
+        if out["min_wall_mm"] < out["nozzle_mm"]:
+            raise JointError(f"{where}: min_wall_mm {out['min_wall_mm']:g} is thinner than one nozzle "
+                             f"({out['nozzle_mm']:g} mm); use at least 2 nozzle widths")
+        if out["ring_wall_mm"] < out["min_wall_mm"]:
+            raise JointError(f"{where}: ring_wall_mm {out['ring_wall_mm']:g} is below min_wall_mm "
+                             f"{out['min_wall_mm']:g}; thicken the ring wall")
+        if half_pin < out["min_wall_mm"]:
+            raise JointError(f"{where}: each pin half is {half_pin:g} mm thick (pin_radius_mm - slot_width_mm/2), "
+                             f"below min_wall_mm {out['min_wall_mm']:g}; use a thicker pin or a narrower slot")
+        if out["lip_mm"] <= out["clearance_mm"]:
+            raise JointError(f"{where}: lip_mm {out['lip_mm']:g} must exceed clearance_mm "
+                             f"{out['clearance_mm']:g}, or the snap does not hold")
+        if out["slot_width_mm"] < 2 * (out["lip_mm"] - out["clearance_mm"]):
+            raise JointError(f"{where}: slot_width_mm {out['slot_width_mm']:g} is too narrow for the pin halves "
+                             f"to close by 2*(lip - clearance) = {2 * (out['lip_mm'] - out['clearance_mm']):g} mm")
+    else:
+        if out["min_angle_deg"] >= out["max_angle_deg"]:
+            raise JointError(f"{where}: min_angle_deg {out['min_angle_deg']:g} must be below max_angle_deg "
+                             f"{out['max_angle_deg']:g}")
+        if out["process"] == "cut" and out["thickness_mm"] == "auto":
+            raise JointError(f"{where}: a cut (laser) preset needs thickness_mm, the material thickness")
+    return out
+
+
+def preset_dirs() -> list[Path]:
+    """Folders searched for ``<name>.toml``, in order."""
+    dirs = [_HERE.parents[2] / "joints", _HERE / "presets"]
+    return [d for d in dirs if d.is_dir()]
+
+
+def preset_names() -> list[str]:
+    """Names of the presets found in :func:`preset_dirs`."""
+    names: list[str] = []
+    for d in preset_dirs():
+        names.extend(p.stem for p in sorted(d.glob("*.toml")) if p.stem not in names)
+    return names
+
+
+def load_preset(name_or_path: str | Path) -> JointPreset:
+    """Read and validate a joint preset by name or path.
+
+    Parameters
+    ----------
+    name_or_path : str or path
+        ``"snap-ring"``, ``"bridge-pla"``, ``"bridge-leather"``, or a path to
+        a TOML file with a ``kind`` key.
+
+    Raises
+    ------
+    JointError
+        Unknown preset, unreadable TOML, unknown key or value out of range.
+    """
+    text = str(name_or_path)
+    path = Path(text)
+    if not (path.suffix == ".toml" or path.is_file()):
+        for d in preset_dirs():
+            if (d / f"{text}.toml").is_file():
+                path = d / f"{text}.toml"
+                break
+        else:
+            known = ", ".join(preset_names()) or "none found"
+            raise JointError(f"joint preset {text!r} is unknown; use one of {known}, or a path to a .toml file")
+    if not path.is_file():
+        raise JointError(f"joint preset file {text!r} does not exist")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise JointError(f"joint preset {str(path)!r} is not valid TOML: {exc}") from None
+    kind = data.get("kind")
+    if kind is None:
+        raise JointError(f"joint preset {str(path)!r} has no 'kind' key; set kind = \"snap-ring\" or \"bridge\"")
+    return JointPreset(path.stem, kind, {k: v for k, v in data.items() if k != "kind"}, str(path))
