@@ -144,3 +144,19 @@ def test_recovery_of_an_undeformed_shape_is_the_identity():
     s = dual_tessellation(wavy_tile((1.0, 0.0), (0.0, 1.0))).t1
     out = boundary_recovery(s.points, s.points, s.anchors)
     assert np.allclose(out, s.points, atol=1e-12)
+
+
+def test_long_contours_follow_a_coarse_mesh(example_tessellation):
+    s = resample(example_tessellation.t1, 400)
+    q = nearest_frame(s.anchor_points, "square")
+    contour, mesh, y = arap_deform(s.points, s.anchors, q, max_points=120)
+    assert mesh.n_contour <= 130
+    assert np.array_equal(contour[list(s.anchors)], q)
+    assert np.all(_areas(y, mesh.triangles) > 0)
+    assert is_simple(contour)
+    # the mesh's own contour points are reproduced exactly by the piecewise-linear map
+    idx = [int(np.flatnonzero((s.points == v).all(axis=1))[0]) for v in mesh.vertices[: mesh.n_contour]]
+    assert np.array_equal(contour[idx], y[: mesh.n_contour])
+    # and the dense result agrees with meshing every point, up to the mesh resolution
+    full, _, _ = arap_deform(s.points, s.anchors, q, max_points=400)
+    assert np.abs(full - contour).max() < 0.05 * np.ptp(s.points, axis=0).max()

@@ -209,8 +209,45 @@ class ArapSolver:
         return y
 
 
+def _mesh_subset(n: int, anchors, max_points: int) -> np.ndarray:
+    """Sorted contour indices for the mesh: every anchor, about ``max_points`` in all."""
+    if n <= max_points:
+        return np.arange(n)
+    anchors = sorted(int(a) for a in anchors)
+    step = n / max_points
+    keep = set(anchors)
+    for k, a in enumerate(anchors):
+        b = anchors[(k + 1) % 4] + (n if k == 3 else 0)
+        m = b - a
+        count = max(1, int(round(m / step)))
+        keep.update(int(round(a + m * j / count)) % n for j in range(count))
+    return np.array(sorted(keep))
+
+
+def _locate(vertices: np.ndarray, triangles: np.ndarray, points: np.ndarray,
+            chunk: int = 256) -> tuple[np.ndarray, np.ndarray]:
+    """Containing triangle ``(P,)`` and barycentric coordinates ``(P, 3)`` of each point."""
+    a, b, c = (vertices[triangles[:, k]] for k in range(3))
+    e1, e2 = b - a, c - a
+    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    tri = np.empty(len(points), dtype=np.int64)
+    bary = np.empty((len(points), 3))
+    for s in range(0, len(points), chunk):
+        d = points[s:s + chunk, None, :] - a[None]  # (p, T, 2)
+        l1 = (d[..., 0] * e2[:, 1] - d[..., 1] * e2[:, 0]) / det
+        l2 = (e1[:, 0] * d[..., 1] - e1[:, 1] * d[..., 0]) / det
+        l0 = 1.0 - l1 - l2
+        worst = np.minimum(np.minimum(l0, l1), l2)
+        best = np.argmax(worst, axis=1)  # inside (or nearest to inside, for rounding)
+        r = np.arange(len(best))
+        tri[s:s + chunk] = best
+        bary[s:s + chunk] = np.column_stack([l0[r, best], l1[r, best], l2[r, best]])
+    return tri, bary
+
+
 def arap_deform(points: np.ndarray, anchors, targets: np.ndarray, *, w_margin: float = 0.15,
-                density: float = 14.0, iterations: int = 40) -> tuple[np.ndarray, Mesh, np.ndarray]:
+                density: float = 14.0, iterations: int = 40, max_points: int = 120
+                ) -> tuple[np.ndarray, Mesh, np.ndarray]:
     """Bounding-box ARAP: move ``points[anchors]`` exactly onto ``targets``.
 
     Parameters
@@ -220,21 +257,37 @@ def arap_deform(points: np.ndarray, anchors, targets: np.ndarray, *, w_margin: f
     anchors : sequence of 4 int
     targets : (4, 2) float
         Template corners; ``points[anchors[k]]`` goes to ``targets[k]``.
+    max_points : int
+        Longer contours are meshed through about this many of their points
+        (all anchors included) and the others follow the piecewise-linear
+        map of the mesh.  This keeps the cost independent of ``N`` and stops
+        the point handles from concentrating the strain in a few tiny
+        triangles of a very fine mesh.
 
     Returns
     -------
     contour : (N, 2) float
         Deformed contour; the anchors are exactly the targets.
     mesh : Mesh
-        The rest mesh.
+        The rest mesh (its first ``mesh.n_contour`` vertices are contour points).
     deformed : (V, 2) float
         Deformed mesh vertices.
     """
-    mesh = bbox_mesh(points, w_margin=w_margin, density=density)
-    handles = np.asarray(anchors, dtype=np.int64)
+    p = np.asarray(points, float)
+    anchors = np.asarray(anchors, dtype=np.int64)
+    keep = _mesh_subset(len(p), anchors, max_points)
+    mesh = bbox_mesh(p[keep], w_margin=w_margin, density=density)
+    handles = np.searchsorted(keep, anchors)
     solver = ArapSolver(mesh, handles)
     y = solver.solve(targets, iterations=iterations)
-    return y[: mesh.n_contour].copy(), mesh, y
+    if len(keep) == len(p):
+        contour = y[: mesh.n_contour].copy()
+    else:
+        tri, bary = _locate(mesh.vertices, mesh.triangles, p)
+        contour = np.einsum("pk,pkd->pd", bary, y[mesh.triangles[tri]])
+        contour[keep] = y[: mesh.n_contour]
+    contour[anchors] = np.asarray(targets, float)
+    return contour, mesh, y
 
 
 def anchor_angles(points: np.ndarray, anchor: int, t_max: int) -> np.ndarray:

@@ -43,6 +43,7 @@ __all__ = [
     "insec",
     "Similarity",
     "similarity",
+    "Reference",
     "swap_edge_arrays",
     "correspond_edges",
     "merge_edges",
@@ -218,24 +219,29 @@ def tar_descriptor(points: np.ndarray, scales: int | None = None) -> np.ndarray:
     return tar / np.where(m > 0, m, 1.0)
 
 
+def _tar_distance(ta: np.ndarray, tb: np.ndarray, window: int) -> float:
+    """``phi`` from two descriptors ``(n, S)`` at the best cyclic shift within ``window``."""
+    count = len(ta)
+    den = np.abs(ta).sum() + np.abs(tb).sum()
+    if den == 0:
+        return 1.0
+    shifts = np.arange(-window, window + 1)
+    rolled = tb[(np.arange(count)[None, :] - shifts[:, None]) % count]  # (K, n, S)
+    best = float(np.abs(ta[None] - rolled).sum(axis=(1, 2)).min())
+    return float(max(0.0, 1.0 - best / den))
+
+
 def tar_similarity(a: np.ndarray, b: np.ndarray, start_a: int = 0, start_b: int = 0,
                    count: int = 96, window: int | None = None) -> float:
     """``phi`` in ``[0, 1]``: ``1 - |TAR_a - TAR_b|_1 / (|TAR_a|_1 + |TAR_b|_1)`` at the best cyclic shift.
 
     Both contours are resampled to ``count`` points from their start index
-    (the anchor ``P0``); shifts within ``window`` (default ``count // 8``)
+    (the anchor ``P0``); shifts within ``window`` (default ``count // 16``)
     absorb differences in how arc length is distributed.
     """
     ta = tar_descriptor(closed_resample(a, start_a, count))
     tb = tar_descriptor(closed_resample(b, start_b, count))
-    window = count // 8 if window is None else window
-    den = np.abs(ta).sum() + np.abs(tb).sum()
-    if den == 0:
-        return 1.0
-    shifts = np.arange(-window, window + 1)
-    rolled = tb[(np.arange(count)[None, :] - shifts[:, None]) % count]  # (K, count, scales)
-    best = float(np.abs(ta[None] - rolled).sum(axis=(1, 2)).min())
-    return float(max(0.0, 1.0 - best / den))
+    return _tar_distance(ta, tb, count // 16 if window is None else window)
 
 
 def _polygon(points: np.ndarray):
@@ -245,6 +251,23 @@ def _polygon(points: np.ndarray):
     if not poly.is_valid:
         poly = shapely.make_valid(poly)
     return poly
+
+
+def _best_similarity(ra: np.ndarray, rb: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares similarity mapping ``rb`` onto ``ra`` over cyclic shifts within ``window``."""
+    za = ra @ np.array([1.0, 1j])
+    zb = rb @ np.array([1.0, 1j])
+    ca, cb = za.mean(), zb.mean()
+    za, zb = za - ca, zb - cb
+    shifts = np.arange(-window, window + 1)
+    zk = zb[(np.arange(len(zb))[None, :] - shifts[:, None]) % len(zb)]  # (K, n)
+    num = (np.conj(zk) * za[None]).sum(axis=1)
+    den = (np.abs(zk) ** 2).sum(axis=1)
+    k = int(np.argmax(np.abs(num) ** 2 / np.where(den > 0, den, np.inf)))  # least residual
+    w = num[k] / den[k] if den[k] > 0 else 1.0 + 0j
+    m = np.array([[w.real, -w.imag], [w.imag, w.real]])
+    off = ca - w * cb
+    return m, np.array([off.real, off.imag])
 
 
 def aligned_iou(a: np.ndarray, b: np.ndarray, start_a: int = 0, start_b: int = 0, count: int = 128) -> float:
@@ -261,23 +284,7 @@ def aligned_iou(a: np.ndarray, b: np.ndarray, start_a: int = 0, start_b: int = 0
         Closed contours (need not be simple; self-intersecting ones are
         repaired by :func:`shapely.make_valid`).
     """
-    ra = closed_resample(a, start_a, count)
-    rb = closed_resample(b, start_b, count)
-    pa = _polygon(a)
-    if pa.area == 0:
-        return 0.0
-    # the shift with the least Procrustes residual fixes the correspondence
-    best, fit = np.inf, None
-    for k in range(-count // 16, count // 16 + 1):
-        m, o = similarity_transform(np.roll(rb, k, axis=0), ra)
-        res = float(((np.roll(rb, k, axis=0) @ m.T + o - ra) ** 2).sum())
-        if res < best:
-            best, fit = res, (m, o)
-    m, o = fit
-    pb = _polygon(np.asarray(b, float) @ m.T + o)
-    inter = pa.intersection(pb).area
-    uni = pa.area + pb.area - inter
-    return float(inter / uni) if uni > 0 else 0.0
+    return Reference.of(a, start_a).iou(b, start_b)
 
 
 def insec(points: np.ndarray) -> float:
@@ -315,10 +322,56 @@ class Similarity:
         return {"tar": self.tar, "iou": self.iou, "insec": self.insec}
 
 
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """A reference contour with its descriptors computed once (for many comparisons).
+
+    Attributes
+    ----------
+    points : (N, 2) float
+    tar : (96, 24) float
+        TAR descriptor from the start point.
+    samples : (128, 2) float
+        Arc-length samples from the start point (for the alignment).
+    polygon : shapely geometry
+    insec : float
+    """
+
+    points: np.ndarray
+    tar: np.ndarray
+    samples: np.ndarray
+    polygon: object
+    insec: float
+
+    TAR_COUNT = 96
+    IOU_COUNT = 128
+
+    @classmethod
+    def of(cls, points: np.ndarray, start: int = 0) -> "Reference":
+        p = np.asarray(points, float)
+        return cls(p, tar_descriptor(closed_resample(p, start, cls.TAR_COUNT)),
+                   closed_resample(p, start, cls.IOU_COUNT), _polygon(p), insec(p))
+
+    def iou(self, b: np.ndarray, start_b: int = 0) -> float:
+        """``omega`` of contour ``b`` (see :func:`aligned_iou`)."""
+        if self.polygon.area == 0:
+            return 0.0
+        m, o = _best_similarity(self.samples, closed_resample(b, start_b, self.IOU_COUNT), self.IOU_COUNT // 16)
+        pb = _polygon(np.asarray(b, float) @ m.T + o)
+        inter = self.polygon.intersection(pb).area
+        uni = self.polygon.area + pb.area - inter
+        return float(inter / uni) if uni > 0 else 0.0
+
+    def compare(self, b: np.ndarray, start_b: int = 0) -> "Similarity":
+        """Sim of contour ``b`` to this reference."""
+        tb = tar_descriptor(closed_resample(b, start_b, self.TAR_COUNT))
+        return Similarity(_tar_distance(self.tar, tb, self.TAR_COUNT // 16), self.iou(b, start_b),
+                          min(self.insec, insec(b)))
+
+
 def similarity(a: np.ndarray, b: np.ndarray, start_a: int = 0, start_b: int = 0) -> Similarity:
     """Sim of contour ``b`` to reference ``a`` (``Insec`` penalizes either)."""
-    return Similarity(tar_similarity(a, b, start_a, start_b), aligned_iou(a, b, start_a, start_b),
-                      min(insec(a), insec(b)))
+    return Reference.of(a, start_a).compare(b, start_b)
 
 
 # -- merge ---------------------------------------------------------------------
@@ -424,8 +477,7 @@ def search_lambda(s1: Shape, s2: Shape, s1p: Shape, s2p: Shape, corners: np.ndar
     """
     c = np.asarray(corners, float)
     ea, eb = correspond_edges(s1p, swap_edge_arrays(s2p.edges(), c), total)
-    ref1, ref2 = s1.points, s2.points
-    a1, a2 = s1.anchors[0], s2.anchors[0]
+    ref1, ref2 = Reference.of(s1.points, s1.anchors[0]), Reference.of(s2.points, s2.anchors[0])
     cache: dict[float, tuple[float, Similarity, Similarity]] = {}
 
     def score(lam: float) -> float:
@@ -434,7 +486,7 @@ def search_lambda(s1: Shape, s2: Shape, s1p: Shape, s2p: Shape, corners: np.ndar
             e1 = merge_edges(ea, eb, lam, c)
             p1, _ = contour_of(e1)
             p2, _ = contour_of(swap_edge_arrays(e1, c))
-            m1, m2 = similarity(ref1, p1, a1, 0), similarity(ref2, p2, a2, 0)
+            m1, m2 = ref1.compare(p1, 0), ref2.compare(p2, 0)
             cache[lam] = (min(m1.total, m2.total), m1, m2)
         return cache[lam][0]
 
