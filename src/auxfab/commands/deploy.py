@@ -135,7 +135,12 @@ def write_pictures(tess, doc: dict, free, out_dir, rows: int, cols: int) -> list
     written.append(path)
     # 2. nu(theta): numeric markers against the closed form (cf. the paper's Fig. 11)
     deg = np.linspace(0.5, max(math.degrees(top), 1.0), 90)
-    cf_xy, cf_yx = closed_form(tess, np.radians(deg))
+    cf_xy, cf_yx = (np.array(c, float) for c in closed_form(tess, np.radians(deg)))
+    finite = np.concatenate([cf_xy[np.isfinite(cf_xy)], cf_yx[np.isfinite(cf_yx)]])
+    lo, hi = np.percentile(finite, [2, 98]) if len(finite) else (-2.0, 1.0)
+    pad = 0.1 * max(hi - lo, 0.5)
+    for c in (cf_xy, cf_yx):  # break the curve at a pole instead of drawing a vertical line
+        c[~np.isfinite(c) | (c < lo - 5 * pad) | (c > hi + 5 * pad)] = np.nan
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(deg, cf_xy, "-", color="#264653", label="closed form ν_xy")
     ax.plot(deg, cf_yx, "-", color="#e9c46a", label="closed form ν_yx")
@@ -143,11 +148,7 @@ def write_pictures(tess, doc: dict, free, out_dir, rows: int, cols: int) -> list
     num = np.array([poisson_ratio(tess, math.radians(d)) for d in samples])
     ax.plot(samples, num[:, 0], "o", color="#264653", ms=4, label="numeric ν_xy")
     ax.plot(samples, num[:, 1], "s", color="#e9c46a", ms=4, label="numeric ν_yx")
-    finite = np.concatenate([cf_xy[np.isfinite(cf_xy)], cf_yx[np.isfinite(cf_yx)]])
-    if len(finite):
-        lo, hi = np.percentile(finite, [2, 98])
-        pad = 0.1 * max(hi - lo, 0.5)
-        ax.set_ylim(lo - pad, hi + pad)
+    ax.set_ylim(lo - pad, hi + pad)
     ax.axhline(-1, color="grey", lw=0.5, ls=":")
     ax.set_xlabel("per-tile angle θ (deg); the angle between neighbours is 2θ")
     ax.set_ylabel("Poisson's ratio")
