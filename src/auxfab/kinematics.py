@@ -40,12 +40,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .errors import InvalidShape, InvalidTessellation, NotDeployable
+from .errors import InvalidShape, NotDeployable
 from .geometry import rotation_matrix
 from .model import Shape, Tessellation
 from .tiling import (
     Placement,
-    cell_kind,
     dual_error,
     hinges,
     neighbour,
