@@ -385,3 +385,40 @@ def test_target_angle_runs_the_collision_repair():
     assert "repair" in out.metadata and set(out.metadata["report"]) == REPORT_KEYS
     assert cdd(out.t1, out.rotation) == 0.0 and cdd(out.t2, opposite(out.rotation)) == 0.0
     assert dual_error(out.t1, out.t2) <= 1e-9
+
+
+def test_enforcement_falls_back_toward_the_chord_when_rays_cannot_fix_an_edge():
+    """A segment that turns by more than 90 degrees about the hinge needs its angles changed too."""
+    line = lambda a, b: np.linspace(a, b, 5)  # noqa: E731
+    e0 = np.array([[0, 0], [0.1, -0.2], [0.15, 0.12], [0.5, 0.1], [1, 0]], float)
+    t1 = Shape.from_edges([e0, line([1, 0], [1, 1]), line([1, 1], [0, 1]), line([0, 1], [0, 0])])
+    corners = t1.anchor_points
+    assert cdd(t1, "ccw") > 0
+    p, blend = enforce_deployable(t1.points, t1.anchors, "ccw", corners)
+    assert blend[0] < 1.0 and np.all(blend[1:] == 1.0)
+    out = Shape(p, t1.anchors)
+    assert cdd(out, "ccw") == 0.0 and cdd(swap_edges(out), "cw") == 0.0
+    assert tiling_is_valid(p, t1.anchors, corners)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_outward_radii_property(seed):
+    from auxfab.optimize import _outward_radii
+
+    rng = np.random.default_rng(seed)
+    m = int(rng.integers(3, 40))
+    angles = np.cumsum(rng.normal(0, 0.3, m))
+    angles -= angles[-1]
+    r = np.concatenate([[0.0], np.abs(rng.normal(1.0, 0.5, m))])
+    rho = _outward_radii(r, angles, 1e-6)
+    if np.any(np.cos(np.diff(angles)) <= 1e-6):
+        assert rho is None
+        return
+    assert rho[0] == 0.0 and rho[-1] == r[-1]
+    # every segment moves away from the hinge along its whole length
+    pts = rho[1:, None] * np.column_stack([np.cos(angles), np.sin(angles)])
+    d = np.diff(pts, axis=0)
+    assert np.all((pts[:-1] * d).sum(axis=1) > 0)
+    # already outward radii are kept (up to the margin)
+    again = _outward_radii(rho, angles, 1e-6)
+    assert np.allclose(again, rho, rtol=1e-5)

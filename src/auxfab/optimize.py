@@ -356,6 +356,11 @@ def enforce_deployable(points: np.ndarray, anchors, rotation: str, corners: np.n
                 hi = mid
         s = np.full(4, lo)
         for k in range(4):
+            trial = s.copy()
+            trial[k] = 1.0
+            if ok(trial):
+                s = trial
+                continue
             lo_k, hi_k = s[k], 1.0
             for _ in range(bisections):
                 trial = s.copy()
