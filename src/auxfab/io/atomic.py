@@ -43,6 +43,11 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     tmp = Path(name)
     try:
         yield tmp
+        if tmp.exists():
+            # mkstemp makes 0600 files; give them the usual umask-based mode
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, (0o777 if tmp.is_dir() else 0o666) & ~umask)
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(OSError):
