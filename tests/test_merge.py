@@ -125,7 +125,6 @@ def test_merge_endpoints_and_limits():
 
 
 def test_search_lambda_maximizes_e_sim(example_tessellation):
-    from auxfab.io import resample
     from auxfab.optimize import optimize_stages
 
     r = optimize_stages(example_tessellation)
@@ -146,4 +145,3 @@ def test_search_lambda_maximizes_e_sim(example_tessellation):
     s2m = swap_edges(merged)
     direct = similarity(r.s2.points, s2m.points, r.s2.anchors[0], s2m.anchors[0])
     assert direct.total == pytest.approx(m.sim2.total, abs=1e-9)
-    del resample

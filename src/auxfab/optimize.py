@@ -487,7 +487,7 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     }
     ap = t1.anchor_points
     out = Tessellation(t1, t2, rotation=rotation, frame=Frame(family, ap[1] - ap[0], ap[3] - ap[0]),
-                       metadata={"report": report}, units=tess.units)
+                       metadata={**dict(tess.metadata), "report": report}, units=tess.units)
     if target_angle is not None:
         out = _repair(out, float(target_angle), (s1, s2a))
     return OptimizationResult(out, s1, s2a, corners, (d1.arap, d2.arap), (d1.recovered, d2.recovered),
