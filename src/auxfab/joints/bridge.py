@@ -1,0 +1,273 @@
+"""Thin bridges: the tiles of a sheet joined directly at each hinge by a neck.
+
+The sheet is laid out deployed at the fabrication angle ``theta_f``.  At
+every hinge ``H`` both tiles are trimmed back to a circle of radius ``L / 2``
+about ``H`` and a straight neck of width ``w`` crosses the circle through
+``H``; its free length is ``L`` and its middle, the bending centre, stays on
+the hinge, so the sheet deploys with the tessellation's kinematics.
+
+The neck's direction is chosen so both ends land as deep inside their tile
+corners as possible.  Moving away from ``theta_f`` the neighbours turn by
+``D = 2 |theta - theta_f|`` relative to each other; a beam of length ``L``
+bent by ``D`` has curvature ``D / L``, so the peak surface strain is
+``w D / (2 L)`` (Euler-Bernoulli, the neck bends in its plane).  Laying the
+sheet out mid-range halves ``D``.
+
+``w`` and ``L`` are chosen (``"auto"``) as the narrowest neck the process
+allows (print: two nozzle widths; cut: the material thickness) and the
+shortest length that keeps the strain within the allowable strain and every
+gap of a laser-cut sheet at least two kerfs wide.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..errors import FabricationError, JointError
+from ..parts import Fabrication, Part
+from ..solids import check_solid, extrude
+from . import JointPreset
+from .layout import pack_plates
+from .patch import PatchGeometry
+
+__all__ = ["build_bridge", "neck_strain", "choose_neck"]
+
+
+def neck_strain(width: float, length: float, rotation: float) -> float:
+    """Peak bending strain ``w |D| / (2 L)`` of a neck bent by ``rotation`` radians.
+
+    >>> round(neck_strain(0.8, 10.0, math.radians(30)), 5)
+    0.02094
+    """
+    return float(width * abs(rotation) / (2.0 * length))
+
+
+def choose_neck(preset: JointPreset, *, thickness: float, kerf: float, rotation: float, fab_angle: float,
+                max_length: float) -> tuple[float, float, list[str]]:
+    """Neck width and length ``(w, L, warnings)`` within the strain and process limits.
+
+    Parameters
+    ----------
+    rotation : float
+        Largest relative rotation ``D`` (rad) of neighbours away from the
+        fabrication angle over the deployment range.
+    fab_angle : float
+        Per-tile fabrication angle (rad); the gap beside a neck is about
+        ``L sin(fab_angle)`` wide.
+    max_length : float
+        Longest neck the cell allows (mm).
+    """
+    p = preset.params
+    warnings: list[str] = []
+    process = p["process"]
+    w_min = 2 * p["nozzle_mm"] if process == "print" else thickness
+    limit = "two nozzle widths" if process == "print" else "the material thickness"
+    where = f"joint preset {preset.name!r}"
+    if p["width_mm"] == "auto":
+        w = w_min
+    else:
+        w = float(p["width_mm"])
+        if w < w_min - 1e-9:
+            raise JointError(f"{where}: width_mm {w:g} is below {limit} ({w_min:g} mm) for a {process} neck")
+    eps = p["allowable_strain"]
+    need = [w * rotation / (2 * eps), 2 * w]  # strain, and a neck at least twice as long as wide
+    if process == "cut" and kerf > 0:
+        need.append(2 * kerf / max(math.sin(fab_angle), 1e-6))
+    if 2 * w > max_length + 1e-9:
+        raise FabricationError(f"the cell is too small for the joint: a {w:g} mm neck needs at least {2 * w:g} mm of "
+                               f"length but the cell allows {max_length:.2f} mm; use a larger --cell")
+    if p["length_mm"] == "auto":
+        length = math.ceil(max(need) * 100) / 100
+        if length > max_length + 1e-9:
+            length = math.floor(max_length * 100) / 100
+            warnings.append(
+                f"no neck keeps the strain within {eps:g}: a {w:g} mm wide neck needs L >= {max(need):.2f} mm but "
+                f"the cell allows {length:.2f} mm, so the peak strain is {neck_strain(w, length, rotation):.4f}; "
+                f"use a larger --cell, a narrower deployment range (max_angle_deg) or a more flexible material")
+    else:
+        length = float(p["length_mm"])
+        if length > max_length + 1e-9:
+            raise FabricationError(f"{where}: length_mm {length:g} is longer than the cell allows "
+                                   f"({max_length:.2f} mm, max_length_fraction of the shortest side)")
+        strain = neck_strain(w, length, rotation)
+        if strain > eps:
+            warnings.append(f"neck strain {strain:.4f} exceeds the allowable {eps:g}; lengthen the neck to "
+                            f"{need[0]:.2f} mm or narrow the range")
+    return w, length, warnings
+
+
+def _arc_interval(poly, centre: np.ndarray, radius: float, quad: int) -> tuple[float, float, float] | None:
+    """Angular interval ``(a0, a1)`` of the longest arc of the circle about ``centre`` inside ``poly``, and its length."""
+    import shapely
+
+    ring = shapely.Point(centre).buffer(radius, quad_segs=quad).exterior
+    inside = ring.intersection(poly)
+    pieces = [g for g in getattr(inside, "geoms", [inside]) if g.geom_type == "LineString" and g.length > 0]
+    if not pieces:
+        return None
+    arc = max(pieces, key=lambda g: g.length)
+    pts = np.asarray(arc.coords) - centre
+    ang = np.unwrap(np.arctan2(pts[:, 1], pts[:, 0]))
+    return float(min(ang[0], ang[-1])), float(max(ang[0], ang[-1])), float(arc.length)
+
+
+def _neck_direction(ia: tuple[float, float], ib: tuple[float, float]) -> tuple[float, float] | None:
+    """Direction ``phi`` in tile a's interval with ``phi + pi`` in tile b's, and its angular margin."""
+    best = None
+    for shift in (-2, -1, 0, 1, 2):
+        lo = max(ia[0], ib[0] - math.pi + 2 * math.pi * shift)
+        hi = min(ia[1], ib[1] - math.pi + 2 * math.pi * shift)
+        if hi > lo and (best is None or hi - lo > 2 * best[1]):
+            best = (0.5 * (lo + hi), 0.5 * (hi - lo))
+    return best
+
+
+def build_bridge(geom: PatchGeometry, preset: JointPreset, *, height_mm: float, angle_deg: float | None = None,
+                 kerf_mm: float = 0.0, bed: tuple[float, float] = (256.0, 256.0), gap_mm: float = 5.0) -> Fabrication:
+    """One bridged sheet of the patch, laid out deployed at the fabrication angle.
+
+    Returns
+    -------
+    Fabrication
+        A single part ``"sheet"`` (kind -1): its outline is the sheet polygon
+        with its inner holes and its mesh the extruded sheet, one connected
+        body.  ``info["bridge"]`` holds ``w``, ``L``, the angles and the
+        peak strain.
+    """
+    import shapely
+    from shapely import affinity
+
+    p = preset.params
+    warnings: list[str] = []
+    thickness = float(height_mm) if p["thickness_mm"] == "auto" else float(p["thickness_mm"])
+    kerf = float(kerf_mm) if kerf_mm > 0 else float(p["kerf_mm"])
+    quad = max(3, int(p["segments"]) // 4)
+    # -- deployment range and fabrication angle (degrees) --------------------
+    lo = float(p["min_angle_deg"])
+    cap = min(math.radians(p["max_angle_deg"]), geom.open_angle())
+    hi = math.degrees(min(cap, geom.body_collision_angle(cap)))
+    hi = math.floor(hi * 100) / 100
+    if hi <= lo:
+        raise FabricationError(f"the deployment range [{lo:g}, {hi:g}] degrees is empty: tiles collide before "
+                               f"min_angle_deg; lower min_angle_deg")
+    if angle_deg is None:
+        angle_deg = 0.5 * (lo + hi) if p["fabrication_angle_deg"] == "mid" else float(p["fabrication_angle_deg"])
+    angle_deg = float(angle_deg)
+    if not lo < angle_deg <= hi:
+        raise FabricationError(f"fabrication angle {angle_deg:g} degrees is outside the deployment range "
+                               f"({lo:g}, {hi:g}]; tiles touch along their edges at 0")
+    theta_f = math.radians(angle_deg)
+    rotation = 2 * math.radians(max(angle_deg - lo, hi - angle_deg))
+    max_length = p["max_length_fraction"] * geom.shortest_side
+    w, length, warns = choose_neck(preset, thickness=thickness, kerf=kerf, rotation=rotation, fab_angle=theta_f,
+                                   max_length=max_length)
+    warnings += warns
+    # -- the sheet at theta_f -------------------------------------------------
+    tiles = geom.placed_polygons(theta_f)
+    hp = geom.hinge_points(theta_f)
+
+    def layout(length: float):
+        r_trim = 0.5 * length
+        trimmed = list(tiles)
+        necks, corner_widths, narrow = [], [], []
+        for j, h in enumerate(geom.hinge_list):
+            c = hp[j]
+            disc = shapely.Point(c).buffer(r_trim, quad_segs=quad)
+            ia = _arc_interval(tiles[h.t1], c, r_trim, quad)
+            ib = _arc_interval(tiles[h.t2], c, r_trim, quad)
+            found = None if ia is None or ib is None else _neck_direction(ia[:2], ib[:2])
+            if found is None:
+                raise FabricationError(f"hinge {j}: the tile corners do not face each other across the hinge, no "
+                                       f"straight neck of length {length:g} mm fits; use a shorter neck or a larger --cell")
+            phi, margin = found
+            if margin < math.asin(min(1.0, w / length)):
+                narrow.append(j)
+            half = r_trim + w
+            rect = affinity.rotate(shapely.box(-half, -w / 2, half, w / 2), phi, origin=(0, 0), use_radians=True)
+            rect = affinity.translate(rect, c[0], c[1])
+            core = rect.intersection(shapely.Point(c).buffer(r_trim * 1.001, quad_segs=quad))
+            ext = rect.intersection(shapely.union_all([tiles[h.t1], tiles[h.t2]]))
+            necks.append(shapely.union_all([core, ext]))
+            trimmed[h.t1] = trimmed[h.t1].difference(disc)
+            trimmed[h.t2] = trimmed[h.t2].difference(disc)
+        for j, h in enumerate(geom.hinge_list):  # corner widths on the final trimmed tiles
+            for t in (h.t1, h.t2):
+                widths = [(_arc_interval(trimmed[t], hp[j], r, quad) or (0, 0, 0.0))[2]
+                          for r in np.linspace(r_trim * 1.02, r_trim + 2 * w, 4)]
+                corner_widths.append(min(widths))
+        return trimmed, necks, float(min(corner_widths)), narrow
+
+    trimmed, necks, min_corner, narrow = layout(length)
+    # an automatic neck grows (within the cell's limit) until the tile corners hold it
+    while (p["length_mm"] == "auto" and min_corner < p["corner_width_factor"] * w
+           and length * 1.1 <= max_length):
+        length = math.ceil(length * 110) / 100
+        trimmed, necks, min_corner, narrow = layout(length)
+    strain = neck_strain(w, length, rotation)
+    if narrow:
+        warnings.append(f"{len(narrow)} of {len(geom.hinge_list)} necks meet a tile corner narrower than the neck "
+                        f"at its root (hinges {', '.join(map(str, narrow[:6]))}{', ...' if len(narrow) > 6 else ''})")
+    if min_corner < p["corner_width_factor"] * w:
+        warnings.append(f"a tile corner is only {min_corner:.2f} mm wide at a neck root "
+                        f"(< {p['corner_width_factor']:g} x {w:g} mm): the tip, not the neck, may fail first")
+    # gaps between bodies: tiles of different cells and necks of other hinges
+    min_gap = math.inf
+    for a, b in geom.nearby_pairs(1):
+        d = trimmed[a].distance(trimmed[b])
+        min_gap = min(min_gap, d)
+    for j, h in enumerate(geom.hinge_list):
+        for i in range(len(tiles)):
+            if i not in (h.t1, h.t2) and necks[j].distance(tiles[i]) < 3 * length:
+                min_gap = min(min_gap, necks[j].distance(trimmed[i]))
+    if p["process"] == "cut" and min_gap < 2 * kerf - 1e-9:
+        raise FabricationError(f"a gap of the sheet is {min_gap:.2f} mm, narrower than 2 x kerf ({2 * kerf:g} mm); "
+                               "use a larger fabrication angle or a longer neck")
+    if p["process"] == "print" and min_gap < p["nozzle_mm"]:
+        warnings.append(f"a gap of the sheet is {min_gap:.2f} mm, narrower than the nozzle; it may print closed")
+    sheet = shapely.union_all(trimmed + necks)
+    if sheet.geom_type != "Polygon":
+        n = len(getattr(sheet, "geoms", []))
+        raise FabricationError(f"the bridged sheet falls apart into {n} pieces; use a shorter neck or a larger --cell")
+    sheet = shapely.Polygon(sheet.exterior, [r for r in sheet.interiors if shapely.Polygon(r).area > 1e-6])
+    # -- solid ----------------------------------------------------------------
+    mesh = extrude(sheet, thickness)
+    chk = check_solid(mesh, name="sheet", expected_volume=sheet.area * thickness, rtol=1e-6, components=1)
+    if not chk.ok:
+        raise FabricationError("the bridged sheet failed its checks: " + "; ".join(chk.problems))
+    marks = []
+    for (r, c_, k), poly in zip(geom.cells, trimmed):
+        pt = poly.representative_point()
+        marks.append((float(pt.x), float(pt.y), f"T{k + 1}_r{r}c{c_}"))
+    marks += [(float(x), float(y), f"h{j}") for j, (x, y) in enumerate(hp)]
+    part = Part("sheet", -1, mesh, sheet, np.eye(4), (), tuple(marks))
+    try:
+        plates = pack_plates([sheet], bed=bed, gap=gap_mm)
+    except FabricationError as exc:
+        plates = []
+        warnings.append(f"no print plate: {exc}")
+    info: dict[str, Any] = {
+        "joint": preset.as_dict(),
+        "bridge": {
+            "width_mm": w, "length_mm": length, "material": p["material"], "process": p["process"],
+            "thickness_mm": thickness, "kerf_mm": kerf,
+            "fabrication_angle_deg": angle_deg, "deploy_range_deg": [lo, hi],
+            "peak_relative_rotation_deg": math.degrees(rotation),
+            "peak_strain": strain, "allowable_strain": p["allowable_strain"],
+            "min_corner_width_mm": min_corner, "min_gap_mm": float(min_gap),
+            "hinges": len(geom.hinge_list), "holes": len(sheet.interiors),
+        },
+        "angle_range_deg": [lo, hi],
+        "assembly_angle_deg": angle_deg,
+        "height_mm": thickness,
+        "kerf_mm": kerf,
+        "checks": {
+            "watertight": chk.watertight, "manifold": chk.status == "NoError",
+            "max_interference_mm3": None, "min_wall_mm": float(min(w, min_corner)),
+            "peak_bridge_strain": strain, "components": chk.components,
+        },
+        "warnings": warnings,
+    }
+    return Fabrication("bridge", (part,), tuple(plates), angle_deg, info)

@@ -1,0 +1,423 @@
+"""Snap-ring hinges: one printed part per tile, assembled in the deployed state.
+
+Joint design (all radii about the hinge axis, ``h`` the unit height,
+``c`` the clearance):
+
+* **T1 side** (printed upright): a solid ring (disc) of outer radius ``R``
+  in ``0 <= z <= ring_height`` and a pin of radius ``r_p`` up to ``z = h``.
+  The pin ends in a snap lip, two 45-degree cones reaching ``r_p + lip``,
+  and is split by a slot across its diameter; an annular relief of the slot's
+  width around the pin, down to a floor of ``min_wall``, lets the halves
+  flex over their full length.  The tile's upper part inside ``R + c`` is cut
+  away (the T2 ring turns there).
+* **T2 side** (printed upside down): a ring of outer radius ``R`` in
+  ``h - ring_height <= z <= h`` with a bore ``r_b = r_p + c`` and a 45-degree
+  countersink ``2 lip`` deep at the top that the lip snaps into.  The tile's
+  lower part inside ``R + c`` is cut away (the T1 disc turns there).
+* ``R = r_p + c + 2 lip + ring_wall``; each ring is at most ``h / 2`` high.
+
+Every other tile is cut, through its whole thickness, wherever a
+neighbouring hinge's rings and pin pass (the disc ``R + c`` swept along the
+hinge's path over ``[theta_min, theta_max]``).  Both prints start every ring
+on the bed and use only vertical walls and 45-degree cones: no supports.
+
+At a frame vertex the two hinges coincide in the closed state; their rings
+share a layer, so the range starts where the hinges are ``2 R + c`` apart:
+``theta_min`` is as small as the ring size allows.  ``theta_max`` is the
+first of: the preset's ``max_angle_deg``, the fully open state, a tile
+collision, or hinges closing in again.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..errors import FabricationError, JointError
+from ..parts import Fabrication, Part
+from ..solids import (check_solid, cylinder, extrude, planar_to_3d, revolve_profile, subtract_all, to_affine3x4,
+                      union_all)
+from . import JointPreset
+from .layout import pack_plates
+from .patch import PatchGeometry, interval_where
+
+__all__ = ["RingDims", "ring_dims", "build_snap_ring", "interference", "assembly_matrices", "FLIP_T2"]
+
+
+class RingDims:
+    """Derived dimensions of the snap ring (mm), see the module docstring."""
+
+    def __init__(self, preset: JointPreset, height: float):
+        p = preset.params
+        self.h = float(height)
+        self.ring_h = p["ring_height_mm"]
+        self.r_pin = p["pin_radius_mm"]
+        self.c = p["clearance_mm"]
+        self.lip = p["lip_mm"]
+        self.slot = p["slot_width_mm"]
+        self.wall = p["ring_wall_mm"]
+        self.min_wall = p["min_wall_mm"]
+        self.seg = int(p["segments"])
+        self.r_bore = self.r_pin + self.c
+        self.R = self.r_bore + 2 * self.lip + self.wall
+        self.r_cut = self.R + self.c
+        where = f"joint preset {preset.name!r}"
+        if self.ring_h > self.h / 2 + 1e-9:
+            raise JointError(f"{where}: ring_height_mm {self.ring_h:g} is taller than h/2 = {self.h / 2:g} mm "
+                             f"(--height {self.h:g}); lower ring_height_mm or raise --height")
+        if self.ring_h - 2 * self.lip < self.min_wall:
+            raise JointError(f"{where}: ring_height_mm {self.ring_h:g} leaves {self.ring_h - 2 * self.lip:g} mm "
+                             f"of bore under the {2 * self.lip:g} mm countersink; at least min_wall_mm "
+                             f"{self.min_wall:g} is needed (raise ring_height_mm or lower lip_mm)")
+        if self.ring_h < 2 * self.min_wall:
+            raise JointError(f"{where}: ring_height_mm {self.ring_h:g} is below 2 * min_wall_mm; the disc "
+                             "cannot hold the pin relief")
+        self.pin_free = self.h - self.min_wall - 0.2 - self.lip  # cantilever length of a pin half
+        half = self.r_pin - self.slot / 2
+        self.snap_strain = 1.5 * half * (self.lip - self.c) / self.pin_free ** 2
+        self.walls = {
+            "ring_wall_mm": self.wall,
+            "pin_half_mm": half,
+            "relief_outer_wall_mm": self.R - self.r_pin - self.slot,
+            "relief_floor_mm": self.min_wall,
+            "bore_length_mm": self.ring_h - 2 * self.lip,
+        }
+        if self.walls["relief_outer_wall_mm"] < self.min_wall:
+            raise JointError(f"{where}: the disc wall around the pin relief is "
+                             f"{self.walls['relief_outer_wall_mm']:g} mm, below min_wall_mm {self.min_wall:g}; "
+                             "thicken ring_wall_mm or narrow slot_width_mm")
+
+    def as_dict(self) -> dict[str, float]:
+        return {"outer_radius_mm": self.R, "bore_radius_mm": self.r_bore, "pin_radius_mm": self.r_pin,
+                "cut_radius_mm": self.r_cut, "ring_height_mm": self.ring_h, "lip_mm": self.lip,
+                "countersink_depth_mm": 2 * self.lip, "axial_play_mm": self.h - 2 * self.ring_h,
+                "snap_strain": self.snap_strain}
+
+    # -- the hinge kits (built once, translated per hinge) -------------------
+    # -- the hinge kits (built once, translated per hinge) -------------------
+    # The tile is extruded with its ring discs (radius R) included, so no
+    # boolean has coplanar faces: cuts cross the tile's walls transversally
+    # and the pin's base is buried in the disc floor.
+    def t1_cut(self):
+        """The upper part inside ``R + c`` (the T2 ring turns there)."""
+        return cylinder(self.r_cut, self.ring_h, self.h + 1.0, segments=self.seg)
+
+    def t1_relief(self):
+        """Room around the pin down to the relief floor, so the pin halves flex along their length."""
+        return cylinder(self.r_pin + self.slot, self.min_wall, self.h + 1.0, segments=self.seg)
+
+    def t1_pin(self):
+        """The slotted pin with its snap lip (two 45-degree cones), base buried in the floor."""
+        from manifold3d import Manifold
+
+        h, d, rp, s = self.h, self.lip, self.r_pin, self.slot
+        base = self.min_wall - 0.3
+        prof = np.array([[0, base], [rp, base], [rp, h - 2 * d], [rp + d, h - d], [rp, h], [0, h]], float)
+        pin = revolve_profile(prof, self.seg)
+        # the slot floor sits above the relief floor: the halves stand on a solid base
+        half_len = rp + s / 2
+        z0 = self.min_wall + 0.2
+        slot = Manifold.cube((2 * half_len, s, h - z0 + 1.0), False).translate((-half_len, -s / 2, z0))
+        return pin - slot
+
+    def t2_cut(self):
+        """The lower part inside ``R + c`` (the T1 disc turns there)."""
+        return cylinder(self.r_cut, -1.0, self.h - self.ring_h, segments=self.seg)
+
+    def t2_bore(self):
+        h, d, rb = self.h, self.lip, self.r_bore
+        prof = np.array([[0, -1.0], [rb, -1.0], [rb, h - 2 * d], [rb + 2 * d + 0.5, h + 0.5], [0, h + 0.5]], float)
+        return revolve_profile(prof, self.seg)
+
+
+#: T2 parts print upside down: part (print) coordinates -> tile coordinates, an involution.
+def FLIP_T2(h: float) -> np.ndarray:  # noqa: N802 - a constant-like transform
+    f = np.diag([1.0, -1.0, -1.0, 1.0])
+    f[2, 3] = h
+    return f
+
+
+def assembly_matrices(geom: PatchGeometry, parts_origin: list[np.ndarray], kinds: list[int], h: float,
+                      theta: float) -> list[np.ndarray]:
+    """``(4, 4)`` part-to-assembly transforms of every tile at ``theta`` (rad)."""
+    mats = geom.matrices(theta)
+    out = []
+    for i, m in enumerate(mats):
+        t = planar_to_3d(m)
+        t[:2, 3] += m[:2, :2] @ parts_origin[i]
+        out.append(t @ FLIP_T2(h) if kinds[i] == 1 else t)
+    return out
+
+
+def _sweep_regions(geom: PatchGeometry, lo: float, hi: float, radius: float, step: float = np.deg2rad(0.25)):
+    """For each cell, the union of foreign hinge discs swept over ``[lo, hi]`` (shapely, tile coordinates)."""
+    import shapely
+
+    ts = np.append(np.arange(lo, hi, step), hi)
+    mats = [geom.matrices(t) for t in ts]
+    hp = np.stack([geom.hinge_points(t, m) for t, m in zip(ts, mats)])  # (T, H, 2)
+    cells_of = [(geom.cells[h.t1][:2], geom.cells[h.t2][:2]) for h in geom.hinge_list]
+    out = []
+    for i, (r, c, k) in enumerate(geom.cells):
+        poly = geom.polygons[k]
+        inv = np.stack([np.linalg.inv(m[i]) for m in mats])  # (T, 3, 3)
+        pieces = []
+        for j, h in enumerate(geom.hinge_list):
+            if i in (h.t1, h.t2):
+                continue
+            (ra, ca), (rb, cb) = cells_of[j]
+            if min(max(abs(ra - r), abs(ca - c)), max(abs(rb - r), abs(cb - c))) > 1:
+                continue
+            local = np.einsum("tij,tj->ti", inv[:, :2, :2], hp[:, j]) + inv[:, :2, 2]
+            path = shapely.LineString(local) if len(local) > 1 else shapely.Point(local[0])
+            if shapely.distance(path, poly) >= radius:
+                continue
+            pieces.append(path.buffer(radius, quad_segs=12))
+        out.append(shapely.union_all(pieces) if pieces else None)
+    return out
+
+
+def _corner_width(poly, centre, r0: float, r1: float, n: int = 5) -> float:
+    """Narrowest arc length of ``poly`` around ``centre`` for radii in ``[r0, r1]`` (the tile corner's width)."""
+    import shapely
+
+    best = math.inf
+    cpt = shapely.Point(centre)
+    for r in np.linspace(r0, r1, n):
+        ring = cpt.buffer(r, quad_segs=32).exterior
+        inside = ring.intersection(poly)
+        parts = getattr(inside, "geoms", [inside])
+        # the piece of arc nearest the corner's own wedge (the one the ring hangs on)
+        lengths = [g.length for g in parts if g.length > 0]
+        best = min(best, max(lengths) if lengths else 0.0)
+    return float(best)
+
+
+def _slivers(section, min_wall: float, reference) -> float | None:
+    """Estimated thickness of the thinnest new sliver of ``section`` (vs ``reference``), or ``None``."""
+    opened = section.buffer(-min_wall / 2, quad_segs=8).buffer(min_wall / 2, quad_segs=8)
+    ref_opened = reference.buffer(-min_wall / 2, quad_segs=8).buffer(min_wall / 2, quad_segs=8)
+    inherent = reference.difference(ref_opened).buffer(min_wall)
+    thin = section.difference(opened).difference(inherent)
+    worst = None
+    for g in getattr(thin, "geoms", [thin]):
+        if g.is_empty or g.area < 0.05 * min_wall ** 2:
+            continue
+        t = 2 * g.area / max(g.length, 1e-9)
+        worst = t if worst is None else min(worst, t)
+    return worst
+
+
+def interference(parts: list[Part], geom: PatchGeometry, dims: RingDims, origins, thetas) -> list[float]:
+    """Largest overlap volume (mm³) between two parts, at each angle of ``thetas`` (rad).
+
+    Parts are grouped by the parity of (row, col): parts of one group are two
+    cells apart and are composed into one solid without a boolean.  The six
+    intersections of group solids hold every pair's overlap; where their
+    volume exceeds 1e-4 mm³ the nearby pairs are intersected one by one and
+    the largest pair volume is returned, otherwise the (upper bound) sum.
+    """
+    from manifold3d import Manifold
+
+    kinds = [p.kind for p in parts]
+    pairs = geom.nearby_pairs(2)
+    groups: dict[tuple[int, int], list[int]] = {}
+    for i, (r, c, _) in enumerate(geom.cells):
+        groups.setdefault((r % 2, c % 2), []).append(i)
+    keys = sorted(groups)
+    worst = []
+    for t in thetas:
+        mats = assembly_matrices(geom, origins, kinds, dims.h, t)
+        placed = [p.mesh.transform(to_affine3x4(m)) for p, m in zip(parts, mats)]
+        solids = [Manifold.compose([placed[i] for i in groups[k]]) for k in keys]
+        excess = math.fsum(float((solids[x] ^ solids[y]).volume())
+                           for x in range(len(solids)) for y in range(x + 1, len(solids)))
+        if excess > 1e-4:
+            excess = max(float((placed[i] ^ placed[j]).volume()) for i, j in pairs)
+        worst.append(max(excess, 0.0))
+    return worst
+
+
+def build_snap_ring(geom: PatchGeometry, preset: JointPreset, *, height_mm: float, angle_deg: float | None = None,
+                    bed: tuple[float, float] = (256.0, 256.0), gap_mm: float = 5.0,
+                    check_interference: bool = True) -> Fabrication:
+    """Snap-ring parts of a patch, laid out deployed and on print plates.
+
+    Parameters
+    ----------
+    geom : PatchGeometry
+        The patch in millimetres.
+    preset : JointPreset
+        A ``snap-ring`` preset.
+    height_mm : float
+        Unit height ``h``.
+    angle_deg : float, optional
+        Assembly angle (per tile); default the middle of the free range.
+    bed : (2,) float
+        Print bed size (mm); ``gap_mm`` between parts.
+
+    Returns
+    -------
+    Fabrication
+        One part per tile, named ``T1_r0c0`` ...; ``info`` holds the joint
+        dimensions, ``angle_range_deg``, ``checks`` and ``warnings``.
+    """
+    import shapely
+
+    dims = RingDims(preset, height_mm)
+    p = preset.params
+    warnings: list[str] = []
+    side = geom.shortest_side
+    if 2 * dims.r_cut + dims.min_wall > side:
+        raise FabricationError(
+            f"the cell is too small for the joint: rings of outer radius {dims.R:g} mm at both ends of a "
+            f"{side:.3g} mm frame side need at least {2 * dims.r_cut + dims.min_wall:.3g} mm; "
+            f"use a larger --cell or a smaller ring")
+    # -- the free range ------------------------------------------------------
+    cap = min(np.deg2rad(p["max_angle_deg"]), geom.open_angle())
+    cap = min(cap, geom.body_collision_angle(cap))
+    nh = len(geom.hinge_list)
+    iu = np.triu_indices(nh, 1)
+    need = 2 * dims.R + dims.c
+
+    def rings_free(t: float) -> bool:
+        if nh < 2:
+            return True
+        hp = geom.hinge_points(t)
+        d = np.hypot(*(hp[:, None, :] - hp[None, :, :]).transpose(2, 0, 1))[iu]
+        return bool(d.min() >= need)
+
+    rng = interval_where(rings_free, 1e-6, cap, np.deg2rad(0.1), tol=1e-6)
+    if rng is None or rng[1] - rng[0] < np.deg2rad(0.5):
+        raise FabricationError(
+            f"the cell is too small for the joint: rings of outer radius {dims.R:g} mm never clear each other "
+            f"below {np.rad2deg(cap):.1f} degrees; use a larger --cell or a smaller ring")
+    lo = math.ceil(np.rad2deg(rng[0]) * 100) / 100  # degrees, rounded inward
+    hi = math.floor(np.rad2deg(rng[1]) * 100) / 100
+    th_lo, th_hi = np.deg2rad(lo), np.deg2rad(hi)
+    if angle_deg is None:
+        angle_deg = round(0.5 * (lo + hi), 2)
+    if not lo <= angle_deg <= hi:
+        raise FabricationError(f"assembly angle {angle_deg:g} degrees is outside the free range [{lo:g}, {hi:g}]")
+    # -- cuts swept by the neighbours' hinges --------------------------------
+    sweeps = _sweep_regions(geom, th_lo, th_hi, dims.r_cut)
+    t1_cut, t1_relief, t1_pin = dims.t1_cut(), dims.t1_relief(), dims.t1_pin()
+    t2_cut, t2_bore = dims.t2_cut(), dims.t2_bore()
+    parts, origins, problems = [], [], []
+    slivers = []
+    corner_min = math.inf
+    for i, (r, c, k) in enumerate(geom.cells):
+        name = f"T{k + 1}_r{r}c{c}"
+        origin = geom.origins[k]
+        poly = geom.polygons[k]
+        body2d = poly if sweeps[i] is None else poly.difference(sweeps[i])
+        if body2d.geom_type != "Polygon":
+            pieces = sorted(getattr(body2d, "geoms", []), key=lambda g: g.area, reverse=True)
+            if not pieces or sum(g.area for g in pieces[1:]) > 0.01 * poly.area:
+                raise FabricationError(f"{name}: the neighbours' rings cut the tile apart; use a larger --cell "
+                                       "or a smaller ring")
+            warnings.append(f"{name}: dropped {len(pieces) - 1} tiny piece(s) cut off by the neighbours' rings")
+            body2d = pieces[0]
+        own = geom.tile_hinges(i)
+        centres = [np.asarray(pt) for _, pt in own]
+        if sweeps[i] is not None:
+            clash = [np.asarray(q) for q in centres if shapely.distance(shapely.Point(q), sweeps[i]) < dims.R - 1e-6]
+            if clash:
+                raise FabricationError(f"{name}: a neighbouring ring passes through this tile's ring; use a larger --cell")
+        # printability of the corners that hold the rings
+        for q in centres:
+            w = _corner_width(body2d, q, dims.r_cut, dims.r_cut + 2 * dims.min_wall)
+            corner_min = min(corner_min, w)
+            if w < p["min_corner_mm"]:
+                warnings.append(f"{name}: the tile corner at ({q[0] - origin[0]:.1f}, {q[1] - origin[1]:.1f}) mm is "
+                                f"{w:.2f} mm wide where it holds its ring (min_corner_mm {p['min_corner_mm']:g})")
+        discs = shapely.union_all([shapely.Point(q).buffer(dims.r_cut, quad_segs=16) for q in centres])
+        layer = body2d.difference(discs)  # upper (T1) or lower (T2) section next to the rings
+        if sweeps[i] is not None:
+            t = _slivers(body2d, dims.min_wall, poly)
+            if t is not None:
+                slivers.append(t)
+                warnings.append(f"{name}: the neighbours' ring cuts leave a sliver about {t:.2f} mm thick")
+        t = _slivers(layer, dims.min_wall, poly)
+        if t is not None:
+            slivers.append(t)
+        # -- solid in tile coordinates (assembled orientation) ---------------
+        quad = max(3, dims.seg // 4)
+        ring_discs = shapely.union_all([shapely.Point(q).buffer(dims.R, quad_segs=quad) for q in centres])
+        footprint = shapely.union_all([body2d, ring_discs])
+        body = extrude(footprint, dims.h)
+        moves = [(float(q[0]), float(q[1]), 0.0) for q in centres]
+        if k == 0:
+            body = subtract_all(body, [t1_cut.translate(m) for m in moves] + [t1_relief.translate(m) for m in moves])
+            body = union_all([body] + [t1_pin.translate(m) for m in moves])
+            holes = ()
+        else:
+            body = subtract_all(body, [t2_cut.translate(m) for m in moves] + [t2_bore.translate(m) for m in moves])
+            footprint = footprint.difference(shapely.union_all([shapely.Point(q).buffer(dims.r_bore, quad_segs=quad)
+                                                                for q in centres]))
+            holes = tuple((float(q[0]), float(q[1]), dims.r_bore) for q in centres)
+        # -- to part (print) coordinates: origin at P0, T2 upside down -------
+        to_part = np.eye(4)
+        to_part[:2, 3] = -origin
+        if k == 1:
+            to_part = FLIP_T2(dims.h) @ to_part
+        mesh = body.transform(to_affine3x4(to_part))
+        a, b = to_part[:2, :2], to_part[:2, 3]
+        from shapely import affinity
+
+        outline = affinity.affine_transform(footprint, [a[0, 0], a[0, 1], a[1, 0], a[1, 1], b[0], b[1]])
+        holes = tuple((*(a @ np.array(hh[:2]) + b), hh[2]) for hh in holes)
+        label_at = outline.representative_point()
+        marks = ((float(label_at.x), float(label_at.y), name),) + tuple(
+            (*map(float, a @ q + b), f"h{hg.index}") for (hg, _), q in zip(own, centres))
+        chk = check_solid(mesh, name=name, components=1)
+        expected_genus = 0 if k == 0 else len(centres)
+        if chk.genus != expected_genus:
+            problems.append(f"{name}: genus {chk.genus}, expected {expected_genus}")
+        problems.extend(chk.problems)
+        parts.append(Part(name, k, mesh, outline, np.eye(4), holes, marks))
+        origins.append(np.asarray(origin, float))
+    if problems:
+        raise FabricationError("snap-ring solids failed their checks: " + "; ".join(problems[:4]))
+    # -- assembly placement --------------------------------------------------
+    mats = assembly_matrices(geom, origins, [q.kind for q in parts], dims.h, np.deg2rad(angle_deg))
+    parts = [Part(q.name, q.kind, q.mesh, q.outline, m, q.holes, q.marks) for q, m in zip(parts, mats)]
+    # -- interference over the range, at least every angle_step_deg ----------
+    n = max(2, int(math.ceil((hi - lo) / p["angle_step_deg"] - 1e-9)) + 1)
+    samples = np.linspace(lo, hi, n)
+    if check_interference:
+        vols = interference(parts, geom, dims, origins, np.deg2rad(samples))
+        max_vol = float(max(vols))
+    else:
+        vols, max_vol = [], None
+    if max_vol is not None and max_vol > 1e-3:
+        bad = [f"{s:.2f}" for s, v in zip(samples, vols) if v > 1e-3]
+        warnings.append(f"parts overlap by up to {max_vol:.3g} mm^3 at {', '.join(bad[:5])} degrees")
+    plates = pack_plates([q.outline for q in parts], bed=bed, gap=gap_mm)
+    min_wall = min([*dims.walls.values(), *slivers])
+    if min_wall < dims.min_wall - 1e-9:
+        warnings.append(f"thinnest wall {min_wall:.2f} mm is below min_wall_mm {dims.min_wall:g}")
+    info: dict[str, Any] = {
+        "joint": preset.as_dict(),
+        "ring": dims.as_dict(),
+        "walls_mm": dims.walls,
+        "angle_range_deg": [lo, hi],
+        "assembly_angle_deg": float(angle_deg),
+        "height_mm": dims.h,
+        "print_orientation": {"T1": "upright", "T2": "upside down (rings on the bed)"},
+        "checks": {
+            "watertight": True,
+            "manifold": True,
+            "max_interference_mm3": max_vol,
+            "interference_samples": int(len(vols)),
+            "interference_step_deg": float(samples[1] - samples[0]) if len(samples) > 1 else 0.0,
+            "min_wall_mm": float(min_wall),
+            "min_corner_mm": float(corner_min),
+            "ring_height_mm": dims.ring_h,
+            "peak_bridge_strain": None,
+        },
+        "warnings": warnings,
+    }
+    return Fabrication("snap-ring", tuple(parts), tuple(plates), float(angle_deg), info)
