@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import FRAME_CHOICES, positive_int
+from .common import FRAME_CHOICES, finite_float, positive_int
 
 NAME = "optimize"
 HELP = "frame template, bounding-box ARAP, merge with lambda and contour optimization"
@@ -30,6 +30,9 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="draw the stages side by side: input, after ARAP, merged, final, closed patch")
     p.add_argument("--s2-anchor-shift", type=int, default=None, metavar="K",
                    help="label S2's anchors from its K-th anchor (default: the best match to S1's swapped edges)")
+    p.add_argument("--target-angle", type=finite_float, default=None, metavar="DEG",
+                   help="after the contour step, repair collisions between non-adjacent edges until the "
+                        "4x4 patch deploys freely to DEG degrees per tile (auxfab deploy checks it)")
 
 
 def summary_line(label: str, report: dict) -> str:
@@ -110,7 +113,11 @@ def run(args: argparse.Namespace) -> int:
             raise ExportError(f"{target}: expected a {' or '.join(suffixes)} file name")
     tess = load_tessellation(args.inputs, points=args.points)
     result = optimize_stages(tess, frame=args.frame, rotation=args.rotation, points=args.points,
-                             s2_anchor_shift=args.s2_anchor_shift)
+                             s2_anchor_shift=args.s2_anchor_shift, target_angle=args.target_angle)
+    if args.target_angle is not None:
+        rep = result.tessellation.metadata.get("repair", {})
+        print(f"repair: {rep.get('status', '?')}, free angle {rep.get('free_angle_before_deg', float('nan')):.2f} -> "
+              f"{rep.get('free_angle_after_deg', float('nan')):.2f} deg (target {args.target_angle:g})")
     if args.plot:
         plot_stages(result, args.plot)
     if args.output:
