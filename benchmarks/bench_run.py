@@ -24,7 +24,7 @@ def run_once(grid: str, joint: str, out: Path) -> tuple[float, float, dict]:
     """Wall seconds, peak MiB and the manifest's stage seconds of one child run."""
     cmd = [sys.executable, "-m", "auxfab", "run", "--joint", joint, "--grid", grid, "-o", str(out), "--quiet"]
     t = time.perf_counter()
-    pid = os.posix_spawn(cmd[0], cmd, os.environ)
+    pid = os.posix_spawn(cmd[0], cmd, os.environ, file_actions=[(os.POSIX_SPAWN_OPEN, 1, os.devnull, os.O_WRONLY, 0)])
     _, status, usage = os.wait4(pid, 0)
     wall = time.perf_counter() - t
     if os.waitstatus_to_exitcode(status) != 0:
