@@ -1,0 +1,239 @@
+"""The fabricate stage: snap-ring parts and bridged sheets on exact tessellations."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+
+from auxfab.errors import FabricationError, JointError
+from auxfab.fabricate import fabricate
+from auxfab.joints import load_preset
+from auxfab.joints.layout import footprint_on_plate
+from auxfab.solids import check_solid, cylinder, planar_to_3d, to_affine3x4, to_mm
+from auxfab.tiling import cell_kind, hinges, placements
+
+FAMILIES = ["square_tessellation", "rhombus_tessellation", "parallelogram_tessellation"]
+GRID = (3, 3)
+H = 6.0
+CELL = 40.0
+
+
+@pytest.fixture(scope="module")
+def snap_cache():
+    return {}
+
+
+@pytest.fixture
+def snap(request, snap_cache):
+    """Snap-ring fabrication of the family named by the test's parameter (cached per module)."""
+    name = request.param
+    if name not in snap_cache:
+        snap_cache[name] = (request.getfixturevalue(name), fabricate(request.getfixturevalue(name), joint="snap-ring",
+                                                                     grid=GRID, cell_mm=CELL, height_mm=H))
+    return snap_cache[name]
+
+
+def _assembly(tess, fab, theta_deg):
+    """Parts placed at ``theta_deg``, recomputed from tiling.placements (independent of fabricate)."""
+    tmm = to_mm(tess, CELL)
+    out = []
+    at = {(p.row, p.col): p for p in placements(tmm, *GRID, math.radians(theta_deg))}
+    ref = {(p.row, p.col): p for p in placements(tmm, *GRID, math.radians(fab.angle_deg))}
+    for part in fab.parts:
+        r, c = (int(x) for x in part.name.split("_r")[1].split("c"))
+        # part -> tile coordinates from the part's placement at the assembly angle, then tile -> patch at theta
+        tile_from_part = np.linalg.inv(planar_to_3d(ref[(r, c)].matrix)) @ part.placement
+        m = planar_to_3d(at[(r, c)].matrix) @ tile_from_part
+        out.append(((r, c), part.mesh.transform(to_affine3x4(m))))
+    return out
+
+
+def _pair_overlaps(placed):
+    vols = []
+    for i in range(len(placed)):
+        for j in range(i + 1, len(placed)):
+            (ra, ca), a = placed[i]
+            (rb, cb), b = placed[j]
+            if max(abs(ra - rb), abs(ca - cb)) <= 1:
+                vols.append(float((a ^ b).volume()))
+    return vols
+
+
+@pytest.mark.parametrize("snap", FAMILIES, indirect=True)
+def test_snap_parts_are_valid_solids(snap):
+    tess, fab = snap
+    assert fab.kind == "snap-ring" and len(fab.parts) == GRID[0] * GRID[1]
+    names = {p.name for p in fab.parts}
+    assert names == {f"T{cell_kind(r, c) + 1}_r{r}c{c}" for r in range(GRID[0]) for c in range(GRID[1])}
+    for part in fab.parts:
+        chk = check_solid(part.mesh, name=part.name)
+        assert chk.ok, chk.problems
+        bb = np.asarray(part.mesh.bounding_box())
+        assert bb[2] == pytest.approx(0.0, abs=1e-9) and bb[5] == pytest.approx(H, abs=1e-9)
+        # T2 parts carry one through bore per hinge
+        nh = sum(1 for h in hinges(to_mm(tess, CELL), *GRID) if (part.name.split("_")[1] in (f"r{h.a[0]}c{h.a[1]}", f"r{h.b[0]}c{h.b[1]}")))
+        assert chk.genus == (nh if part.kind == 1 else 0)
+        assert len(part.holes) == (nh if part.kind == 1 else 0)
+    assert fab.info["checks"]["watertight"] is True
+
+
+@pytest.mark.parametrize("snap", FAMILIES, indirect=True)
+def test_snap_part_volume_matches_its_layers(snap):
+    tess, fab = snap
+    d = fab.info["ring"]
+    p = fab.info["joint"]
+    R, rc, ring_h = d["outer_radius_mm"], d["cut_radius_mm"], d["ring_height_mm"]
+    for part in fab.parts:
+        foot = shapely.Polygon(part.outline.exterior)  # the footprint without bores
+        centres = [(x, y) for x, y, t in part.marks if t.startswith("h")]
+        discs = shapely.union_all([shapely.Point(q).buffer(rc, quad_segs=64) for q in centres])
+        n = len(centres)
+        if part.kind == 0:  # full footprint in the lower layer, cut above; the pin relief and pin
+            expect = foot.area * ring_h + foot.difference(discs).area * (H - ring_h)
+            rp, s, wall = p["pin_radius_mm"], p["slot_width_mm"], p["min_wall_mm"]
+            expect -= n * math.pi * (rp + s) ** 2 * (ring_h - wall)
+            expect += n * math.pi * rp ** 2 * (H - wall) - n * s * 2 * rp * (H - wall - 0.2)
+        else:  # the ring on top, the tile below, the bores through
+            expect = foot.area * ring_h + foot.difference(discs).area * (H - ring_h)
+            expect -= n * math.pi * d["bore_radius_mm"] ** 2 * ring_h
+        assert part.mesh.volume() == pytest.approx(expect, rel=0.01), part.name
+
+
+@pytest.mark.parametrize("snap", FAMILIES, indirect=True)
+def test_rings_stay_in_their_half_of_the_thickness(snap):
+    tess, fab = snap
+    R = fab.info["ring"]["outer_radius_mm"]
+    assert fab.info["ring"]["ring_height_mm"] <= H / 2
+    placed = dict(_assembly(tess, fab, fab.angle_deg))
+    tmm = to_mm(tess, CELL)
+    pl = {(p.row, p.col): p for p in placements(tmm, *GRID, math.radians(fab.angle_deg))}
+    for h in hinges(tmm, *GRID):
+        x, y = pl[h.a].apply(tmm.shapes[cell_kind(*h.a)].anchor_points[h.corner_a][None])[0]
+        probe = cylinder(R - 0.1, -1, H + 1, (x, y), 64) - cylinder(R - 0.4, -2, H + 2, (x, y), 64)
+        for cell in (h.a, h.b):
+            ring = placed[cell] ^ probe
+            bb = np.asarray(ring.bounding_box())
+            assert ring.volume() > 0
+            if cell_kind(*cell) == 0:
+                assert bb[5] <= H / 2 + 1e-6  # the T1 ring in the lower half
+            else:
+                assert bb[2] >= H / 2 - 1e-6  # the T2 ring in the upper half
+
+
+@pytest.mark.parametrize("snap", FAMILIES, indirect=True)
+def test_no_interference_over_the_reported_range(snap):
+    tess, fab = snap
+    lo, hi = fab.info["angle_range_deg"]
+    checks = fab.info["checks"]
+    assert 0 < lo < fab.angle_deg < hi <= 45.0
+    assert checks["max_interference_mm3"] <= 1e-3
+    assert checks["interference_step_deg"] <= 1.0
+    assert checks["interference_samples"] >= (hi - lo) / 1.0
+    for theta in (lo, 0.5 * (lo + hi), hi):
+        assert max(_pair_overlaps(_assembly(tess, fab, theta))) <= 1e-3, theta
+    # below theta_min the rings of a frame vertex collide: the range starts as low as the rings allow
+    assert max(_pair_overlaps(_assembly(tess, fab, lo - 0.5))) > 1e-3
+
+
+@pytest.mark.parametrize("snap", FAMILIES, indirect=True)
+def test_pin_and_bore_share_the_hinge_axis(snap):
+    tess, fab = snap
+    by_name = {p.name: p for p in fab.parts}
+    for part in fab.parts:
+        if part.kind != 1:
+            continue
+        for x, y, r in part.holes:
+            axis = part.placement @ np.array([x, y, 0.0, 1.0])
+            # some T1 neighbour has its pin on this axis: its mark maps to the same point
+            hits = []
+            for other in by_name.values():
+                if other.kind != 0:
+                    continue
+                for mx, my, t in other.marks:
+                    if t.startswith("h"):
+                        q = other.placement @ np.array([mx, my, 0.0, 1.0])
+                        hits.append(np.hypot(*(q[:2] - axis[:2])))
+            assert min(hits) < 1e-6
+
+
+@pytest.mark.parametrize("snap", FAMILIES, indirect=True)
+def test_plates_lay_parts_flat_without_overlap(snap):
+    tess, fab = snap
+    items = [i for plate in fab.plates for i, _ in plate.items]
+    assert sorted(items) == list(range(len(fab.parts)))
+    for plate in fab.plates:
+        bed = shapely.box(0, 0, *plate.size)
+        placed = [footprint_on_plate(fab.parts[i].outline, t) for i, t in plate.items]
+        for q in placed:
+            assert bed.contains(q)
+        for a in range(len(placed)):
+            for b in range(a + 1, len(placed)):
+                assert placed[a].distance(placed[b]) >= 5.0 - 1e-6
+        for i, t in plate.items:  # flat: bottom on the bed
+            assert t[2, 3] == 0.0 and np.allclose(t[2, :3], [0, 0, 1])
+
+
+@pytest.mark.parametrize("fixture", FAMILIES)
+@pytest.mark.parametrize("joint", ["bridge-pla", "bridge-leather"])
+def test_bridge_sheet_is_one_connected_body(fixture, joint, request):
+    tess = request.getfixturevalue(fixture)
+    fab = fabricate(tess, joint=joint, grid=GRID, cell_mm=CELL, height_mm=H)
+    assert fab.kind == "bridge" and len(fab.parts) == 1
+    sheet = fab.parts[0]
+    assert sheet.name == "sheet" and sheet.kind == -1
+    assert sheet.outline.geom_type == "Polygon"  # one outer boundary
+    assert len(sheet.outline.interiors) == (GRID[0] - 1) * (GRID[1] - 1)
+    b = fab.info["bridge"]
+    chk = check_solid(sheet.mesh, expected_volume=sheet.outline.area * b["thickness_mm"], rtol=1e-6, components=1)
+    assert chk.ok, chk.problems
+    assert len(sheet.mesh.decompose()) == 1
+    # the peak strain is w D / 2L with D the largest relative rotation away from the fabrication angle
+    lo, hi = b["deploy_range_deg"]
+    d = 2 * math.radians(max(b["fabrication_angle_deg"] - lo, hi - b["fabrication_angle_deg"]))
+    assert b["peak_strain"] == pytest.approx(b["width_mm"] * d / (2 * b["length_mm"]))
+    assert fab.info["checks"]["peak_bridge_strain"] == b["peak_strain"]
+    p = load_preset(joint)
+    if p["process"] == "print":
+        assert b["width_mm"] >= 2 * p["nozzle_mm"] - 1e-12
+    else:
+        assert b["width_mm"] >= p["thickness_mm"] - 1e-12 and b["min_gap_mm"] >= 2 * p["kerf_mm"] - 1e-9
+    if not any("strain" in w for w in fab.info["warnings"]):
+        assert b["peak_strain"] <= p["allowable_strain"] + 1e-12
+    # the sheet's tiles sit at the fabrication angle: every tile's label lies inside the sheet
+    for x, y, t in sheet.marks:
+        if t.startswith("T"):
+            assert sheet.outline.contains(shapely.Point(x, y))
+
+
+def test_mid_range_fabrication_lowers_the_peak_strain(square_tessellation):
+    p = load_preset("bridge-pla").replace(length_mm=10.0)
+    mid = fabricate(square_tessellation, joint=p, grid=GRID)
+    edge = fabricate(square_tessellation, joint=p, grid=GRID, angle_deg=5.0)
+    assert mid.info["bridge"]["peak_strain"] < edge.info["bridge"]["peak_strain"]
+
+
+def test_bad_parameters_are_clear_errors(square_tessellation, tmp_path):
+    with pytest.raises(JointError, match="taller than h/2"):
+        fabricate(square_tessellation, joint="snap-ring", grid=(2, 2), height_mm=5.0)
+    bad = tmp_path / "loose.toml"
+    bad.write_text('kind = "snap-ring"\nclearance_mm = -0.3\n')
+    with pytest.raises(JointError, match="clearance_mm"):
+        fabricate(square_tessellation, joint=bad, grid=(2, 2))
+    with pytest.raises(JointError, match="unknown"):
+        fabricate(square_tessellation, joint="snap", grid=(2, 2))
+    with pytest.raises(FabricationError, match="too small"):
+        fabricate(square_tessellation, joint="snap-ring", grid=(2, 2), cell_mm=8.0)
+    with pytest.raises(FabricationError, match="too small"):
+        fabricate(square_tessellation, joint="bridge-leather", grid=(2, 2), cell_mm=10.0)
+    with pytest.raises(FabricationError, match="outside"):
+        fabricate(square_tessellation, joint="snap-ring", grid=(2, 2), angle_deg=1.0)
+
+
+def test_smaller_cell_starts_the_free_range_later(square_tessellation):
+    # the rings of a frame vertex must be 2R + c apart: on a smaller cell that takes a larger angle
+    small = fabricate(square_tessellation, joint="snap-ring", grid=(2, 2), cell_mm=20.0)
+    large = fabricate(square_tessellation, joint="snap-ring", grid=(2, 2), cell_mm=40.0)
+    assert small.info["angle_range_deg"][0] > large.info["angle_range_deg"][0]
