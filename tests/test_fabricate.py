@@ -15,10 +15,18 @@ from auxfab.joints.layout import footprint_on_plate
 from auxfab.solids import check_solid, cylinder, planar_to_3d, to_affine3x4, to_mm
 from auxfab.tiling import cell_kind, hinges, placements
 
-FAMILIES = ["square_tessellation", "rhombus_tessellation", "parallelogram_tessellation"]
+FAMILIES = ["square_tessellation", "rhombus_tessellation", "parallelogram_tessellation", "wavy_cw_tessellation"]
 GRID = (3, 3)
 H = 6.0
 CELL = 40.0
+
+
+@pytest.fixture
+def wavy_cw_tessellation():
+    """Deeper waves on a parallelogram frame, T1 turning clockwise."""
+    from conftest import exact
+
+    return exact((1.5, 0.1), (0.35, 1.0), rotation="cw", amplitude=0.1, seed=2)
 
 
 @pytest.fixture(scope="module")

@@ -114,15 +114,22 @@ def _arc_interval(poly, centre: np.ndarray, radius: float, quad: int) -> tuple[f
     return float(min(ang[0], ang[-1])), float(max(ang[0], ang[-1])), float(arc.length)
 
 
-def _neck_direction(ia: tuple[float, float], ib: tuple[float, float]) -> tuple[float, float] | None:
-    """Direction ``phi`` in tile a's interval with ``phi + pi`` in tile b's, and its angular margin."""
-    best = None
-    for shift in (-2, -1, 0, 1, 2):
-        lo = max(ia[0], ib[0] - math.pi + 2 * math.pi * shift)
-        hi = min(ia[1], ib[1] - math.pi + 2 * math.pi * shift)
-        if hi > lo and (best is None or hi - lo > 2 * best[1]):
-            best = (0.5 * (lo + hi), 0.5 * (hi - lo))
-    return best
+def _neck_direction(ia: tuple[float, float], ib: tuple[float, float]) -> tuple[float, float]:
+    """Direction ``phi`` (rad) as deep as possible in tile a's interval with ``phi + pi`` in tile b's.
+
+    Returns ``(phi, margin)``: the smaller angular distance of the two ends to
+    their interval's sides, negative when no straight neck lands in both.
+    """
+    phi = np.linspace(-math.pi, math.pi, 1441)
+
+    def margin(x, lo, hi):
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        off = np.abs((x - mid + math.pi) % (2 * math.pi) - math.pi)
+        return half - off
+
+    m = np.minimum(margin(phi, *ia), margin(phi + math.pi, *ib))
+    k = int(np.argmax(m))
+    return float(phi[k]), float(m[k])
 
 
 def build_bridge(geom: PatchGeometry, preset: JointPreset, *, height_mm: float, angle_deg: float | None = None,
@@ -178,11 +185,10 @@ def build_bridge(geom: PatchGeometry, preset: JointPreset, *, height_mm: float, 
             disc = shapely.Point(c).buffer(r_trim, quad_segs=quad)
             ia = _arc_interval(tiles[h.t1], c, r_trim, quad)
             ib = _arc_interval(tiles[h.t2], c, r_trim, quad)
-            found = None if ia is None or ib is None else _neck_direction(ia[:2], ib[:2])
-            if found is None:
-                raise FabricationError(f"hinge {j}: the tile corners do not face each other across the hinge, no "
-                                       f"straight neck of length {length:g} mm fits; use a shorter neck or a larger --cell")
-            phi, margin = found
+            if ia is None or ib is None:
+                raise FabricationError(f"hinge {j}: a tile corner is narrower than the {length:g} mm neck's clearance; "
+                                       "use a shorter neck or a larger --cell")
+            phi, margin = _neck_direction(ia[:2], ib[:2])
             if margin < math.asin(min(1.0, w / length)):
                 narrow.append(j)
             half = r_trim + w
@@ -230,7 +236,8 @@ def build_bridge(geom: PatchGeometry, preset: JointPreset, *, height_mm: float, 
     sheet = shapely.union_all(trimmed + necks)
     if sheet.geom_type != "Polygon":
         n = len(getattr(sheet, "geoms", []))
-        raise FabricationError(f"the bridged sheet falls apart into {n} pieces; use a shorter neck or a larger --cell")
+        raise FabricationError(f"the bridged sheet falls apart into {n} pieces (the tile corners do not face each "
+                               "other across a hinge); use a shorter neck (length_mm) or a larger --cell")
     sheet = shapely.Polygon(sheet.exterior, [r for r in sheet.interiors if shapely.Polygon(r).area > 1e-6])
     # -- solid ----------------------------------------------------------------
     mesh = extrude(sheet, thickness)

@@ -195,19 +195,36 @@ def _corner_width(poly, centre, r0: float, r1: float, n: int = 5) -> float:
     return float(best)
 
 
-def _slivers(section, min_wall: float, reference) -> float | None:
-    """Estimated thickness of the thinnest new sliver of ``section`` (vs ``reference``), or ``None``."""
-    opened = section.buffer(-min_wall / 2, quad_segs=8).buffer(min_wall / 2, quad_segs=8)
-    ref_opened = reference.buffer(-min_wall / 2, quad_segs=8).buffer(min_wall / 2, quad_segs=8)
-    inherent = reference.difference(ref_opened).buffer(min_wall)
-    thin = section.difference(opened).difference(inherent)
-    worst = None
-    for g in getattr(thin, "geoms", [thin]):
-        if g.is_empty or g.area < 0.05 * min_wall ** 2:
-            continue
-        t = 2 * g.area / max(g.length, 1e-9)
-        worst = t if worst is None else min(worst, t)
-    return worst
+def _thin_parts(section, min_wall: float, reference, near):
+    """Pieces of ``section`` thinner than ``min_wall`` that touch ``near`` and are not already in ``reference``.
+
+    A morphological opening (erode then dilate by ``min_wall / 2``) removes
+    everything thinner than ``min_wall``; what it removes next to a cut is
+    material the cut left too thin to print.  Sharp tips of the tile itself
+    (thin in ``reference`` too) are not counted.
+    """
+    import shapely
+
+    def opened(g):
+        return g.buffer(-min_wall / 2, quad_segs=8).buffer(min_wall / 2, quad_segs=8)
+
+    inherent = reference.difference(opened(reference)).buffer(min_wall)
+    thin = section.difference(opened(section)).difference(inherent)
+    probe = near.buffer(1e-3)
+    # pieces under 0.1 mm thick are the polygonal circles of the opening itself (and too thin for a
+    # slicer to print anyway), not material
+    pieces = [g for g in getattr(thin, "geoms", [thin])
+              if g.geom_type == "Polygon" and g.area > 1e-3 * min_wall ** 2 and g.intersects(probe)
+              and not g.buffer(-0.05).is_empty]
+    return shapely.union_all(pieces) if pieces else None
+
+
+def _sliver_thickness(section, min_wall: float, reference, near) -> float | None:
+    """Thickness (``2 area / perimeter``) of the thinnest sliver left next to ``near``, or ``None``."""
+    t = _thin_parts(section, min_wall, reference, near)
+    if t is None:
+        return None
+    return min(2 * g.area / max(g.length, 1e-9) for g in getattr(t, "geoms", [t]))
 
 
 def interference(parts: list[Part], geom: PatchGeometry, dims: RingDims, origins, thetas) -> list[float]:
@@ -333,28 +350,41 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, *, height_mm: floa
             if w < p["min_corner_mm"]:
                 warnings.append(f"{name}: the tile corner at ({q[0] - origin[0]:.1f}, {q[1] - origin[1]:.1f}) mm is "
                                 f"{w:.2f} mm wide where it holds its ring (min_corner_mm {p['min_corner_mm']:g})")
+        # material a cut leaves thinner than min_wall is cut away too (it would not print)
+        if sweeps[i] is not None:
+            thin = _thin_parts(body2d, dims.min_wall, poly, sweeps[i])
+            if thin is not None:
+                body2d = body2d.difference(thin.buffer(0.02))
+                if body2d.geom_type != "Polygon":
+                    body2d = max(body2d.geoms, key=lambda g: g.area)
         discs = shapely.union_all([shapely.Point(q).buffer(dims.r_cut, quad_segs=16) for q in centres])
         layer = body2d.difference(discs)  # upper (T1) or lower (T2) section next to the rings
-        if sweeps[i] is not None:
-            t = _slivers(body2d, dims.min_wall, poly)
-            if t is not None:
-                slivers.append(t)
-                warnings.append(f"{name}: the neighbours' ring cuts leave a sliver about {t:.2f} mm thick")
-        t = _slivers(layer, dims.min_wall, poly)
-        if t is not None:
-            slivers.append(t)
+        layer_thin = _thin_parts(layer, dims.min_wall, poly, discs)
+        for region, cut in ((body2d, sweeps[i]), (layer.difference(layer_thin.buffer(0.02)) if layer_thin else layer,
+                                                  discs)):
+            if cut is not None:
+                t = _sliver_thickness(region, dims.min_wall, poly, cut)
+                if t is not None:
+                    slivers.append(t)
+                    warnings.append(f"{name}: a cut leaves a sliver about {t:.2f} mm thick")
         # -- solid in tile coordinates (assembled orientation) ---------------
         quad = max(3, dims.seg // 4)
         ring_discs = shapely.union_all([shapely.Point(q).buffer(dims.R, quad_segs=quad) for q in centres])
         footprint = shapely.union_all([body2d, ring_discs])
         body = extrude(footprint, dims.h)
         moves = [(float(q[0]), float(q[1]), 0.0) for q in centres]
+        extra = []  # thin tips the ring cut leaves in its layer
+        if layer_thin is not None:
+            z0, z1 = (dims.ring_h, dims.h + 1.0) if k == 0 else (-1.0, dims.h - dims.ring_h)
+            extra = [extrude(layer_thin.buffer(0.02).intersection(body2d.buffer(0.1)), z1 - z0, z0)]
         if k == 0:
-            body = subtract_all(body, [t1_cut.translate(m) for m in moves] + [t1_relief.translate(m) for m in moves])
+            body = subtract_all(body, [t1_cut.translate(m) for m in moves] + [t1_relief.translate(m) for m in moves]
+                                + extra)
             body = union_all([body] + [t1_pin.translate(m) for m in moves])
             holes = ()
         else:
-            body = subtract_all(body, [t2_cut.translate(m) for m in moves] + [t2_bore.translate(m) for m in moves])
+            body = subtract_all(body, [t2_cut.translate(m) for m in moves] + [t2_bore.translate(m) for m in moves]
+                                + extra)
             footprint = footprint.difference(shapely.union_all([shapely.Point(q).buffer(dims.r_bore, quad_segs=quad)
                                                                 for q in centres]))
             holes = tuple((float(q[0]), float(q[1]), dims.r_bore) for q in centres)
