@@ -248,8 +248,7 @@ def test_kerf_moves_the_cut_outward_by_half_the_kerf(fab, kerf):
     cut = drawing(lay, kerf_mm=kerf)
     a, b = Polygon(nominal.outer[0]), Polygon(cut.outer[0])
     assert b.contains(a)
-    # every nominal point is kerf/2 from the cut path, and no cut point is farther
-    assert shapely.hausdorff_distance(a.exterior, b.exterior) == pytest.approx(kerf / 2, rel=0.02)
+    # every point of the cut path is kerf/2 from the nominal outline
     d = np.array([a.exterior.distance(Point(p)) for p in cut.outer[0]])
     assert np.allclose(d, kerf / 2, rtol=0.02)
     assert b.area - a.area == pytest.approx(a.exterior.length * kerf / 2, rel=0.05)

@@ -281,6 +281,15 @@ def _checks(fab) -> dict[str, Any]:
     }
 
 
+def _joint(info: Mapping[str, Any], kind: str, preset) -> dict[str, Any]:
+    """The preset's parameters with the values the fabricate stage resolved (``"auto"`` widths, ...)."""
+    joint = dict(info.get("joint", preset.as_dict()))
+    resolved = info.get(kind)
+    if isinstance(resolved, Mapping):
+        joint.update(resolved)
+    return joint
+
+
 def _install(tmp: Path, out: Path) -> None:
     """Move the finished folder ``tmp`` to ``out``, replacing an earlier run."""
     old = None
@@ -338,6 +347,8 @@ def run(config: RunConfig) -> RunResult:
         fab = fabricate(tess, joint=preset, grid=tuple(config.grid), cell_mm=config.cell_mm,
                         height_mm=config.height_mm, angle_deg=config.angle_deg, kerf_mm=config.kerf_mm,
                         bed=tuple(config.bed_mm))
+    for warning in fab.info.get("warnings", ()):
+        print(f"auxfab: warning: {warning}", file=sys.stderr, flush=True)
 
     ensure_dir(out.parent)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
@@ -346,7 +357,7 @@ def run(config: RunConfig) -> RunResult:
         info = dict(fab.info)
         manifest = {
             "input": " ".join(config.inputs),
-            "joint": _json_safe(info.get("joint", preset.as_dict())),
+            "joint": _json_safe(_joint(info, fab.kind, preset)),
             "units": "mm",
             "grid": list(config.grid),
             "cell_mm": config.cell_mm,

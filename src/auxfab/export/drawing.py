@@ -73,8 +73,8 @@ def drawing(lay: Layout, *, kerf_mm: float = 0.0, labels: bool = True) -> Drawin
     Notes
     -----
     Marks whose text is empty become hinge crosses; the others are texts.
-    A part without a text mark naming it gets its name at its pole of
-    inaccessibility.
+    A part without any text mark gets its name at its pole of
+    inaccessibility (a sheet that labels its tiles is not labelled again).
     """
     import shapely
     from shapely.ops import polylabel
@@ -108,7 +108,7 @@ def drawing(lay: Layout, *, kerf_mm: float = 0.0, labels: bool = True) -> Drawin
         for x, y, text in part.marks:
             (px, py), = placed_points([[x, y]], m)
             if str(text).strip():
-                named |= str(text) == part.name
+                named = True
                 if labels or str(text) != part.name:
                     texts.append((float(px), float(py), min(h, 3.0) if str(text) != part.name else h, str(text)))
             else:
