@@ -245,3 +245,19 @@ def test_smaller_cell_starts_the_free_range_later(square_tessellation):
     small = fabricate(square_tessellation, joint="snap-ring", grid=(2, 2), cell_mm=20.0)
     large = fabricate(square_tessellation, joint="snap-ring", grid=(2, 2), cell_mm=40.0)
     assert small.info["angle_range_deg"][0] > large.info["angle_range_deg"][0]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("joint", ["snap-ring", "bridge-pla", "bridge-leather"])
+def test_optimized_example_fabricates(example_tessellation, joint):
+    from auxfab.optimize import optimize
+
+    tess = optimize(example_tessellation)
+    fab = fabricate(tess, joint=joint, grid=GRID)
+    for part in fab.parts:
+        chk = check_solid(part.mesh, name=part.name)
+        assert chk.ok, chk.problems
+    if joint == "snap-ring":
+        assert fab.info["checks"]["max_interference_mm3"] <= 1e-3
+    else:
+        assert fab.parts[0].outline.geom_type == "Polygon" and len(fab.parts[0].mesh.decompose()) == 1

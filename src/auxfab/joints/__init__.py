@@ -81,7 +81,7 @@ _BRIDGE = {
     "fabrication_angle_deg": Key("mid", "per-tile angle of the layout, or mid", kind="angle", lo=0.0, hi=89.0),
     "min_angle_deg": Key(0.0, "lower end of the deployment range", lo=0.0, hi=89.0),
     "max_angle_deg": Key(45.0, "upper end of the deployment range", lo=0.0, lo_open=True, hi=89.0),
-    "max_length_fraction": Key(0.3, "longest neck as a fraction of the shortest frame side", lo=0.01, hi=0.5),
+    "max_length_fraction": Key(0.35, "longest neck as a fraction of the shortest frame side", lo=0.01, hi=0.5),
     "corner_width_factor": Key(2.0, "tile material at a neck root, in neck widths; less is warned", lo=1.0, hi=20.0),
     "segments": Key(32, "polygon segments of a full circle", kind="int", lo=12, hi=512),
 }

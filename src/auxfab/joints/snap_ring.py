@@ -375,8 +375,12 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, *, height_mm: floa
         moves = [(float(q[0]), float(q[1]), 0.0) for q in centres]
         extra = []  # thin tips the ring cut leaves in its layer
         if layer_thin is not None:
-            z0, z1 = (dims.ring_h, dims.h + 1.0) if k == 0 else (-1.0, dims.h - dims.ring_h)
-            extra = [extrude(layer_thin.buffer(0.02).intersection(body2d.buffer(0.1)), z1 - z0, z0)]
+            # 0.05 mm past the layer's face, so no face of this cut is coplanar with the ring cut's
+            z0, z1 = (dims.ring_h - 0.05, dims.h + 1.0) if k == 0 else (-1.0, dims.h - dims.ring_h + 0.05)
+            keep = shapely.union_all([shapely.Point(q).buffer(dims.R + 0.5 * dims.c + 1e-3, quad_segs=16)
+                                      for q in centres])
+            tip = layer_thin.buffer(0.02).intersection(body2d.buffer(0.1)).difference(keep)
+            extra = [extrude(tip, z1 - z0, z0)] if tip.area > 0 else []
         if k == 0:
             body = subtract_all(body, [t1_cut.translate(m) for m in moves] + [t1_relief.translate(m) for m in moves]
                                 + extra)
