@@ -261,3 +261,20 @@ def test_optimized_example_fabricates(example_tessellation, joint):
         assert fab.info["checks"]["max_interference_mm3"] <= 1e-3
     else:
         assert fab.parts[0].outline.geom_type == "Polygon" and len(fab.parts[0].mesh.decompose()) == 1
+
+
+@pytest.mark.parametrize("changes, height", [
+    ({"clearance_mm": 0.0, "lip_mm": 0.3}, 6.0),
+    ({"clearance_mm": 0.6, "lip_mm": 0.8, "slot_width_mm": 1.5}, 6.0),
+    ({"ring_height_mm": 1.8}, 4.0),
+    ({"ring_height_mm": 4.8, "pin_radius_mm": 2.5, "segments": 32}, 10.0),
+])
+def test_preset_variants_build_valid_parts(square_tessellation, changes, height):
+    p = load_preset("snap-ring").replace(**changes)
+    fab = fabricate(square_tessellation, joint=p, grid=(2, 2), height_mm=height)
+    for part in fab.parts:
+        chk = check_solid(part.mesh, name=part.name)
+        assert chk.ok, chk.problems
+        assert chk.genus == (len(part.holes) if part.kind == 1 else 0)
+    assert fab.info["checks"]["max_interference_mm3"] <= 1e-3
+    assert fab.info["ring"]["ring_height_mm"] <= height / 2

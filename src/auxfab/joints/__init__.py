@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
@@ -185,19 +185,19 @@ def validate(kind: str, params: dict[str, Any], name: str = "preset") -> dict[st
         out[key] = _check_value(kind, key, spec, params.get(key, spec.default), where)
     if kind == "snap-ring":
         half_pin = out["pin_radius_mm"] - out["slot_width_mm"] / 2
-        if out["min_wall_mm"] < out["nozzle_mm"]:
+        if out["min_wall_mm"] < out["nozzle_mm"] - 1e-9:
             raise JointError(f"{where}: min_wall_mm {out['min_wall_mm']:g} is thinner than one nozzle "
                              f"({out['nozzle_mm']:g} mm); use at least 2 nozzle widths")
-        if out["ring_wall_mm"] < out["min_wall_mm"]:
+        if out["ring_wall_mm"] < out["min_wall_mm"] - 1e-9:
             raise JointError(f"{where}: ring_wall_mm {out['ring_wall_mm']:g} is below min_wall_mm "
                              f"{out['min_wall_mm']:g}; thicken the ring wall")
-        if half_pin < out["min_wall_mm"]:
+        if half_pin < out["min_wall_mm"] - 1e-9:
             raise JointError(f"{where}: each pin half is {half_pin:g} mm thick (pin_radius_mm - slot_width_mm/2), "
                              f"below min_wall_mm {out['min_wall_mm']:g}; use a thicker pin or a narrower slot")
         if out["lip_mm"] <= out["clearance_mm"]:
             raise JointError(f"{where}: lip_mm {out['lip_mm']:g} must exceed clearance_mm "
                              f"{out['clearance_mm']:g}, or the snap does not hold")
-        if out["slot_width_mm"] < 2 * (out["lip_mm"] - out["clearance_mm"]):
+        if out["slot_width_mm"] < 2 * (out["lip_mm"] - out["clearance_mm"]) - 1e-9:
             raise JointError(f"{where}: slot_width_mm {out['slot_width_mm']:g} is too narrow for the pin halves "
                              f"to close by 2*(lip - clearance) = {2 * (out['lip_mm'] - out['clearance_mm']):g} mm")
     else:

@@ -54,7 +54,9 @@ class RingDims:
         self.h = float(height)
         self.ring_h = p["ring_height_mm"]
         self.r_pin = p["pin_radius_mm"]
-        self.c = p["clearance_mm"]
+        # moving surfaces stay at least 0.01 mm apart in the model, so a zero clearance still gives
+        # separate solids (the printer cannot resolve the difference)
+        self.c = max(p["clearance_mm"], 0.01)
         self.lip = p["lip_mm"]
         self.slot = p["slot_width_mm"]
         self.wall = p["ring_wall_mm"]
@@ -67,10 +69,13 @@ class RingDims:
         if self.ring_h > self.h / 2 + 1e-9:
             raise JointError(f"{where}: ring_height_mm {self.ring_h:g} is taller than h/2 = {self.h / 2:g} mm "
                              f"(--height {self.h:g}); lower ring_height_mm or raise --height")
-        if self.ring_h - 2 * self.lip < self.min_wall:
+        if self.ring_h - 2 * self.lip < self.min_wall - 1e-9:
             raise JointError(f"{where}: ring_height_mm {self.ring_h:g} leaves {self.ring_h - 2 * self.lip:g} mm "
                              f"of bore under the {2 * self.lip:g} mm countersink; at least min_wall_mm "
                              f"{self.min_wall:g} is needed (raise ring_height_mm or lower lip_mm)")
+        if self.h - 2 * self.lip < self.ring_h + 0.3:
+            raise JointError(f"{where}: the snap lip ({2 * self.lip:g} mm high) does not fit on the pin above the "
+                             f"{self.ring_h:g} mm disc within h = {self.h:g} mm; lower lip_mm or ring_height_mm")
         if self.ring_h < 2 * self.min_wall:
             raise JointError(f"{where}: ring_height_mm {self.ring_h:g} is below 2 * min_wall_mm; the disc "
                              "cannot hold the pin relief")
@@ -84,7 +89,7 @@ class RingDims:
             "relief_floor_mm": self.min_wall,
             "bore_length_mm": self.ring_h - 2 * self.lip,
         }
-        if self.walls["relief_outer_wall_mm"] < self.min_wall:
+        if self.walls["relief_outer_wall_mm"] < self.min_wall - 1e-9:
             raise JointError(f"{where}: the disc wall around the pin relief is "
                              f"{self.walls['relief_outer_wall_mm']:g} mm, below min_wall_mm {self.min_wall:g}; "
                              "thicken ring_wall_mm or narrow slot_width_mm")
@@ -116,10 +121,12 @@ class RingDims:
         base = self.min_wall - 0.3
         prof = np.array([[0, base], [rp, base], [rp, h - 2 * d], [rp + d, h - d], [rp, h], [0, h]], float)
         pin = revolve_profile(prof, self.seg)
-        # the slot floor sits above the relief floor: the halves stand on a solid base
-        half_len = rp + s / 2
-        z0 = self.min_wall + 0.2
-        slot = Manifold.cube((2 * half_len, s, h - z0 + 1.0), False).translate((-half_len, -s / 2, z0))
+        # the slot floor sits above the relief floor: the halves stand on a solid base.  Inside the
+        # relief the slot stays clear of the disc wall; above the disc it also splits the lip.
+        z0, z1 = self.min_wall + 0.2, self.ring_h + 0.2
+        low, high = rp + s / 2, rp + d + 0.3
+        slot = Manifold.cube((2 * low, s, z1 - z0), False).translate((-low, -s / 2, z0)) + \
+            Manifold.cube((2 * high, s, h + 1.0 - self.ring_h), False).translate((-high, -s / 2, self.ring_h + 0.1))
         return pin - slot
 
     def t2_cut(self):
