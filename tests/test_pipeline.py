@@ -1,0 +1,270 @@
+"""``auxfab run`` end to end: the output folder is read back with real readers.
+
+Each run is checked against the acceptance of issue 5: watertight STLs, a 3MF
+with R x C objects in mm, a DXF that audits clean with closed cuts, ring
+heights at most h/2, the interference check over the reported range, and a
+bridge sheet that is one body.  Bad parameters exit 2 with one line and leave
+nothing behind.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auxfab.cli import main
+from auxfab.io import write
+
+MANIFEST_KEYS = {"input", "joint", "units", "grid", "cell_mm", "height_mm", "assembly_angle_deg", "angle_range_deg",
+                 "report", "deploy", "files", "checks"}
+GRID = "3x3"
+
+
+def _cli(*argv):
+    proc = subprocess.run([sys.executable, "-m", "auxfab", *map(str, argv)], capture_output=True, text=True, timeout=600)
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+def _run(out: Path, *argv):
+    return main(["run", *map(str, argv), "-o", str(out), "--quiet"])
+
+
+def _tess_file(tess, tmp_path, name):
+    path = tmp_path / f"{name}.json"
+    write(tess, path)
+    return path
+
+
+def _check_folder(out: Path, rows: int, cols: int):
+    import ezdxf
+    import lib3mf
+    import shapely
+    import trimesh
+
+    m = json.loads((out / "manifest.json").read_text())
+    assert MANIFEST_KEYS <= set(m)
+    assert m["units"] == "mm" and m["grid"] == [rows, cols]
+    listed = [n for names in m["files"].values() for n in names]
+    assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()) == sorted(listed + ["manifest.json"])
+    kind = m["joint"]["kind"]
+    # every STL is a closed solid with positive volume
+    for rel in m["files"]["stl"]:
+        mesh = trimesh.load(out / rel, force="mesh")
+        assert mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0, rel
+    # the assembly 3MF: one object per part, in mm
+    wrapper = lib3mf.get_wrapper()
+    model = wrapper.CreateModel()
+    model.QueryReader("3mf").ReadFromFile(str(out / "assembly.3mf"))
+    assert model.GetUnit() == lib3mf.ModelUnit.MilliMeter
+    names, it = [], model.GetMeshObjects()
+    while it.MoveNext():
+        names.append(it.GetCurrentMeshObject().GetName())
+    # the DXF audits clean, is in mm, and every CUT entity is closed
+    doc = ezdxf.readfile(out / "layout.dxf")
+    assert not doc.audit().has_errors
+    assert doc.header["$INSUNITS"] == 4
+    cuts = doc.modelspace().query("*[layer=='CUT']")
+    assert len(cuts) and all(e.dxftype() == "LWPOLYLINE" and e.closed for e in cuts)
+    outer = [e for e in cuts if shapely.LinearRing([p[:2] for p in e.get_points("xy")]).is_ccw]
+    c = m["checks"]
+    assert c["watertight"] is True
+    if kind == "snap-ring":
+        assert len(names) == rows * cols and len(set(names)) == rows * cols
+        assert {n.split("_")[0] for n in names} == {"T1", "T2"}
+        assert m["joint"]["ring_height_mm"] <= m["height_mm"] / 2 + 1e-9
+        lo, hi = m["angle_range_deg"]
+        assert lo <= m["assembly_angle_deg"] <= hi
+        assert c["max_interference_mm3"] is not None and c["max_interference_mm3"] <= 1e-3
+        assert len(outer) == rows * cols
+    else:
+        assert len(names) == 1
+        sheet = trimesh.load(out / m["files"]["stl"][0], force="mesh")
+        assert len(sheet.split(only_watertight=True)) == 1
+        assert len(outer) == 1
+        # within the material's allowable strain, or the run says why not
+        strain = c["peak_bridge_strain"]
+        assert strain is not None and strain > 0
+        assert strain <= m["joint"]["allowable_strain"] + 1e-12 or any("strain" in w for w in m.get("warnings", []))
+        assert isinstance(m["joint"]["width_mm"], float)  # the resolved neck, not "auto"
+    return m
+
+
+def test_run_example_snap_ring(tmp_path):
+    out = tmp_path / "example-snap-ring"
+    code, stdout, stderr = _cli("run", "--grid", GRID, "-o", out)
+    assert code == 0, stderr
+    m = _check_folder(out, 3, 3)
+    assert m["input"] == "example:"
+    assert "manifest.json" in stdout and "assembly.3mf" in stdout
+    assert "optimize" in stderr  # progress on stderr
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_run_bridge_leather_cuts_with_the_preset_kerf(rhombus_tessellation, tmp_path):
+    import ezdxf
+    import shapely
+
+    from auxfab.export.layout import placed_outline
+    from auxfab.pipeline import RunConfig, run
+
+    src = _tess_file(rhombus_tessellation, tmp_path, "rhombus")
+    out = tmp_path / "out"
+    result = run(RunConfig(inputs=(str(src),), joint="bridge-leather", grid=(3, 3), output=str(out), progress=False))
+    m = _check_folder(out, 3, 3)
+    kerf = m["joint"]["kerf_mm"]
+    assert m["kerf_mm"] == kerf > 0 and m["joint"]["process"] == "cut"
+    sheet = result.fabrication.parts[0]
+    nominal = placed_outline(sheet, sheet.placement)
+    doc = ezdxf.readfile(out / "layout.dxf")
+    rings = [shapely.Polygon([p[:2] for p in e.get_points("xy")]) for e in doc.modelspace().query("LWPOLYLINE[layer=='CUT']")]
+    cut = max(rings, key=lambda r: r.area)
+    assert cut.contains(nominal.exterior)
+    # the cut path runs kerf/2 outside the nominal outline everywhere
+    d = shapely.distance(shapely.points(np.asarray(cut.exterior.coords)), nominal.exterior)
+    assert np.allclose(d, kerf / 2, rtol=0.02)
+    assert len(rings) == 1 + len(nominal.interiors)
+
+
+TESSELLATIONS = ["example_tessellation", "rhombus_tessellation", "parallelogram_tessellation"]
+PRESETS = ["snap-ring", "bridge-pla", "bridge-leather"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("joint", PRESETS)
+@pytest.mark.parametrize("fixture", TESSELLATIONS)
+def test_run_all_presets_on_three_tessellations(fixture, joint, request, tmp_path):
+    tess = request.getfixturevalue(fixture)
+    src = _tess_file(tess, tmp_path, fixture)
+    out = tmp_path / "out"
+    assert _run(out, src, "--joint", joint, "--grid", GRID) == 0
+    _check_folder(out, 3, 3)
+
+
+def test_default_output_folder_is_outputs_input_joint():
+    from auxfab.pipeline import RunConfig, default_output
+
+    assert default_output(RunConfig()) == Path("outputs/example-snap-ring")
+    assert default_output(RunConfig(inputs=("a/fish.json",), joint="bridge-pla")) == Path("outputs/fish-bridge-pla")
+    assert default_output(RunConfig(joint="/x/my-joint.toml")) == Path("outputs/example-my-joint")
+
+
+def _custom_preset(tmp_path, **changes):
+    text = (Path(__file__).parents[1] / "joints" / "snap-ring.toml").read_text()
+    lines = []
+    for line in text.splitlines():
+        key = line.split("=")[0].strip()
+        lines.append(f"{key} = {changes[key]}" if key in changes and not line.startswith("#") else line)
+    path = tmp_path / "custom.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--joint", "no-such-joint"], "no-such-joint"),
+    (["--grid", "0x3"], "grid"),
+    (["--cell", "-5"], "--cell"),
+    (["--height", "0"], "--height"),
+    (["--kerf", "-1"], "--kerf"),
+    (["--bed", "10"], "bed"),
+    (["--cell", "3"], ""),  # too small for the joint
+    ([Path("does/not/exist.json")], "no such file"),
+])
+def test_bad_parameters_exit_2_with_one_line_and_write_nothing(argv, words, tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(["run", *map(str, argv), "-o", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and err.startswith("auxfab: error:") and words in err
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("changes, words", [
+    ({"ring_height_mm": 3.5}, "ring"),      # taller than h/2 = 3
+    ({"clearance_mm": -0.1}, "clearance"),
+    ({"colour": '"red"'}, "colour"),        # unknown key
+])
+def test_bad_presets_exit_2_and_write_nothing(changes, words, tmp_path, capsys):
+    preset = _custom_preset(tmp_path, **changes)
+    if "colour" in changes:
+        preset.write_text(preset.read_text() + 'colour = "red"\n')
+    out = tmp_path / "out"
+    code = main(["run", "--joint", str(preset), "--grid", "2x2", "-o", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and words in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["custom.toml"]
+
+
+def test_a_failing_export_leaves_no_output(tmp_path, monkeypatch):
+    import auxfab.export as ex
+    from auxfab.errors import ExportError
+    from auxfab.pipeline import RunConfig, run
+
+    real = ex.export
+    calls = []
+
+    def flaky(obj, path, **kw):
+        calls.append(path)
+        if len(calls) == 3:
+            raise ExportError(f"{path}: disk full (simulated)")
+        return real(obj, path, **kw)
+
+    monkeypatch.setattr(ex, "export", flaky)
+    out = tmp_path / "out"
+    with pytest.raises(ExportError, match="simulated"):
+        run(RunConfig(grid=(2, 2), output=str(out), progress=False))
+    assert len(calls) == 3
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_rerun_replaces_an_earlier_output_but_not_a_foreign_folder(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert _run(out, "--grid", "2x2") == 0
+    first = json.loads((out / "manifest.json").read_text())
+    (out / "stale.txt").write_text("left from an earlier run")
+    assert _run(out, "--grid", "2x3") == 0
+    second = json.loads((out / "manifest.json").read_text())
+    assert first["grid"] == [2, 2] and second["grid"] == [2, 3]
+    assert not (out / "stale.txt").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "thesis.tex").write_text("do not delete")
+    assert _run(foreign, "--grid", "2x2") == 2
+    assert "not empty" in capsys.readouterr().err
+    assert [p.name for p in foreign.iterdir()] == ["thesis.tex"]
+
+
+def test_manifest_is_plain_json_with_finite_numbers(tmp_path):
+    out = tmp_path / "out"
+    assert _run(out, "--grid", "2x2") == 0
+    text = (out / "manifest.json").read_text()
+    m = json.loads(text, parse_constant=lambda c: pytest.fail(f"non-finite {c} in the manifest"))
+    assert isinstance(m["report"], dict) and m["report"]  # the optimize report
+    assert "max_free_angle_deg" in m["deploy"]             # the deploy summary
+    assert np.isfinite(m["assembly_angle_deg"])
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("prusa-slicer") is None, reason="prusa-slicer is not installed (CI installs it)")
+def test_prusaslicer_slices_the_run_plate_and_3mf(tmp_path):
+    out = tmp_path / "out"
+    assert _run(out, "--grid", "2x3") == 0
+    ini = tmp_path / "printer.ini"
+    ini.write_text("bed_shape = -200x-200,400x-200,400x400,-200x400\nmax_print_height = 200\n"
+                   "layer_height = 0.3\nfirst_layer_height = 0.3\nnozzle_diameter = 0.4\nfill_density = 15%\n")
+    for rel in ("plate1.stl", "plate1.3mf", "assembly.3mf"):
+        gcode = tmp_path / (Path(rel).stem + ".gcode")
+        proc = subprocess.run(["prusa-slicer", "--export-gcode", "--load", str(ini), "--dont-arrange",
+                               "--output", str(gcode), str(out / rel)], capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, (rel, proc.stderr[-2000:])
+        text = gcode.read_text()
+        assert text.count(";LAYER_CHANGE") == pytest.approx(6.0 / 0.3, abs=1), rel
+        used = [float(line.split("=")[1]) for line in text.splitlines() if line.startswith("; filament used [cm3]")]
+        assert used and used[0] > 0
