@@ -211,8 +211,8 @@ def _deploy_check(tess, config: RunConfig, progress: _Progress):
     repair_report = None
     if free.angle_deg < target:
         with progress.stage("repair", f"repair (free up to {free.angle_deg:.2f} deg, target {target:g} deg)"):
-            tess, repair_report = kinematics.repair(tess, target, rows=min(rows, 4) if rows > 1 else rows,
-                                                    cols=min(cols, 4) if cols > 1 else cols)
+            # the patch is periodic: a 4 x 4 window holds every kind of tile pair
+            tess, repair_report = kinematics.repair(tess, target, rows=min(rows, 4), cols=min(cols, 4))
         free = kinematics.max_free_angle(tess, rows, cols, config.max_angle_deg)
     summary = kinematics.deploy_summary(tess, rows, cols, config.max_angle_deg, free=free)
     if repair_report is not None:
