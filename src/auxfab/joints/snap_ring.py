@@ -62,6 +62,9 @@ class RingDims:
         self.wall = p["ring_wall_mm"]
         self.min_wall = p["min_wall_mm"]
         self.seg = int(p["segments"])
+        # the pin, its relief and the bore are small: two thirds of the segments keep their chord error
+        # under 0.01 mm and make every part (and the interference check) cheaper
+        self.seg_small = max(16, (2 * self.seg // 3) // 4 * 4)
         self.r_bore = self.r_pin + self.c
         self.R = self.r_bore + 2 * self.lip + self.wall
         self.r_cut = self.R + self.c
@@ -111,7 +114,7 @@ class RingDims:
 
     def t1_relief(self):
         """Room around the pin down to the relief floor, so the pin halves flex along their length."""
-        return cylinder(self.r_pin + self.slot, self.min_wall, self.h + 1.0, segments=self.seg)
+        return cylinder(self.r_pin + self.slot, self.min_wall, self.h + 1.0, segments=self.seg_small)
 
     def t1_pin(self):
         """The slotted pin with its snap lip (two 45-degree cones), base buried in the floor."""
@@ -120,7 +123,7 @@ class RingDims:
         h, d, rp, s = self.h, self.lip, self.r_pin, self.slot
         base = self.min_wall - 0.3
         prof = np.array([[0, base], [rp, base], [rp, h - 2 * d], [rp + d, h - d], [rp, h], [0, h]], float)
-        pin = revolve_profile(prof, self.seg)
+        pin = revolve_profile(prof, self.seg_small)
         # the slot floor sits above the relief floor: the halves stand on a solid base.  Inside the
         # relief the slot stays clear of the disc wall; above the disc it also splits the lip.
         z0, z1 = self.min_wall + 0.2, self.ring_h + 0.2
@@ -136,7 +139,7 @@ class RingDims:
     def t2_bore(self):
         h, d, rb = self.h, self.lip, self.r_bore
         prof = np.array([[0, -1.0], [rb, -1.0], [rb, h - 2 * d], [rb + 2 * d + 0.5, h + 0.5], [0, h + 0.5]], float)
-        return revolve_profile(prof, self.seg)
+        return revolve_profile(prof, self.seg_small)
 
 
 #: T2 parts print upside down: part (print) coordinates -> tile coordinates, an involution.
@@ -258,6 +261,15 @@ def interference(parts: list[Part], geom: PatchGeometry, dims: RingDims, origins
         solids = [Manifold.compose([placed[i] for i in groups[k]]) for k in keys]
         excess = math.fsum(float((solids[x] ^ solids[y]).volume())
                            for x in range(len(solids)) for y in range(x + 1, len(solids)))
+        # a group is composed on the premise that its parts are apart: check the pairs whose boxes meet
+        boxes = [np.asarray(m.bounding_box()) for m in placed]
+        for k in keys:
+            idx = groups[k]
+            for x in range(len(idx)):
+                for y in range(x + 1, len(idx)):
+                    a, b = boxes[idx[x]], boxes[idx[y]]
+                    if np.all(a[:2] < b[3:5]) and np.all(b[:2] < a[3:5]):
+                        excess += float((placed[idx[x]] ^ placed[idx[y]]).volume())
         if excess > 1e-4:
             excess = max(float((placed[i] ^ placed[j]).volume()) for i, j in pairs)
         worst.append(max(excess, 0.0))
