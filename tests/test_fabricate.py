@@ -278,3 +278,18 @@ def test_preset_variants_build_valid_parts(square_tessellation, changes, height)
         assert chk.genus == (len(part.holes) if part.kind == 1 else 0)
     assert fab.info["checks"]["max_interference_mm3"] <= 1e-3
     assert fab.info["ring"]["ring_height_mm"] <= height / 2
+
+
+@pytest.mark.parametrize("snap", FAMILIES[:2], indirect=True)
+def test_parts_print_flat_without_supports(snap):
+    """In print pose (part coordinates) no face overhangs more than 45 degrees except on the bed."""
+    from auxfab.solids import to_trimesh
+
+    tess, fab = snap
+    for part in fab.parts:
+        tm = to_trimesh(part.mesh)
+        nz = tm.face_normals[:, 2]
+        zmax = tm.vertices[tm.faces][:, :, 2].max(axis=1)
+        overhang = (nz < -math.cos(math.radians(45)) - 1e-6) & (zmax > 1e-6)
+        assert not overhang.any(), f"{part.name}: {overhang.sum()} faces need support"
+        assert tm.bounds[0][2] == pytest.approx(0.0, abs=1e-9)
