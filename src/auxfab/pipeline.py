@@ -73,6 +73,9 @@ class RunConfig:
         End of the range the deploy summary examines.
     progress : bool
         Report the stages on stderr.
+    joint_overrides : mapping
+        Preset keys to change (validated like the preset's own values), as a
+        sweep does.
     """
 
     inputs: tuple[str, ...] = ("example:",)
@@ -91,6 +94,7 @@ class RunConfig:
     repair_target_deg: float = 30.0
     max_angle_deg: float = 45.0
     progress: bool = True
+    joint_overrides: Mapping[str, Any] = field(default_factory=dict)
 
     def validate(self) -> None:
         """Raise an :class:`~auxfab.errors.AuxfabError` for a parameter out of range."""
@@ -334,6 +338,8 @@ def run(config: RunConfig) -> RunResult:
     from .optimize import optimize
 
     preset = load_preset(config.joint)  # a bad preset fails before any long stage
+    if config.joint_overrides:
+        preset = preset.replace(**dict(config.joint_overrides))
     progress = _Progress(config.progress)
     started = time.perf_counter()
 

@@ -1,0 +1,46 @@
+"""``auxfab sweep``: joint parameter sweeps over the full run pipeline."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import positive_int
+
+NAME = "sweep"
+HELP = "run the pipeline over a grid of joint parameters; results.csv/json and plots"
+DESCRIPTION = (
+    "Run `auxfab run` for every point of the cartesian grid of --vary keys (preset keys or cell_mm, "
+    "height_mm, angle_deg, kerf_mm). A rerun skips the points already done. Results go to "
+    "DIR/results.csv, DIR/results.json and DIR/plot_<key>.png, one folder per point."
+)
+
+
+def add_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("inputs", nargs="*", metavar="INPUT", help="tessellation or silhouettes (default: example:)")
+    p.add_argument("--joint", default="snap-ring", help="joint preset name or TOML path (default snap-ring)")
+    p.add_argument("--vary", action="append", default=[], metavar="KEY=VALUES", required=True,
+                   help="KEY=V1,V2,... or KEY=START:STOP:STEP (repeatable)")
+    p.add_argument("--grid", default="4x4", help="patch RxC (default 4x4)")
+    p.add_argument("-o", "--out", default=None, metavar="DIR", help="output folder (default outputs/sweep-<input>-<joint>)")
+    p.add_argument("--workers", type=positive_int, default=None, help="local worker processes (default: cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="submit to a dask.distributed scheduler")
+    p.add_argument("--yes", action="store_true", help=f"allow more than 10,000 points")
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ..io import input_label
+    from ..sweep import parse_vary, sweep
+    from ..tiling import parse_grid
+
+    varies = [parse_vary(v) for v in args.vary]
+    grid_size = parse_grid(args.grid)
+    inputs = tuple(args.inputs) or ("example:",)
+    joint_label = Path(args.joint).stem if args.joint.endswith(".toml") else args.joint
+    out = args.out or str(Path("outputs") / f"sweep-{input_label(inputs[0])}-{joint_label}")
+    rows = sweep(inputs, args.joint, varies, out, grid_size=grid_size, workers=args.workers,
+                 scheduler=args.scheduler, yes=args.yes)
+    ok = sum(r["status"] == "ok" for r in rows)
+    print(f"{len(rows)} points, {ok} ok, {len(rows) - ok} failed; results in {Path(out) / 'results.csv'}")
+    return 0

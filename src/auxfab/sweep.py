@@ -1,0 +1,385 @@
+"""Joint parameter sweeps: a cartesian grid of runs, resumable, local or on Dask.
+
+A sweep point is one full ``auxfab run`` with some preset keys or run
+options changed.  Each point writes its own folder ``DIR/<point-id>/`` and,
+last of all, ``DIR/<point-id>/row.json`` (atomically): a point whose row
+exists is done, which is what makes an interrupted sweep resumable.
+``results.csv`` and ``results.json`` are rewritten atomically after every
+finished point, so they always hold complete rows only.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io as _io
+import itertools
+import json
+import math
+import os
+import re
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+from .errors import AuxfabError, SweepError
+
+__all__ = [
+    "geometry_hash",
+    "RUN_KEYS",
+    "METRIC_COLUMNS",
+    "SweepPoint",
+    "parse_vary",
+    "grid",
+    "point_id",
+    "run_point",
+    "sweep",
+    "write_results",
+    "plot_results",
+]
+
+#: Keys that are options of ``auxfab run`` rather than joint preset keys.
+RUN_KEYS = ("cell_mm", "height_mm", "angle_deg", "kerf_mm")
+#: Metric columns of a result row, in order.
+METRIC_COLUMNS = (
+    "theta_min_deg", "theta_max_deg", "max_interference_mm3", "min_wall_mm", "peak_bridge_strain",
+    "total_volume_mm3", "part_count", "geometry_sha1", "wall_s",
+)
+#: Above this many points a sweep needs ``yes=True`` (``--yes``).
+MAX_POINTS = 10_000
+
+
+def _number(text: str) -> int | float | str:
+    t = text.strip()
+    if re.fullmatch(r"[+-]?\d+", t):
+        return int(t)
+    try:
+        f = float(t)
+    except ValueError:
+        return t
+    if not math.isfinite(f):
+        raise SweepError(f"value {text!r} is not finite")
+    return f
+
+
+def parse_vary(text: str) -> tuple[str, list]:
+    """Parse ``KEY=V1,V2,...`` or ``KEY=START:STOP:STEP`` (STOP included when on the grid).
+
+    >>> parse_vary("clearance_mm=0.2:0.4:0.1")
+    ('clearance_mm', [0.2, 0.3, 0.4])
+    >>> parse_vary("ring_height_mm=2.5,3")
+    ('ring_height_mm', [2.5, 3])
+    """
+    if "=" not in text:
+        raise SweepError(f"--vary {text!r}: expected KEY=V1,V2,... or KEY=START:STOP:STEP")
+    key, _, spec = text.partition("=")
+    key = key.strip()
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", key):
+        raise SweepError(f"--vary {text!r}: {key!r} is not a parameter name")
+    spec = spec.strip()
+    if not spec:
+        raise SweepError(f"--vary {text!r}: no values given")
+    if ":" in spec:
+        parts = spec.split(":")
+        if len(parts) != 3:
+            raise SweepError(f"--vary {text!r}: a range is START:STOP:STEP")
+        try:
+            start, stop, step = (float(p) for p in parts)
+        except ValueError:
+            raise SweepError(f"--vary {text!r}: START, STOP and STEP must be numbers") from None
+        if not all(math.isfinite(x) for x in (start, stop, step)):
+            raise SweepError(f"--vary {text!r}: START, STOP and STEP must be finite")
+        if step == 0 or (stop - start) / step < -1e-9:
+            raise SweepError(f"--vary {text!r}: the range is empty; STEP must go from START toward STOP")
+        count = int(math.floor((stop - start) / step + 1e-9)) + 1
+        if count > MAX_POINTS * 10:
+            raise SweepError(f"--vary {text!r}: {count} values is too many")
+        decimals = max(_decimals(p) for p in parts)
+        values = [round(start + i * step, decimals + 2) for i in range(count)]
+        if all(float(v).is_integer() for v in values) and all(_decimals(p) == 0 for p in parts):
+            values = [int(v) for v in values]
+        return key, values
+    values = [_number(v) for v in spec.split(",")]
+    if any(v == "" for v in values):
+        raise SweepError(f"--vary {text!r}: an empty value in the list")
+    return key, values
+
+
+def _decimals(text: str) -> int:
+    t = text.strip().lower()
+    if "e" in t:
+        return 12
+    return len(t.split(".", 1)[1]) if "." in t else 0
+
+
+def grid(varies: Sequence[tuple[str, list]], yes: bool = False) -> list[dict[str, Any]]:
+    """The cartesian grid of parameter values, in order (the last key varies fastest)."""
+    if not varies:
+        raise SweepError("nothing to sweep; give at least one --vary KEY=VALUES")
+    keys = [k for k, _ in varies]
+    dup = {k for k in keys if keys.count(k) > 1}
+    if dup:
+        raise SweepError(f"--vary names {', '.join(sorted(dup))} more than once")
+    total = math.prod(len(v) for _, v in varies)
+    if total == 0:
+        raise SweepError("the sweep grid is empty")
+    if total > MAX_POINTS and not yes:
+        raise SweepError(f"the sweep has {total} points (over {MAX_POINTS}); narrow the ranges or pass --yes")
+    return [dict(zip(keys, combo)) for combo in itertools.product(*(v for _, v in varies))]
+
+
+def point_id(params: Mapping[str, Any]) -> str:
+    """A stable, readable folder name for a point, e.g. ``clearance_mm=0.3,ring_height_mm=2.5``."""
+    text = ",".join(f"{k}={params[k]!r}" if isinstance(params[k], str) else f"{k}={params[k]}" for k in params)
+    safe = re.sub(r"[^A-Za-z0-9_.=,+-]", "_", text)
+    if len(safe) > 120:
+        safe = safe[:100] + "-" + hashlib.sha1(text.encode()).hexdigest()[:10]
+    return safe
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """One run of a sweep: everything a worker needs (picklable)."""
+
+    index: int
+    params: Mapping[str, Any]
+    inputs: tuple[str, ...]
+    joint: str
+    grid: tuple[int, int]
+    options: Mapping[str, Any] = field(default_factory=dict)
+    out_dir: str = ""
+
+    @property
+    def id(self) -> str:
+        return point_id(self.params)
+
+
+def run_point(point: SweepPoint) -> dict[str, Any]:
+    """Run one point and return its row; a failure becomes the row's status.
+
+    Writes ``<out_dir>/<id>/`` through the pipeline and ``row.json`` last.
+    """
+    from .io.atomic import atomic_write_text
+    from .pipeline import RunConfig, run
+
+    folder = Path(point.out_dir) / point.id
+    row: dict[str, Any] = {"point": point.id, **dict(point.params)}
+    t0 = time.perf_counter()
+    joint_overrides = {k: v for k, v in point.params.items() if k not in RUN_KEYS}
+    run_options = {**dict(point.options), **{k: v for k, v in point.params.items() if k in RUN_KEYS}}
+    try:
+        config = RunConfig(inputs=tuple(point.inputs), joint=point.joint, joint_overrides=joint_overrides,
+                           grid=tuple(point.grid), output=str(folder), progress=False, **run_options)
+        result = run(config)
+        row.update(status="ok", **_metrics(result))
+    except AuxfabError as exc:
+        row.update(status=" ".join(str(exc).split()), **{k: None for k in METRIC_COLUMNS})
+    except Exception as exc:  # a crashing point is recorded; the sweep goes on
+        row.update(status=f"internal error: {type(exc).__name__}: {' '.join(str(exc).split())}",
+                   **{k: None for k in METRIC_COLUMNS})
+    row["wall_s"] = round(time.perf_counter() - t0, 3)
+    row["folder"] = str(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(folder / "row.json", json.dumps(row, indent=1))
+    return row
+
+
+def _metrics(result: Any) -> dict[str, Any]:
+    m = result.manifest
+    checks = m.get("checks", {})
+    rng = m.get("angle_range_deg") or [None, None]
+    parts = result.fabrication.parts
+    return {
+        "theta_min_deg": rng[0],
+        "theta_max_deg": rng[1],
+        "max_interference_mm3": checks.get("max_interference_mm3"),
+        "min_wall_mm": checks.get("min_wall_mm"),
+        "peak_bridge_strain": checks.get("peak_bridge_strain"),
+        "total_volume_mm3": round(float(sum(p.mesh.volume() for p in parts)), 6),
+        "part_count": len(parts),
+        "geometry_sha1": geometry_hash(parts),
+    }
+
+
+def geometry_hash(parts: Sequence[Any]) -> str:
+    """SHA-1 of every part's name, mesh vertices and triangles: equal hashes, identical geometry."""
+    import numpy as np
+
+    h = hashlib.sha1()
+    for p in parts:
+        mesh = p.mesh.to_mesh()
+        h.update(p.name.encode())
+        h.update(np.ascontiguousarray(mesh.vert_properties[:, :3], dtype="<f4").tobytes())
+        h.update(np.ascontiguousarray(mesh.tri_verts, dtype="<u4").tobytes())
+    return h.hexdigest()
+
+
+def _done_row(point: SweepPoint) -> dict[str, Any] | None:
+    path = Path(point.out_dir) / point.id / "row.json"
+    if not path.is_file():
+        return None
+    try:
+        row = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return row if row.get("point") == point.id else None
+
+
+def write_results(out_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> None:
+    """Write ``results.csv`` and ``results.json`` atomically (rows in grid order)."""
+    from .io.atomic import atomic_write_text
+
+    columns = ["point", *keys, "status", *METRIC_COLUMNS, "folder"]
+    buf = _io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in columns})
+    atomic_write_text(Path(out_dir) / "results.csv", buf.getvalue())
+    atomic_write_text(Path(out_dir) / "results.json",
+                      json.dumps({"columns": columns, "rows": [{k: r.get(k) for k in columns} for r in rows]}, indent=1))
+
+
+def plot_results(out_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> list[Path]:
+    """One PNG per varied key: the main metrics of the ``ok`` rows against it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .io.atomic import atomic_path
+
+    metrics = [m for m in METRIC_COLUMNS if m not in ("wall_s", "geometry_sha1")]
+    ok = [r for r in rows if r.get("status") == "ok"]
+    written = []
+    for key in keys:
+        xs_all = [r.get(key) for r in ok]
+        if not xs_all or not all(isinstance(x, (int, float)) for x in xs_all):
+            continue
+        shown = [m for m in metrics if any(isinstance(r.get(m), (int, float)) for r in ok)]
+        if not shown:
+            continue
+        fig, axes = plt.subplots(1, len(shown), figsize=(3.2 * len(shown), 3.0), squeeze=False)
+        for ax, m in zip(axes[0], shown):
+            pts = sorted((r[key], r[m]) for r in ok if isinstance(r.get(m), (int, float)))
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], "o", ms=4)
+            ax.set_xlabel(key)
+            ax.set_title(m, fontsize=9)
+            ax.grid(alpha=0.3)
+        fig.tight_layout()
+        target = Path(out_dir) / f"plot_{key}.png"
+        with atomic_path(target) as tmp:
+            fig.savefig(tmp, dpi=90, format="png")
+        plt.close(fig)
+        written.append(target)
+    return written
+
+
+def _local_executor(points: Sequence[SweepPoint], workers: int) -> Iterable[dict[str, Any]]:
+    if workers <= 1:
+        for p in points:
+            yield run_point(p)
+        return
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    ctx = mp.get_context("spawn")  # no forked copies of threads or open handles
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        futures = [pool.submit(run_point, p) for p in points]
+        for f in as_completed(futures):
+            yield f.result()
+
+
+def _dask_executor(points: Sequence[SweepPoint], scheduler: Any) -> Iterable[dict[str, Any]]:
+    from distributed import Client, as_completed
+
+    client = scheduler if isinstance(scheduler, Client) else None
+    own = client is None
+    if own:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise SweepError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from None
+    try:
+        futures = client.map(run_point, list(points), pure=False, key=[f"auxfab-{p.id}-{p.index}" for p in points])
+        for f in as_completed(futures):
+            yield f.result()
+    finally:
+        if own:
+            client.close()
+
+
+def sweep(inputs: Sequence[str], joint: str, varies: Sequence[tuple[str, list]], out_dir: str | os.PathLike, *,
+          grid_size: tuple[int, int] = (4, 4), options: Mapping[str, Any] | None = None, workers: int | None = None,
+          scheduler: Any = None, yes: bool = False, progress: bool = True,
+          on_row: Callable[[dict], None] | None = None) -> list[dict[str, Any]]:
+    """Run every point of the grid that is not done yet; return all rows in grid order.
+
+    Parameters
+    ----------
+    inputs : one or two input specs (``example:`` when empty)
+    joint : preset name or path
+    varies : ``[(key, values), ...]`` as from :func:`parse_vary`
+    out_dir : folder for ``results.*``, plots and one folder per point
+    workers : local processes (default: number of cores); ignored with ``scheduler``
+    scheduler : a Dask scheduler address (or a ``distributed.Client``)
+    """
+    from .io.atomic import ensure_dir
+
+    points_params = grid(varies, yes=yes)
+    keys = [k for k, _ in varies]
+    _check_keys(joint, keys)
+    out = ensure_dir(out_dir)
+    points = [SweepPoint(i, p, tuple(inputs) or ("example:",), joint, tuple(grid_size), dict(options or {}), str(out))
+              for i, p in enumerate(points_params)]
+    rows: dict[str, dict] = {}
+    todo = []
+    for p in points:
+        done = _done_row(p)
+        if done is not None:
+            rows[p.id] = done
+        else:
+            todo.append(p)
+    order = [p.id for p in points]
+    bar = _progress(len(points), len(rows), progress)
+    if todo:
+        execute = _dask_executor(todo, scheduler) if scheduler is not None else _local_executor(
+            todo, workers or os.cpu_count() or 1)
+        for row in execute:
+            rows[row["point"]] = row
+            write_results(out, [rows[i] for i in order if i in rows], keys)
+            bar(row)
+            if on_row is not None:
+                on_row(row)
+    all_rows = [rows[i] for i in order]
+    write_results(out, all_rows, keys)
+    plot_results(out, all_rows, keys)
+    return all_rows
+
+
+def _check_keys(joint: str, keys: Sequence[str]) -> None:
+    """Reject a varied key that is neither a run option nor a key of the preset."""
+    from .joints import load_preset
+
+    preset = load_preset(joint)
+    known = set(preset.params) | set(RUN_KEYS)
+    bad = [k for k in keys if k not in known]
+    if bad:
+        raise SweepError(f"unknown sweep key(s) {', '.join(bad)} for joint {joint!r}; "
+                         f"use a preset key ({', '.join(sorted(preset.params))}) or one of {', '.join(RUN_KEYS)}")
+
+
+def _progress(total: int, done: int, enabled: bool) -> Callable[[dict], None]:
+    state = {"n": done}
+    if enabled:
+        print(f"sweep: {total} points, {done} already done", file=sys.stderr)
+
+    def tick(row: dict) -> None:
+        state["n"] += 1
+        if enabled:
+            print(f"sweep: [{state['n']}/{total}] {row['point']}: {row['status']} ({row.get('wall_s', 0):.1f} s)",
+                  file=sys.stderr, flush=True)
+
+    return tick

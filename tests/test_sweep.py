@@ -1,0 +1,142 @@
+"""Sweeps: grid parsing, resumability after a kill, executors agree, identical geometry."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from auxfab.cli import main
+from auxfab.errors import SweepError
+from auxfab.sweep import MAX_POINTS, SweepPoint, grid, parse_vary, point_id, run_point, sweep
+
+VARY = [("clearance_mm", [0.3, 0.4, 0.5]), ("ring_height_mm", [2.5, 3.0])]
+
+
+def test_parse_list_and_range():
+    assert parse_vary("clearance_mm=0.2,0.3") == ("clearance_mm", [0.2, 0.3])
+    assert parse_vary("clearance_mm=0.2:0.4:0.1") == ("clearance_mm", [0.2, 0.3, 0.4])
+    assert parse_vary("cell_mm=30:50:10") == ("cell_mm", [30, 40, 50])
+    assert parse_vary("x=1:0:-0.5") == ("x", [1.0, 0.5, 0.0])
+    # STOP off the grid is not exceeded
+    assert parse_vary("x=0:1:0.4") == ("x", [0.0, 0.4, 0.8])
+
+
+@pytest.mark.parametrize("text", ["clearance_mm", "clearance_mm=", "x=1:0:0.1", "x=0:1:0", "x=0:1", "x=a:b:c",
+                                  "1x=2", "x=1,,2", "x=nan,1"])
+def test_bad_vary_is_a_sweep_error(text):
+    with pytest.raises(SweepError):
+        parse_vary(text)
+
+
+def test_grid_is_cartesian_and_capped():
+    g = grid(VARY)
+    assert len(g) == 6 and g[0] == {"clearance_mm": 0.3, "ring_height_mm": 2.5}
+    assert g[1] == {"clearance_mm": 0.3, "ring_height_mm": 3.0}
+    big = [("a", list(range(200))), ("b", list(range(51)))]
+    with pytest.raises(SweepError, match="--yes"):
+        grid(big)
+    assert len(grid(big, yes=True)) == 200 * 51 > MAX_POINTS
+    with pytest.raises(SweepError):
+        grid([("a", [1]), ("a", [2])])
+
+
+def test_point_ids_are_stable_and_distinct():
+    ids = {point_id(p) for p in grid(VARY)}
+    assert len(ids) == 6
+    assert point_id({"clearance_mm": 0.3, "ring_height_mm": 2.5}) == "clearance_mm=0.3,ring_height_mm=2.5"
+
+
+def test_unknown_key_is_refused_before_running(tmp_path):
+    with pytest.raises(SweepError, match="clearence_mm"):
+        sweep(["example:"], "snap-ring", [("clearence_mm", [0.3])], tmp_path / "s", grid_size=(2, 2))
+    assert not (tmp_path / "s").exists() or not any((tmp_path / "s").iterdir())
+
+
+def test_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path):
+    # a ring taller than half the unit height is refused by the preset; the other point runs
+    rows = sweep(["example:"], "snap-ring", [("ring_height_mm", [2.5, 3.5])], tmp_path, grid_size=(2, 2),
+                 workers=1, progress=False)
+    assert [r["status"] == "ok" for r in rows] == [True, False]
+    assert "h/2" in rows[1]["status"] or "half" in rows[1]["status"]
+    assert rows[0]["part_count"] == 4 and rows[0]["total_volume_mm3"] > 0
+    assert 0 <= rows[0]["theta_min_deg"] < rows[0]["theta_max_deg"]
+    table = (tmp_path / "results.csv").read_text().splitlines()
+    assert len(table) == 3 and table[0].startswith("point,ring_height_mm,status")
+    doc = json.loads((tmp_path / "results.json").read_text())
+    assert [r["point"] for r in doc["rows"]] == [r["point"] for r in rows]
+    assert (tmp_path / "plot_ring_height_mm.png").stat().st_size > 1000
+    manifest = json.loads((Path(rows[0]["folder"]) / "manifest.json").read_text())
+    assert manifest["joint"]["ring_height_mm"] == 2.5
+
+
+@pytest.mark.slow
+def test_killed_sweep_resumes_without_redoing_done_points(tmp_path):
+    out = tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "auxfab", "sweep", "--joint", "snap-ring", "--grid", "2x2", "--workers", "1",
+           "--vary", "clearance_mm=0.3:0.4:0.05", "--vary", "ring_height_mm=2.5,3", "-o", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 300
+    while time.time() < deadline and len(list(out.glob("*/row.json"))) < 3:
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/row.json")}
+    assert 3 <= len(done) < 6, "the sweep should be killed half way"
+    # whatever results file the kill left holds complete rows only
+    if (out / "results.json").exists():
+        rows = json.loads((out / "results.json").read_text())["rows"]
+        assert {r["point"] for r in rows} <= set(done)
+    assert not list(out.glob(".*.part"))
+    rerun = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert rerun.returncode == 0, rerun.stderr
+    assert f"{len(done)} already done" in rerun.stderr
+    rows = json.loads((out / "results.json").read_text())["rows"]
+    assert len(rows) == 6 and all(r["status"] == "ok" for r in rows)
+    for name, mtime in done.items():  # done points were not run again
+        assert (out / name / "row.json").stat().st_mtime_ns == mtime
+    assert rerun.stderr.count("sweep: [") == 6 - len(done)
+
+
+@pytest.mark.slow
+def test_dask_gives_the_same_rows_as_the_local_pool(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    vary = [("clearance_mm", [0.3, 0.45])]
+    local = sweep(["example:"], "snap-ring", vary, tmp_path / "local", grid_size=(2, 2), workers=2, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        remote = sweep(["example:"], "snap-ring", vary, tmp_path / "dask", grid_size=(2, 2),
+                       scheduler=cluster.scheduler_address, progress=False)
+    drop = ("wall_s", "folder")
+    assert [{k: v for k, v in r.items() if k not in drop} for r in local] == \
+           [{k: v for k, v in r.items() if k not in drop} for r in remote]
+    assert all(r["status"] == "ok" and len(r["geometry_sha1"]) == 40 for r in local)
+    assert local[0]["geometry_sha1"] != local[1]["geometry_sha1"]  # the clearance changes the cuts
+
+
+def test_same_point_twice_gives_identical_geometry(tmp_path):
+    with pytest.raises(SweepError):  # clearance is not a bridge key: refused up front by sweep()
+        sweep(["example:"], "bridge-pla", [("clearance_mm", [0.3])], tmp_path / "c")
+    point = SweepPoint(0, {"width_mm": 0.9}, ("example:",), "bridge-pla", (2, 2), {}, str(tmp_path / "a"))
+    again = SweepPoint(0, {"width_mm": 0.9}, ("example:",), "bridge-pla", (2, 2), {}, str(tmp_path / "b"))
+    r1, r2 = run_point(point), run_point(again)
+    assert r1["status"] == "ok", r1["status"]
+    assert r1["geometry_sha1"] == r2["geometry_sha1"]
+    assert r1["total_volume_mm3"] == r2["total_volume_mm3"]
+
+
+def test_cli_sweep_bad_ranges_exit_2(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["sweep", "--vary", "clearance_mm=1:0:0.1", "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("auxfab: error:") and "empty" in err[0]
+    assert main(["sweep", "--vary", "clearance_mm=0:10000:0.5", "--vary", "ring_height_mm=1:3:0.1",
+                 "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--yes" in err[0]
+    assert not out.exists()
