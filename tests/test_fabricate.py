@@ -293,3 +293,23 @@ def test_parts_print_flat_without_supports(snap):
         overhang = (nz < -math.cos(math.radians(45)) - 1e-6) & (zmax > 1e-6)
         assert not overhang.any(), f"{part.name}: {overhang.sum()} faces need support"
         assert tm.bounds[0][2] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_3d_check_narrows_the_range(square_tessellation, monkeypatch):
+    """Where the 3D check finds overlap, the reported range shrinks to the longest clean run."""
+    import auxfab.joints.snap_ring as sr
+
+    real = sr.interference
+
+    def spiky(parts, geom, dims, origins, thetas):
+        vols = real(parts, geom, dims, origins, thetas)
+        return [1.0 if j < 3 else v for j, v in enumerate(vols)]  # pretend the first samples overlap
+
+    monkeypatch.setattr(sr, "interference", spiky)
+    wide = fabricate(square_tessellation, joint="snap-ring", grid=(2, 2))
+    monkeypatch.setattr(sr, "interference", real)
+    ref = fabricate(square_tessellation, joint="snap-ring", grid=(2, 2))
+    lo, hi = wide.info["angle_range_deg"]
+    assert lo > ref.info["angle_range_deg"][0] and hi == ref.info["angle_range_deg"][1]
+    assert lo <= wide.angle_deg <= hi and wide.info["checks"]["max_interference_mm3"] <= 1e-3
+    assert any("narrowed" in w for w in wide.info["warnings"])

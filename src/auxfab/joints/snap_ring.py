@@ -301,6 +301,7 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, *, height_mm: floa
         dimensions, ``angle_range_deg``, ``checks`` and ``warnings``.
     """
     import shapely
+    from shapely import affinity
 
     dims = RingDims(preset, height_mm)
     p = preset.params
@@ -333,6 +334,7 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, *, height_mm: floa
     lo = math.ceil(np.rad2deg(rng[0]) * 100) / 100  # degrees, rounded inward
     hi = math.floor(np.rad2deg(rng[1]) * 100) / 100
     th_lo, th_hi = np.deg2rad(lo), np.deg2rad(hi)
+    user_angle = angle_deg
     if angle_deg is None:
         angle_deg = round(0.5 * (lo + hi), 2)
     if not lo <= angle_deg <= hi:
@@ -418,8 +420,6 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, *, height_mm: floa
             to_part = FLIP_T2(dims.h) @ to_part
         mesh = body.transform(to_affine3x4(to_part))
         a, b = to_part[:2, :2], to_part[:2, 3]
-        from shapely import affinity
-
         outline = affinity.affine_transform(footprint, [a[0, 0], a[0, 1], a[1, 0], a[1, 1], b[0], b[1]])
         holes = tuple((*(a @ np.array(hh[:2]) + b), hh[2]) for hh in holes)
         label_at = outline.representative_point()
@@ -434,9 +434,6 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, *, height_mm: floa
         origins.append(np.asarray(origin, float))
     if problems:
         raise FabricationError("snap-ring solids failed their checks: " + "; ".join(problems[:4]))
-    # -- assembly placement --------------------------------------------------
-    mats = assembly_matrices(geom, origins, [q.kind for q in parts], dims.h, np.deg2rad(angle_deg))
-    parts = [Part(q.name, q.kind, q.mesh, q.outline, m, q.holes, q.marks) for q, m in zip(parts, mats)]
     # -- interference over the range, at least every angle_step_deg ----------
     n = max(2, int(math.ceil((hi - lo) / p["angle_step_deg"] - 1e-9)) + 1)
     samples = np.linspace(lo, hi, n)
@@ -446,8 +443,32 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, *, height_mm: floa
     else:
         vols, max_vol = [], None
     if max_vol is not None and max_vol > 1e-3:
-        bad = [f"{s:.2f}" for s, v in zip(samples, vols) if v > 1e-3]
-        warnings.append(f"parts overlap by up to {max_vol:.3g} mm^3 at {', '.join(bad[:5])} degrees")
+        # the 3D check has the last word: keep the longest run of clean samples
+        clean = [v <= 1e-3 for v in vols]
+        best, start = (0, -1), None
+        for j, ok in enumerate(clean + [False]):
+            if ok and start is None:
+                start = j
+            elif not ok and start is not None:
+                best = max(best, (j - start, start))
+                start = None
+        if best[0] < 2:
+            raise FabricationError(f"parts overlap by up to {max_vol:.3g} mm^3 over the whole range "
+                                   f"[{lo:g}, {hi:g}] degrees; use a larger --cell or a smaller ring")
+        new_lo, new_hi = float(samples[best[1]]), float(samples[best[1] + best[0] - 1])
+        warnings.append(f"the 3D interference check narrowed the free range from [{lo:g}, {hi:g}] to "
+                        f"[{new_lo:.2f}, {new_hi:.2f}] degrees (overlap up to {max_vol:.3g} mm^3 outside it)")
+        keep = (samples >= new_lo - 1e-12) & (samples <= new_hi + 1e-12)
+        samples, vols = samples[keep], [v for v, k_ in zip(vols, keep) if k_]
+        max_vol = float(max(vols))
+        lo, hi = round(new_lo, 2), round(new_hi, 2)
+        if user_angle is None:
+            angle_deg = round(0.5 * (lo + hi), 2)
+        elif not lo <= angle_deg <= hi:
+            raise FabricationError(f"assembly angle {angle_deg:g} degrees is outside the free range [{lo:g}, {hi:g}]")
+    # -- assembly placement --------------------------------------------------
+    mats = assembly_matrices(geom, origins, [q.kind for q in parts], dims.h, np.deg2rad(angle_deg))
+    parts = [Part(q.name, q.kind, q.mesh, q.outline, m, q.holes, q.marks) for q, m in zip(parts, mats)]
     plates = pack_plates([q.outline for q in parts], bed=bed, gap=gap_mm)
     min_wall = min([*dims.walls.values(), *slivers])
     if min_wall < dims.min_wall - 1e-9:
