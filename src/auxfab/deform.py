@@ -97,15 +97,21 @@ def bbox_mesh(points: np.ndarray, *, w_margin: float = 0.15, density: float = 14
     size = float((hi - lo).max())
     if not size > 0:
         raise OptimizationError("cannot mesh a contour of zero size")
+    # Triangle reads its area switch without exponents ("a1.2e+18" is read as 1.2, which never
+    # ends for huge contours): mesh at unit scale.  A power of two scales exactly, so the mesh
+    # is the same at every scale and the contour points come back bit for bit.
+    scale = 2.0 ** -np.floor(np.log2(size))
+    q, lo, hi, size = p * scale, lo * scale, hi * scale, size * scale
     m = w_margin * size
     lo, hi = lo - m, hi + m
     box = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
-    verts = np.vstack([p, box])
+    verts = np.vstack([q, box])
     seg = np.vstack([np.column_stack([np.arange(n), (np.arange(n) + 1) % n]),
                      n + np.array([[0, 1], [1, 2], [2, 3], [3, 0]])])
     area = (float((hi - lo).max()) / density) ** 2
-    out = triangle.triangulate({"vertices": verts, "segments": seg}, f"pq{min_angle:g}a{area:.17g}Q")
-    v = np.asarray(out["vertices"], float)
+    area_switch = np.format_float_positional(area)  # never an exponent
+    out = triangle.triangulate({"vertices": verts, "segments": seg}, f"pq{min_angle:g}a{area_switch}Q")
+    v = np.asarray(out["vertices"], float) / scale
     t = np.asarray(out["triangles"], dtype=np.int64)
     if len(v) < n or not np.array_equal(v[:n], p):
         raise OptimizationError("the triangulation did not keep the contour points; the contour may be degenerate")
