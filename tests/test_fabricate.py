@@ -313,3 +313,15 @@ def test_the_3d_check_narrows_the_range(square_tessellation, monkeypatch):
     assert lo > ref.info["angle_range_deg"][0] and hi == ref.info["angle_range_deg"][1]
     assert lo <= wide.angle_deg <= hi and wide.info["checks"]["max_interference_mm3"] <= 1e-3
     assert any("narrowed" in w for w in wide.info["warnings"])
+
+
+@pytest.mark.slow
+def test_issue_7_example_at_clearance_0_2_stays_watertight_in_single_precision(example_tessellation):
+    # found by a clearance sweep: booleans left vertices closer than float32 resolution on four T1 parts
+    from auxfab.optimize import optimize
+
+    fab = fabricate(optimize(example_tessellation), joint=load_preset("snap-ring").replace(clearance_mm=0.2),
+                    grid=(3, 3))
+    for part in fab.parts:
+        chk = check_solid(part.mesh, name=part.name, components=1)
+        assert chk.ok, chk.problems

@@ -418,7 +418,9 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, *, height_mm: floa
         to_part[:2, 3] = -origin
         if k == 1:
             to_part = FLIP_T2(dims.h) @ to_part
-        mesh = body.transform(to_affine3x4(to_part))
+        # booleans can leave vertices microns apart; collapse them so that
+        # single-precision files (STL, 3MF) keep the solid watertight
+        mesh = body.transform(to_affine3x4(to_part)).simplify(1e-4)
         a, b = to_part[:2, :2], to_part[:2, 3]
         outline = affinity.affine_transform(footprint, [a[0, 0], a[0, 1], a[1, 0], a[1, 1], b[0], b[1]])
         holes = tuple((*(a @ np.array(hh[:2]) + b), hh[2]) for hh in holes)
