@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from .errors import ExportError, FabricationError
+from .io.jsonfmt import json_safe as _json_safe
 
 __all__ = ["RunConfig", "RunResult", "run", "default_output"]
 
@@ -181,27 +182,6 @@ def _check_output(out: Path) -> None:
         if any(out.iterdir()) and not (out / "manifest.json").is_file():
             raise ExportError(f"output folder {str(out)!r} is not empty and holds no auxfab manifest; "
                               f"choose another folder with -o")
-
-
-def _json_safe(value: Any) -> Any:
-    """Make stage reports JSON-serialisable (numpy scalars, tuples, non-finite floats)."""
-    import numpy as np
-
-    if isinstance(value, Mapping):
-        return {str(k): _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _json_safe(value.tolist())
-    if isinstance(value, (np.bool_, bool)):
-        return bool(value)
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, (np.floating, float)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, (str, int)) or value is None:
-        return value
-    return str(value)
 
 
 def _deploy_check(tess, config: RunConfig, progress: _Progress):

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
 from ..errors import AuxfabError, InputFormatError
 from ..model import Frame, Shape, Tessellation
 
-__all__ = ["FORMAT", "loads", "dumps", "to_document", "from_document"]
+__all__ = ["FORMAT", "loads", "dumps", "to_document", "from_document", "json_safe"]
 
 FORMAT = "auxfab.tessellation/1"
 
@@ -67,20 +67,24 @@ def loads(text: str, source: str = "<json>") -> Tessellation | Shape:
     return from_document(doc, source)
 
 
-def _clean(obj: Any) -> Any:
-    """Make a report JSON-safe: numpy scalars to Python, NaN/inf to None."""
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        f = float(obj)
-        return f if math.isfinite(f) else None
-    return obj
+def json_safe(value: Any) -> Any:
+    """Make a report JSON-serialisable: numpy scalars and arrays to Python, tuples to
+    lists, NaN/inf to None, anything else unknown to its ``str``."""
+    if isinstance(value, Mapping):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, (str, int)) or value is None:
+        return value
+    return str(value)
 
 
 def to_document(obj: Tessellation | Shape, report: dict | None = None) -> dict:
@@ -99,7 +103,7 @@ def to_document(obj: Tessellation | Shape, report: dict | None = None) -> dict:
     }
     if frame is not None:
         doc["frame"] = {"family": frame.family, "u": frame.u.tolist(), "v": frame.v.tolist()}
-    doc["report"] = _clean(rep)
+    doc["report"] = json_safe(rep)
     return doc
 
 
