@@ -92,7 +92,7 @@ def nearest_frame(anchor_points: np.ndarray, family: str) -> np.ndarray:
     c = p.mean(axis=1, keepdims=True)
     d = p - c
     if family == "parallelogram":
-        r = np.einsum("k,bkj->bj", _PAR, p)
+        r = np.einsum("k,bkj->bj", _PAR, d)  # the _PAR signs sum to 0: d is p, without cancellation
         q = p - _PAR[None, :, None] * r[:, None, :] / 4.0
     elif family == "square":
         z = d[..., 0] + 1j * d[..., 1]
@@ -132,6 +132,9 @@ def fdd_batch(anchor_points: np.ndarray, families: Sequence[str] = FAMILIES) -> 
     dict family -> (B,) float: ``sqrt(sum |P_k - Q_k|^2) / perimeter(P)``.
     """
     p, _ = _as_batch(anchor_points)
+    # FDD is translation-invariant: centre first, or a small frame far from the origin loses
+    # its digits in the fits (the families stop being nested)
+    p = p - p.mean(axis=1, keepdims=True)
     per = _frame_perimeter(p)
     out = {}
     for fam in families:
