@@ -22,6 +22,10 @@ __all__ = ["Shape", "Frame", "Tessellation", "FAMILIES", "ROTATIONS"]
 FAMILIES = ("square", "rectangle", "rhombus", "parallelogram")
 #: Rotation direction of T1 when deploying (T2 turns the other way).
 ROTATIONS = ("ccw", "cw")
+#: Largest coordinate magnitude and smallest contour size a shape may have: squares of
+#: lengths (areas, least-squares fits) must neither overflow nor underflow.
+MAX_COORDINATE = 1e100
+MIN_EXTENT = 1e-100
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -66,6 +70,13 @@ class Shape:
         if not np.all(np.isfinite(pts)):
             bad = int(np.flatnonzero(~np.isfinite(pts).all(axis=1))[0])
             raise InvalidShape(f"{label}: point {bad} has a non-finite coordinate (NaN or inf); fix or remove it")
+        # areas and squared distances must stay finite and non-zero in floating point
+        big = float(np.abs(pts).max()) if pts.size else 0.0
+        extent = float(np.ptp(pts, axis=0).max()) if pts.size else 0.0
+        if big > MAX_COORDINATE or 0.0 < extent < MIN_EXTENT:
+            what = f"coordinates up to {big:.3g}" if big > MAX_COORDINATE else f"a contour {extent:.3g} across"
+            raise InvalidShape(f"{label}: {what} is out of the range auxfab computes with (|x|, |y| <= "
+                               f"{MAX_COORDINATE:g}, size >= {MIN_EXTENT:g}); rescale the coordinates")
         n = len(pts)
         if n < 8:
             raise InvalidShape(f"{label}: {n} points is too few; a shape needs at least 8 (two per edge)")
