@@ -182,6 +182,18 @@ def _check_output(out: Path) -> None:
         if any(out.iterdir()) and not (out / "manifest.json").is_file():
             raise ExportError(f"output folder {str(out)!r} is not empty and holds no auxfab manifest; "
                               f"choose another folder with -o")
+        # replacing a folder renames it, which needs write access to it (its '..' entry)
+        if not os.access(out, os.W_OK | os.X_OK):
+            raise ExportError(f"output folder {str(out)!r} is not writable; choose another with -o or fix its permissions")
+    # fail before the long stages, not when the finished folder is moved into place
+    parent = out.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ExportError(f"cannot create output folder {str(out)!r}: {str(parent)!r} is a file; give another path with -o")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ExportError(f"cannot create output folder {str(out)!r}: {str(parent)!r} is not writable; "
+                          f"choose another folder with -o")
 
 
 def _deploy_check(tess, config: RunConfig, progress: _Progress):
@@ -279,7 +291,11 @@ def _install(tmp: Path, out: Path) -> None:
     old = None
     if out.exists():
         old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-        os.replace(out, old / out.name)
+        try:
+            os.replace(out, old / out.name)
+        except OSError:
+            shutil.rmtree(old, ignore_errors=True)
+            raise
     try:
         os.replace(tmp, out)
     except OSError:
