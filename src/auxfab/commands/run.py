@@ -26,9 +26,14 @@ def _size(text: str) -> tuple[float, float]:
 
 
 def _grid(text: str) -> tuple[int, int]:
+    from ..cli import ArgumentError
+    from ..errors import AuxfabError
     from ..tiling import parse_grid
 
-    return parse_grid(text)
+    try:
+        return parse_grid(text)
+    except AuxfabError as exc:  # argparse would swallow a ValueError into "invalid _grid value"
+        raise ArgumentError(str(exc)) from None
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
