@@ -10,7 +10,7 @@ import os
 from pathlib import Path
 from typing import Callable
 
-from ..errors import InputFormatError
+from ..errors import InputFormatError, InvalidShape, InvalidTessellation
 from ..model import Shape, Tessellation
 from . import jsonfmt, txtfmt
 from .atomic import atomic_path, atomic_write_text, ensure_dir
@@ -87,6 +87,10 @@ def read(spec: str | os.PathLike, points: int | None = None) -> Tessellation | S
             obj = reader(spec)
         except PermissionError:
             raise InputFormatError(f"{spec}: permission denied") from None
+        except (InvalidShape, InvalidTessellation) as exc:
+            if spec in str(exc):
+                raise
+            raise type(exc)(f"{spec}: {exc}") from None  # which file, when several are given
     if points is not None:
         obj = _resample(obj, points)
     return obj
