@@ -76,7 +76,8 @@ def check_frame(corners: np.ndarray, name: str) -> None:
     if abs(area) < 0.02 * (per / 4.0) ** 2:
         raise InvalidTessellation(
             f"shape {name!r}: its anchor frame is degenerate (area {abs(area):.3g} for perimeter {per:.3g}); "
-            f"three anchors are nearly collinear, move them to the frame corners"
+            f"the shape is too thin or three anchors are nearly collinear; give a fuller shape or move the "
+            f"anchors to the frame corners"
         )
     if area < 0:
         raise InvalidTessellation(
