@@ -183,7 +183,7 @@ def _check_output(out: Path) -> None:
             raise ExportError(f"output folder {str(out)!r} is not empty and holds no auxfab manifest; "
                               f"choose another folder with -o")
         # replacing a folder renames it, which needs write access to it (its '..' entry)
-        if not os.access(out, os.W_OK | os.X_OK):
+        if not _can_write(out):
             raise ExportError(f"output folder {str(out)!r} is not writable; choose another with -o or fix its permissions")
     # fail before the long stages, not when the finished folder is moved into place
     parent = out.parent
@@ -191,9 +191,18 @@ def _check_output(out: Path) -> None:
         parent = parent.parent
     if not parent.is_dir():
         raise ExportError(f"cannot create output folder {str(out)!r}: {str(parent)!r} is a file; give another path with -o")
-    if not os.access(parent, os.W_OK | os.X_OK):
+    if not _can_write(parent):
         raise ExportError(f"cannot create output folder {str(out)!r}: {str(parent)!r} is not writable; "
                           f"choose another folder with -o")
+
+
+def _can_write(folder: Path) -> bool:
+    """Try it: permission bits say nothing for root, read-only mounts or ACLs."""
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".auxfab-probe-", dir=folder))
+    except OSError:
+        return False
+    return True
 
 
 def _deploy_check(tess, config: RunConfig, progress: _Progress):
