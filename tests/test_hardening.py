@@ -1,0 +1,584 @@
+"""Bad input across the CLI (issue 7, README "Bad input").
+
+Every case runs the real CLI (``cli.main`` in-process; a representative subset
+as a subprocess to prove no traceback reaches the user) and checks that:
+
+- the exit code is 2;
+- stderr is exactly one line, ``auxfab: error: ...``, naming what to fix;
+- nothing new is left in the output folder or next to the inputs (no partial
+  files, no temporary files, no empty folders).
+
+Valid shapes at a weird scale (1e9, 1e-9) are not bad input: they are checked
+to give the same answers as at unit scale.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auxfab import cli, io
+from auxfab.metric import cdd, fdd, opposite
+from auxfab.model import Shape
+from auxfab.tiling import dual_error, dual_tessellation
+
+ROOT = Path(__file__).resolve().parents[1]
+SNAP_RING = (ROOT / "joints" / "snap-ring.toml").read_text()
+
+
+# -- helpers ------------------------------------------------------------------------
+
+def snapshot(*folders: Path) -> dict[str, int]:
+    """Every file and folder below ``folders`` (hidden ones included), with file sizes."""
+    out = {}
+    for folder in folders:
+        for p in sorted(Path(folder).rglob("*")):
+            out[str(p)] = p.stat().st_size if p.is_file() else -1
+    return out
+
+
+def check_refused(code: int, err: str, words: tuple[str, ...]) -> None:
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("auxfab: error: ") and "Traceback" not in err
+    for w in words:
+        assert w.lower() in lines[0].lower(), (w, lines[0])
+
+
+def run_main(capsys, argv) -> tuple[int, str, str]:
+    code = cli.main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def run_process(argv, cwd, preexec_fn=None) -> subprocess.CompletedProcess:
+    env = dict(os.environ, MPLBACKEND="Agg", PYTHONWARNINGS="ignore")
+    return subprocess.run([sys.executable, "-m", "auxfab", *map(str, argv)], cwd=cwd, capture_output=True,
+                          text=True, env=env, timeout=300, preexec_fn=preexec_fn)
+
+
+# -- bad input files ----------------------------------------------------------------------
+
+def _circle(n=24, r=1.0):
+    t = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    return np.column_stack([r * np.cos(t), r * np.sin(t)])
+
+
+def _one_shape(points, anchors) -> str:
+    doc = {"format": "auxfab.tessellation/1", "shapes": [{"name": "S1", "points": np.asarray(points).tolist(),
+                                                           "anchors": list(anchors)}]}
+    return json.dumps(doc)
+
+
+def _edit(doc: dict, change) -> str:
+    d = json.loads(json.dumps(doc))
+    change(d)
+    return json.dumps(d)
+
+
+def _set(d, path, value):
+    for key in path[:-1]:
+        d = d[key]
+    d[path[-1]] = value
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory) -> dict[str, Path]:
+    """The bad (and a few good) input files, written once, in their own folder."""
+    from PIL import Image
+
+    folder = tmp_path_factory.mktemp("inputs")
+    ex = io.read("example:")
+    good = json.loads(io.jsonfmt.dumps(ex))
+    a0 = good["shapes"][0]["anchors"]
+    png = folder / "drawing.png"
+    img = np.full((60, 60), 255, np.uint8)
+    img[15:45, 12:48] = 0
+    Image.fromarray(img).save(png)
+    thin = np.array([[0, 0], [1, 0], [2, 0], [3, 0], [3, 1e-9], [2, 1e-9], [1, 1e-9], [0, 1e-9]], float)
+    texts = {
+        "example.json": json.dumps(good),
+        "empty.json": "",
+        "blank.txt": "  \n\n",
+        "truncated.json": json.dumps(good)[:700],
+        "truncated.txt": io.txtfmt.dumps(ex)[:300],
+        "geojson.json": json.dumps({"type": "FeatureCollection", "features": []}),
+        "list.json": "[1, 2, 3]",
+        "no-shapes.json": json.dumps({"format": "auxfab.tessellation/1", "shapes": []}),
+        "nan.json": _edit(good, lambda d: _set(d, ["shapes", 0, "points", 3, 0], float("nan"))),
+        "inf.json": _edit(good, lambda d: _set(d, ["shapes", 1, "points", 5, 1], float("inf"))),
+        "nan.txt": _nan_txt(io.txtfmt.dumps(ex)),
+        "anchors3.json": _edit(good, lambda d: _set(d, ["shapes", 0, "anchors"], a0[:3])),
+        "anchors5.json": _edit(good, lambda d: _set(d, ["shapes", 0, "anchors"], a0 + [a0[0] + 1])),
+        "anchors-order.json": _edit(good, lambda d: _set(d, ["shapes", 0, "anchors"], [a0[0], a0[2], a0[1], a0[3]])),
+        "anchors-range.json": _edit(good, lambda d: _set(d, ["shapes", 0, "anchors"], a0[:3] + [10_000])),
+        "anchors-repeated.json": _edit(good, lambda d: _set(d, ["shapes", 0, "anchors"], a0[:3] + [a0[0]])),
+        "anchors-float.json": _edit(good, lambda d: _set(d, ["shapes", 0, "anchors"], a0[:3] + [2.5])),
+        "rotation.json": _edit(good, lambda d: _set(d, ["rotation"], "sideways")),
+        "self-intersecting.json": _one_shape([[0, 0], [2, 2], [2, 0], [0, 2], [0, 1.5], [0, 1.2], [0, 0.8], [0, 0.4]],
+                                             [0, 1, 2, 3]),
+        "zero-area.json": _one_shape([[i, 2 * i] for i in range(8)], [0, 2, 4, 6]),
+        "thin.json": _one_shape(thin, [0, 3, 4, 7]),
+        "overflow.json": _one_shape(_circle() * 1e300, [0, 6, 12, 18]),
+        "blank.svg": '<svg xmlns="http://www.w3.org/2000/svg"></svg>',
+        "broken.svg": '<svg xmlns="http://www.w3.org/2000/svg"><path d="M 0 0 L',
+    }
+    for name, text in texts.items():
+        (folder / name).write_text(text)
+    (folder / "binary.json").write_bytes(bytes(np.random.default_rng(7).integers(0, 256, 3000, dtype=np.uint8)))
+    (folder / "png.json").write_bytes(png.read_bytes())  # a PNG named .json
+    (folder / "json.png").write_bytes((folder / "example.json").read_bytes())  # and the reverse
+    (folder / "truncated.png").write_bytes(png.read_bytes()[: len(png.read_bytes()) // 2])
+    Image.fromarray(np.full((40, 40), 255, np.uint8)).save(folder / "white.png")
+    (folder / "a-folder").mkdir()
+    # an exact tessellation (deploy input), an exact but extremely thin one, huge and tiny copies of the example
+    io.write(dual_tessellation(Shape(_square_tile(), (0, 4, 8, 12), "T1")), folder / "exact.json")
+    h, x, y = 1e-6, np.linspace(0, 3, 5), np.linspace(0, 1e-6, 3)
+    edges = [np.column_stack([x, 0 * x]), np.column_stack([3 + 0 * y, y]),
+             np.column_stack([x[::-1], h + 0 * x]), np.column_stack([0 * y, y[::-1]])]
+    io.write(dual_tessellation(Shape.from_edges(edges, "T1")), folder / "thin-exact.json")
+    for name, s in (("huge", 1e9), ("tiny", 1e-9)):
+        io.write(_scaled(ex, s), folder / f"{name}.json")
+    return {p.name: p for p in folder.iterdir()}
+
+
+def _nan_txt(text: str) -> str:
+    lines = text.splitlines()
+    lines[4] = "nan " + lines[4].split()[1]  # point 2 of S1
+    return "\n".join(lines) + "\n"
+
+
+def _square_tile():
+    t = np.linspace(0.0, 1.0, 5)[:-1]
+    return np.vstack([np.column_stack([t, 0 * t]), np.column_stack([1 + 0 * t, t]),
+                      np.column_stack([1 - t, 1 + 0 * t]), np.column_stack([0 * t, 1 - t])])
+
+
+def _scaled(tess, s):
+    return tess.replace(t1=Shape(tess.t1.points * s, tess.t1.anchors, tess.t1.name),
+                        t2=Shape(tess.t2.points * s, tess.t2.anchors, tess.t2.name))
+
+
+@pytest.fixture
+def work(tmp_path, inputs):
+    """An empty working folder for outputs; yields it and checks that inputs and outputs are as before."""
+    before = snapshot(tmp_path, inputs["example.json"].parent)
+    yield tmp_path
+    assert snapshot(tmp_path, inputs["example.json"].parent) == before
+
+
+# name, expected words in the message; used with every reading command below
+BAD_FILES = [
+    ("missing.json", ("missing.json", "no such file")),
+    ("empty.json", ("empty",)),
+    ("blank.txt", ("empty",)),
+    ("truncated.json", ("not valid JSON",)),
+    ("truncated.txt", ("truncated",)),
+    ("binary.json", ("binary",)),
+    ("png.json", ("binary",)),
+    ("geojson.json", ("format", "auxfab.tessellation/1")),
+    ("list.json", ("expected a JSON object",)),
+    ("no-shapes.json", ("shapes",)),
+    ("a-folder", ("folder",)),
+    ("nan.json", ("nan.json", "non-finite")),
+    ("inf.json", ("non-finite",)),
+    ("nan.txt", ("nan.txt", "non-finite")),
+    ("anchors3.json", ("3 anchors", "exactly 4")),
+    ("anchors5.json", ("5 anchors", "exactly 4")),
+    ("anchors-order.json", ("cyclic order",)),
+    ("anchors-range.json", ("out of range",)),
+    ("anchors-repeated.json", ("repeated anchor",)),
+    ("anchors-float.json", ("not an integer",)),
+    ("rotation.json", ("rotation", "ccw")),
+    ("self-intersecting.json", ("intersects itself",)),
+    ("zero-area.json", ("zero area",)),
+    ("overflow.json", ("rescale",)),
+]
+
+
+def _path(inputs, name) -> Path:
+    return inputs.get(name, inputs["example.json"].parent / name)
+
+
+@pytest.mark.parametrize("name, words", BAD_FILES, ids=[b[0] for b in BAD_FILES])
+def test_metric_refuses_bad_files(name, words, inputs, work, capsys):
+    code, out, err = run_main(capsys, ["metric", _path(inputs, name), "--json"])
+    check_refused(code, err, words)
+    assert out == ""
+
+
+@pytest.mark.parametrize("name, words", BAD_FILES, ids=[b[0] for b in BAD_FILES])
+def test_optimize_refuses_bad_files_and_writes_nothing(name, words, inputs, work, capsys):
+    code, _, err = run_main(capsys, ["optimize", _path(inputs, name), "-o", work / "out.json",
+                                     "--plot", work / "stages.png"])
+    check_refused(code, err, words)
+
+
+@pytest.mark.parametrize("name, words", BAD_FILES[::3], ids=[b[0] for b in BAD_FILES[::3]])
+def test_deploy_refuses_bad_files_and_writes_nothing(name, words, inputs, work, capsys):
+    code, _, err = run_main(capsys, ["deploy", _path(inputs, name), "--out", work / "pictures"])
+    check_refused(code, err, words)
+
+
+@pytest.mark.parametrize("name, words", BAD_FILES[1::3], ids=[b[0] for b in BAD_FILES[1::3]])
+def test_run_refuses_bad_files_and_writes_nothing(name, words, inputs, work, capsys):
+    code, _, err = run_main(capsys, ["run", _path(inputs, name), "--grid", "2x2", "-o", work / "out", "--quiet"])
+    check_refused(code, err, words)
+
+
+SILHOUETTES = [
+    ("truncated.png", ("not a readable image",)),
+    ("json.png", ("not a readable image",)),
+    ("white.png", ("blank",)),
+    ("blank.svg", ("no closed shape",)),
+    ("broken.svg", ("not a readable SVG",)),
+    ("missing.svg", ("no such file",)),
+    ("self-intersecting.json", ("intersects itself",)),
+]
+
+
+@pytest.mark.parametrize("name, words", SILHOUETTES, ids=[s[0] for s in SILHOUETTES])
+def test_tessellate_refuses_bad_drawings(name, words, inputs, work, capsys):
+    code, _, err = run_main(capsys, ["tessellate", _path(inputs, name), "-o", work / "t.json"])
+    check_refused(code, err, words)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["glyph:A@no-such-font-xyz"], ("not installed",)),
+    (["glyph:AB@DejaVu Sans"], ("one character",)),
+    (["drawing.png", "drawing.png", "drawing.png"], ("one or two shapes", "not 3")),
+])
+def test_tessellate_refuses_bad_specs(argv, words, inputs, work, capsys):
+    argv = [str(_path(inputs, a)) if a.endswith(".png") else a for a in argv]
+    code, _, err = run_main(capsys, ["tessellate", *argv, "-o", work / "t.json"])
+    check_refused(code, err, words)
+
+
+# -- thin contours and weird scales ------------------------------------------------------
+
+def test_extremely_thin_contours(inputs, work, capsys):
+    """A 3 x 1e-9 rectangle is a valid polygon: metric measures it (a rectangle frame, nothing to
+    deploy wrongly), but there is no tile to build from it: optimize, tessellate and run refuse."""
+    code, out, err = run_main(capsys, ["metric", inputs["thin.json"], "--json"])
+    assert code == 0 and err == ""
+    s = json.loads(out)["results"][0]["shapes"][0]
+    assert s["frame"] == "rectangle" and s["fdd"]["rectangle"] < 1e-12 and s["cdd"] == 0.0
+    for argv, words in (
+        (["optimize", inputs["thin.json"], "-o", work / "o.json"], ("too thin",)),
+        (["optimize", inputs["thin-exact.json"], "-o", work / "o.json"], ("degenerate", "too thin")),
+        (["tessellate", inputs["thin.json"], "-o", work / "t.json"], ("too thin",)),
+        (["run", inputs["thin-exact.json"], "--grid", "2x2", "-o", work / "out", "--quiet"], ("too thin",)),
+    ):
+        code, _, err = run_main(capsys, argv)
+        check_refused(code, err, words)
+
+
+@pytest.mark.parametrize("scale", [1e9, 1e-9])
+def test_huge_and_tiny_coordinates_are_handled_like_unit_ones(scale, inputs, work, capsys):
+    """FDD and CDD are ratios: the 1e9 and 1e-9 copies of the example have its metric; optimize makes
+    them exact and deployable, with the unit-scale geometry (to the solvers' tolerance)."""
+    name = "huge.json" if scale > 1 else "tiny.json"
+    code, out, err = run_main(capsys, ["metric", inputs[name], inputs["example.json"], "--json"])
+    assert code == 0 and err == ""
+    a, b = sorted(json.loads(out)["results"], key=lambda r: r["input"] == str(inputs["example.json"]))
+    for sa, sb in zip(a["shapes"], b["shapes"]):
+        assert sa["frame"] == sb["frame"]
+        assert sa["fdd"] == pytest.approx(sb["fdd"], rel=1e-9)
+        assert sa["cdd_edges"] == pytest.approx(sb["cdd_edges"], rel=1e-9, abs=1e-12)
+    target, unit_target = work / "opt.json", work / "unit.json"
+    for src, dst in ((inputs[name], target), (inputs["example.json"], unit_target)):
+        code, _, err = run_main(capsys, ["optimize", src, "-o", dst])
+        assert code == 0 and err == ""
+    big, unit = io.read(target), io.read(unit_target)
+    t1, t2 = big.t1, big.t2
+    size = float(np.ptp(t1.points, axis=0).max())
+    assert size == pytest.approx(scale * np.ptp(unit.t1.points, axis=0).max(), rel=1e-2)
+    assert dual_error(t1, t2) <= 1e-9 * size
+    assert cdd(t1, big.rotation) == 0.0 and cdd(t2, opposite(big.rotation)) == 0.0
+    assert fdd(t1, big.frame.family) <= 1e-9
+    assert np.abs(t1.points / scale - unit.t1.points).max() <= 1e-3 * size / scale
+    target.unlink()
+    unit_target.unlink()
+
+
+def test_issue_7_huge_coordinates_mesh_in_time():
+    """Triangle read the area switch 'a1.2e+18' as 1.2: the ARAP mesh of a 1e9-scale contour never
+    finished.  Meshing is now done at unit scale: the same mesh at every power-of-two scale."""
+    from auxfab.deform import bbox_mesh
+
+    p = io.read("example:", points=100).t1.points
+    base = bbox_mesh(p)
+    for s in (2.0**30, 2.0**-30, 1e9, 1e-9):
+        m = bbox_mesh(p * s)
+        assert np.array_equal(m.vertices[: len(p)], p * s)
+        assert abs(len(m.vertices) - len(base.vertices)) <= 0.05 * len(base.vertices)
+        if s in (2.0**30, 2.0**-30):
+            assert np.array_equal(m.vertices / s, base.vertices) and np.array_equal(m.triangles, base.triangles)
+
+
+def test_issue_7_far_from_origin_fdd_stays_nested():
+    """A small frame far from the origin lost its digits in the parallelogram fit (FDD 0.081 against the
+    rectangle's 0.076, found by the fuzz): FDD is translation-invariant and computed centred."""
+    p = _circle(8) * 1e-3
+    anchors = (0, 2, 4, 6)
+    ref = fdd(Shape(p, anchors))
+    for offset in (1e3, 1e6, 1e9):
+        f = fdd(Shape(p + offset, anchors))
+        assert f["parallelogram"] <= f["rectangle"] + 1e-12 and f["rhombus"] <= f["square"] + 1e-12
+        assert f == pytest.approx(ref, rel=1e-4, abs=1e-9)
+
+
+def test_issue_7_overflowing_coordinates_are_refused():
+    """1e300 coordinates made the area NaN and the shape was accepted; 1e-300 looked like zero area."""
+    from auxfab.errors import InvalidShape
+
+    for s in (1e300, 1e-300):
+        with pytest.raises(InvalidShape, match="rescale"):
+            Shape(_circle() * s, (0, 6, 12, 18))
+    for s in (1e90, 1e-90):  # still fine
+        assert Shape(_circle() * s, (0, 6, 12, 18)).area > 0
+
+
+# -- parameters ---------------------------------------------------------------------
+
+def _preset(folder: Path, **changes) -> Path:
+    lines = []
+    for line in SNAP_RING.splitlines():
+        key = line.split("=")[0].strip()
+        lines.append(f"{key} = {changes.pop(key)}" if key in changes and not line.startswith("#") else line)
+    lines += [f"{k} = {v}" for k, v in changes.items()]  # keys the preset does not have
+    path = folder / "joint.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("preset, extra, words", [
+    ({"clearence_mm": 0.2}, [], ("unknown key 'clearence_mm'", "known keys", "clearance_mm")),
+    ({"clearance_mm": -0.1}, [], ("clearance_mm = -0.1", "out of range")),
+    ({"ring_height_mm": 0}, [], ("ring_height_mm", "out of range")),
+    ({"pin_radius_mm": -2}, [], ("pin_radius_mm", "out of range")),
+    ({"segments": 12.5}, [], ("segments", "whole number")),
+    ({"clearance_mm": '"loose"'}, [], ("clearance_mm", "must be a number")),
+    ({"ring_height_mm": 3.5}, [], ("ring",)),                           # taller than h/2 = 3 mm
+    ({"ring_height_mm": 2.6}, ["--height", "5"], ("ring",)),              # taller than h/2 = 2.5 mm
+    ({"kind": '"hinge"'}, [], ("kind 'hinge' is unknown",)),
+    ({"clearance_mm": "0.3 0.4"}, [], ("not valid TOML",)),
+], ids=["typo-key", "clearance<0", "ring-height-0", "pin<0", "segments-float", "string", "ring>h/2",
+        "ring>h/2-height", "kind", "toml-syntax"])
+def test_run_refuses_bad_joint_presets(preset, extra, words, work, capsys):
+    joint = _preset(work, **preset)
+    before = snapshot(work)
+    code, _, err = run_main(capsys, ["run", "--joint", joint, "--grid", "2x2", *extra, "-o", work / "out", "--quiet"])
+    check_refused(code, err, words)
+    assert snapshot(work) == before
+    joint.unlink()
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["run", "--cell", "-5"], ("--cell -5", "positive")),
+    (["run", "--height", "0"], ("--height 0", "positive")),
+    (["run", "--cell", "nan"], ("finite",)),
+    (["run", "--kerf", "-0.1"], ("--kerf",)),
+    (["run", "--angle", "95"], ("--angle 95",)),
+    (["run", "--bed", "-10x200"], ("--bed",)),
+    (["run", "--grid", "0x3"], ("grid '0x3' is out of range",)),
+    (["run", "--grid", "4by4"], ("RxC",)),
+    (["run", "--joint", "snap-rign"], ("snap-rign", "unknown", "snap-ring")),
+    (["run", "--points", "0"], ("positive integer",)),
+    (["run", "--frame", "hexagon"], ("hexagon",)),
+    (["metric", "example:", "--tolerance", "inf"], ("finite",)),
+    (["metric", "example:", "--points", "5"], ("at least 8",)),
+    (["metric", "example:nope"], ("unknown example",)),
+    (["optimize", "example:", "--target-angle", "95"], ("target angle 95",)),
+    (["optimize", "example:", "--points", "-3"], ("positive integer",)),
+    (["optimize", "a.json", "b.json", "c.json"], ("not 3",)),
+    (["deploy", "EXACT", "--grid", "0x0"], ("grid",)),
+    (["deploy", "EXACT", "--max-angle", "-1"], ("--max-angle -1",)),
+    (["deploy", "example:"], ("optimize",)),  # not an exact pair: says which command makes one
+    (["frobnicate"], ("invalid choice",)),
+])
+def test_bad_parameters(argv, words, inputs, work, capsys):
+    argv = [inputs["exact.json"] if a == "EXACT" else a for a in argv]
+    out_opt = ["-o", work / "out"] if argv[0] == "run" else []
+    code, out, err = run_main(capsys, [*argv, *out_opt, *(["--quiet"] if argv[0] == "run" else [])])
+    check_refused(code, err, words)
+    assert out == ""
+
+
+# -- output folders ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("command", ["run", "optimize", "deploy", "tessellate", "plot", "sweep"])
+@pytest.mark.parametrize("where", ["file", "under-file"])
+def test_output_that_is_a_file(command, where, inputs, work, capsys):
+    blocker = work / "blocker"
+    blocker.write_text("not a folder\n")
+    target = blocker if where == "file" else blocker / "sub"
+    argv = {
+        "run": ["run", "--grid", "2x2", "-o", target, "--quiet"],
+        "optimize": ["optimize", "example:", "-o", target / "o.json"],
+        "deploy": ["deploy", inputs["exact.json"], "--grid", "2x2", "--out", target],
+        "tessellate": ["tessellate", inputs["drawing.png"], "-o", target / "t.json"],
+        "plot": ["optimize", "example:", "--plot", target / "p.png"],
+        "sweep": ["sweep", "--vary", "clearance_mm=0.2,0.3", "--grid", "2x2", "-o", target],
+    }[command]
+    before = snapshot(work)
+    code, _, err = run_main(capsys, argv)
+    check_refused(code, err, ("blocker",))
+    assert any(w in err for w in ("is a file", "Not a directory")), err
+    assert snapshot(work) == before
+    blocker.unlink()
+
+
+def test_output_under_a_system_folder_that_cannot_be_created(inputs, work, capsys):
+    """/sys refuses new entries even to root: a real "cannot create" path."""
+    target = Path("/sys/auxfab-test-output")
+    if not Path("/sys").is_dir() or _can_mkdir(target):
+        pytest.skip("/sys accepts new folders here")
+    for argv in (["run", "--grid", "2x2", "-o", target, "--quiet"],
+                 ["deploy", inputs["exact.json"], "--grid", "2x2", "--out", target],
+                 ["optimize", "example:", "-o", target / "o.json"]):
+        code, _, err = run_main(capsys, argv)
+        check_refused(code, err, ("cannot create output folder", str(target)))
+    assert not target.exists()
+
+
+def _can_mkdir(p: Path) -> bool:
+    try:
+        p.mkdir()
+    except OSError:
+        return False
+    p.rmdir()
+    return True
+
+
+def _drop_root_file_powers() -> None:  # pragma: no cover - runs in the child
+    """preexec_fn: drop CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH and CAP_FOWNER from the bounding set,
+    so that a root child obeys permission bits (root keeps only the owner's bits)."""
+    libc = ctypes.CDLL(None, use_errno=True)
+    for cap in (1, 2, 3):
+        if libc.prctl(24, cap, 0, 0, 0) != 0:  # PR_CAPBSET_DROP
+            raise OSError(ctypes.get_errno(), "prctl(PR_CAPBSET_DROP) failed")
+
+
+@pytest.fixture
+def read_only(tmp_path):
+    """A read-only folder and the preexec_fn under which the CLI really cannot write to it.
+
+    As root, chmod alone blocks nothing: the child drops the capabilities that let root ignore
+    permission bits.  Skips only when that is impossible (no CAP_SETPCAP).
+    """
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    pre = _drop_root_file_powers if os.geteuid() == 0 else None
+    probe = subprocess.run([sys.executable, "-c", f"open({str(ro / 'probe')!r}, 'w')"], capture_output=True,
+                           preexec_fn=pre)
+    if probe.returncode == 0:
+        (ro / "probe").unlink()
+        ro.chmod(0o755)
+        pytest.skip("cannot make a folder read-only for this user here (root without CAP_SETPCAP)")
+    yield ro, pre
+    ro.chmod(0o755)
+
+
+@pytest.mark.parametrize("command", ["run", "run-sub", "optimize", "deploy", "tessellate", "sweep"])
+def test_read_only_output_folder(command, read_only, inputs, tmp_path):
+    ro, pre = read_only
+    argv = {
+        "run": ["run", "--grid", "2x2", "-o", ro, "--quiet"],
+        "run-sub": ["run", "--grid", "2x2", "-o", ro / "out", "--quiet"],
+        "optimize": ["optimize", "example:", "-o", ro / "o.json"],
+        "deploy": ["deploy", inputs["exact.json"], "--grid", "2x2", "--out", ro],
+        "tessellate": ["tessellate", inputs["drawing.png"], "-o", ro / "t.json"],
+        "sweep": ["sweep", "--vary", "clearance_mm=0.2,0.3", "--grid", "2x2", "-o", ro],
+    }[command]
+    before = snapshot(tmp_path)
+    r = run_process(argv, cwd=tmp_path, preexec_fn=pre)
+    check_refused(r.returncode, r.stderr, ("ro",))
+    assert any(w in r.stderr for w in ("not writable", "Permission denied")), r.stderr
+    assert snapshot(tmp_path) == before  # nothing in ro, no .ro.old-*/.tmp-* beside it
+
+
+def test_issue_7_failed_replace_leaves_no_old_folder(tmp_path, monkeypatch):
+    """When moving the previous output aside failed, an empty .<out>.old-* folder was left behind."""
+    from auxfab import pipeline
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "manifest.json").write_text("{}")
+    real = os.replace
+
+    def refuse(src, dst):
+        if Path(src) == out:
+            raise PermissionError(13, "Permission denied", str(src))
+        return real(src, dst)
+
+    monkeypatch.setattr(pipeline.os, "replace", refuse)
+    tmp = tmp_path / ".out.tmp-x"
+    tmp.mkdir()
+    with pytest.raises(PermissionError):
+        pipeline._install(tmp, out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".out.tmp-x", "out"]
+
+
+# -- sweep ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("varies, extra, words", [
+    (["clearance_mm=1:0:0.1"], [], ("range is empty",)),
+    (["clearance_mm=0:1:0"], [], ("clearance_mm=0:1:0",)),
+    (["clearance_mm=0:10000:0.5", "ring_height_mm=1:3:0.1"], [], ("points", "10000", "--yes")),
+    (["clearence_mm=0.1,0.2"], [], ("clearence_mm", "clearance_mm")),
+    (["clearance_mm="], [], ("no values",)),
+    (["clearance_mm=0.1,,0.2"], [], ("empty value",)),
+    (["clearance_mm=nan"], [], ("finite",)),
+    (["clearance_mm=0.1", "clearance_mm=0.2"], [], ("more than once",)),
+    (["clearance_mm"], [], ("KEY=",)),
+    (["clearance_mm=0.2"], ["--joint", "snap-rign"], ("snap-rign",)),
+    (["clearance_mm=0.2"], ["--workers", "0"], ("positive integer",)),
+])
+def test_sweep_refuses_bad_grids_and_writes_nothing(varies, extra, words, work, capsys):
+    argv = ["sweep", *[a for v in varies for a in ("--vary", v)], *extra, "--grid", "2x2", "-o", work / "sweep"]
+    code, _, err = run_main(capsys, argv)
+    check_refused(code, err, words)
+
+
+def test_sweep_too_large_is_refused_quickly_even_with_big_ranges(work, capsys):
+    """The 420,021-point grid is counted, not built, before anything is written."""
+    import time
+
+    t = time.perf_counter()
+    code, _, err = run_main(capsys, ["sweep", "--vary", "clearance_mm=0:10000:0.5", "--vary",
+                                     "ring_height_mm=1:3:0.1", "-o", work / "sweep"])
+    check_refused(code, err, ("420021",))
+    assert time.perf_counter() - t < 30
+
+
+# -- as a real process: no traceback reaches the user ---------------------------------------
+
+@pytest.mark.parametrize("argv, words", [
+    (["metric", "IN/missing.json"], ("no such file",)),
+    (["metric", "IN/png.json"], ("binary",)),
+    (["optimize", "IN/nan.json", "-o", "OUT/o.json"], ("non-finite",)),
+    (["optimize", "IN/anchors5.json", "-o", "OUT/o.json"], ("5 anchors",)),
+    (["deploy", "IN/truncated.json", "--out", "OUT"], ("not valid JSON",)),
+    (["tessellate", "IN/truncated.png", "-o", "OUT/t.json"], ("not a readable image",)),
+    (["run", "IN/self-intersecting.json", "-o", "OUT", "--quiet"], ("intersects itself",)),
+    (["run", "--cell", "-5", "-o", "OUT", "--quiet"], ("--cell",)),
+    (["sweep", "--vary", "clearance_mm=0:10000:0.5", "--vary", "ring_height_mm=1:3:0.1", "-o", "OUT"],
+     ("--yes",)),
+], ids=["missing", "png-as-json", "nan", "5-anchors", "truncated", "truncated-png", "self-intersecting",
+        "negative-cell", "sweep-too-large"])
+def test_as_a_subprocess(argv, words, inputs, work):
+    folder = inputs["example.json"].parent
+    argv = [a.replace("IN/", f"{folder}/").replace("OUT", str(work / "out")) for a in argv]
+    r = run_process(argv, cwd=work)
+    check_refused(r.returncode, r.stderr, words)
+    assert r.stdout == ""
