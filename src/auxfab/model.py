@@ -73,10 +73,12 @@ class Shape:
         # areas and squared distances must stay finite and non-zero in floating point
         big = float(np.abs(pts).max()) if pts.size else 0.0
         extent = float(np.ptp(pts, axis=0).max()) if pts.size else 0.0
-        if big > MAX_COORDINATE or 0.0 < extent < MIN_EXTENT:
-            what = f"coordinates up to {big:.3g}" if big > MAX_COORDINATE else f"a contour {extent:.3g} across"
-            raise InvalidShape(f"{label}: {what} is out of the range auxfab computes with (|x|, |y| <= "
-                               f"{MAX_COORDINATE:g}, size >= {MIN_EXTENT:g}); rescale the coordinates")
+        if big > MAX_COORDINATE:
+            raise InvalidShape(f"{label}: coordinates up to {big:.3g} are too large (auxfab computes with "
+                               f"|x|, |y| <= {MAX_COORDINATE:g}); rescale the coordinates")
+        if 0.0 < extent < MIN_EXTENT:
+            raise InvalidShape(f"{label}: the contour is only {extent:.3g} across (auxfab needs at least "
+                               f"{MIN_EXTENT:g}); rescale the coordinates")
         n = len(pts)
         if n < 8:
             raise InvalidShape(f"{label}: {n} points is too few; a shape needs at least 8 (two per edge)")
