@@ -584,8 +584,6 @@ def test_as_a_subprocess(argv, words, inputs, work):
     assert r.stdout == ""
 
 
-@pytest.mark.xfail(strict=True, reason="auxfab sweep records a missing or invalid INPUT as a failure at every "
-                   "point and exits 0; it should read the input once and refuse up front (issue 7)")
 @pytest.mark.parametrize("name", ["missing.json", "nan.json"])
 def test_sweep_refuses_a_bad_input_before_running(name, inputs, work, capsys):
     code, _, err = run_main(capsys, ["sweep", _path(inputs, name), "--vary", "clearance_mm=0.2", "--grid", "2x2",

@@ -51,7 +51,7 @@ METRIC_COLUMNS = (
 MAX_POINTS = 10_000
 
 
-def _number(text: str) -> int | float | str:
+def _number(text: str, vary: str) -> int | float | str:
     t = text.strip()
     if re.fullmatch(r"[+-]?\d+", t):
         return int(t)
@@ -60,7 +60,7 @@ def _number(text: str) -> int | float | str:
     except ValueError:
         return t
     if not math.isfinite(f):
-        raise SweepError(f"value {text!r} is not finite")
+        raise SweepError(f"--vary {vary!r}: value {text!r} is not finite")
     return f
 
 
@@ -101,7 +101,7 @@ def parse_vary(text: str) -> tuple[str, list]:
         if all(float(v).is_integer() for v in values) and all(_decimals(p) == 0 for p in parts):
             values = [int(v) for v in values]
         return key, values
-    values = [_number(v) for v in spec.split(",")]
+    values = [_number(v, text) for v in spec.split(",")]
     if any(v == "" for v in values):
         raise SweepError(f"--vary {text!r}: an empty value in the list")
     return key, values
@@ -331,8 +331,10 @@ def sweep(inputs: Sequence[str], joint: str, varies: Sequence[tuple[str, list]],
     points_params = grid(varies, yes=yes)
     keys = [k for k, _ in varies]
     _check_keys(joint, keys)
+    inputs = tuple(inputs) or ("example:",)
+    _check_inputs(inputs)
     out = ensure_dir(out_dir)
-    points = [SweepPoint(i, p, tuple(inputs) or ("example:",), joint, tuple(grid_size), dict(options or {}), str(out))
+    points = [SweepPoint(i, p, inputs, joint, tuple(grid_size), dict(options or {}), str(out))
               for i, p in enumerate(points_params)]
     rows: dict[str, dict] = {}
     todo = []
@@ -369,6 +371,13 @@ def _check_keys(joint: str, keys: Sequence[str]) -> None:
     if bad:
         raise SweepError(f"unknown sweep key(s) {', '.join(bad)} for joint {joint!r}; "
                          f"use a preset key ({', '.join(sorted(preset.params))}) or one of {', '.join(RUN_KEYS)}")
+
+
+def _check_inputs(inputs: Sequence[str]) -> None:
+    """Read the input once, so that a bad file is refused before any point runs."""
+    from .io import load_tessellation
+
+    load_tessellation(list(inputs))
 
 
 def _progress(total: int, done: int, enabled: bool) -> Callable[[dict], None]:
