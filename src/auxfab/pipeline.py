@@ -363,6 +363,9 @@ def run(config: RunConfig) -> RunResult:
 
     ensure_dir(out.parent)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp's 0700 would make the output folder private
     try:
         files = _write_outputs(fab, tmp, config, progress)
         info = dict(fab.info)
