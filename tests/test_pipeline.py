@@ -268,3 +268,12 @@ def test_prusaslicer_slices_the_run_plate_and_3mf(tmp_path):
         assert text.count(";LAYER_CHANGE") == pytest.approx(6.0 / 0.3, abs=1), rel
         used = [float(line.split("=")[1]) for line in text.splitlines() if line.startswith("; filament used [cm3]")]
         assert used and used[0] > 0
+
+
+def test_default_output_names_glyphs_and_pairs_readably():
+    from auxfab.pipeline import RunConfig, default_output
+
+    assert default_output(RunConfig(inputs=("glyph:♞", "glyph:✈@DejaVu Sans"))) == \
+        Path("outputs/glyph-U265E+glyph-U2708-snap-ring")
+    assert default_output(RunConfig(inputs=("glyph:U+265e",), joint="bridge-pla")) == \
+        Path("outputs/glyph-U265E-bridge-pla")

@@ -151,7 +151,7 @@ def default_output(config: RunConfig) -> Path:
     """``outputs/<input-label>-<joint>/`` (the joint's file stem for a path)."""
     from .io import input_label
 
-    label = input_label(config.inputs[0]) if config.inputs else "input"
+    label = input_label(list(config.inputs)) if config.inputs else "input"
     joint = Path(config.joint).stem if config.joint.endswith(".toml") else config.joint
     return Path("outputs") / f"{label}-{joint}"
 

@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     grid_size = parse_grid(args.grid)
     inputs = tuple(args.inputs) or ("example:",)
     joint_label = Path(args.joint).stem if args.joint.endswith(".toml") else args.joint
-    out = args.out or str(Path("outputs") / f"sweep-{input_label(inputs[0])}-{joint_label}")
+    out = args.out or str(Path("outputs") / f"sweep-{input_label(list(inputs))}-{joint_label}")
     rows = sweep(inputs, args.joint, varies, out, grid_size=grid_size, workers=args.workers,
                  scheduler=args.scheduler, yes=args.yes)
     ok = sum(r["status"] == "ok" for r in rows)

@@ -114,12 +114,28 @@ def _resample(obj: Tessellation | Shape, points: int) -> Tessellation | Shape:
     return obj.replace(t1=resample(obj.t1, points), t2=resample(obj.t2, points))
 
 
-def input_label(spec: str) -> str:
-    """A short name for output folders: ``example:`` -> ``example``, ``a/fish.json`` -> ``fish``."""
+def input_label(spec: str | os.PathLike | list) -> str:
+    """A short name for output folders.
+
+    ``example:`` -> ``example``, ``a/fish.json`` -> ``fish``, ``glyph:♞@DejaVu Sans`` ->
+    ``glyph-U265E``; several inputs are joined with ``+``.
+
+    >>> input_label(["glyph:♞", "shapes/bird.svg"])
+    'glyph-U265E+bird'
+    """
+    if isinstance(spec, (list, tuple)):
+        return "+".join(input_label(s) for s in spec) or "input"
+    spec = str(spec)
     if spec.startswith("example:"):
-        return "example" + ("-" + spec.split(":", 1)[1] if spec.split(":", 1)[1] else "")
+        name = spec.split(":", 1)[1]
+        return "example" + ("-" + name if name else "")
     if spec.startswith("glyph:"):
-        return "glyph-" + "".join(ch if ch.isalnum() else "_" for ch in spec[6:])[:40]
+        char = spec[6:].split("@", 1)[0]
+        if char[:2].upper() == "U+" and len(char) > 2:
+            code = "U" + char[2:].upper()
+        else:
+            code = "".join(ch if ch.isascii() and ch.isalnum() else f"U{ord(ch):04X}" for ch in char)
+        return "glyph-" + (code[:40] or "glyph")
     return Path(spec).stem or "input"
 
 
