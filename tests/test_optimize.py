@@ -152,7 +152,8 @@ def test_report(results, label):
     assert max(rep["fdd_after"]) <= 1e-9
     fam = rep["frame"]
     assert rep["fdd_before"][0] == pytest.approx(fdd(res.s1, fam))
-    assert rep["cdd_before"][0] == pytest.approx(cdd(res.s1, tess.rotation))
+    rot = res.tessellation.rotation
+    assert rep["cdd_before"] == pytest.approx([cdd(tess.t1, rot), cdd(tess.t2, opposite(rot))])
     assert 0.0 <= rep["lambda"] <= 1.0
     for key in ("S1", "S2"):
         sim = rep["sim"][key]
@@ -230,7 +231,8 @@ def test_heuristic_keeps_anchors_and_validity(rotation):
     p, it = contour_heuristic(t1.points, t1.anchors, rotation, corners, max_iterations=40)
     assert np.array_equal(p[list(t1.anchors)], t1.points[list(t1.anchors)])
     assert 0 < it <= 40
-    assert tiling_is_valid(p, t1.anchors, corners) or not tiling_is_valid(t1.points, t1.anchors, corners)
+    assert tiling_is_valid(t1.points, t1.anchors, corners)  # the designed input is a valid tiling ...
+    assert tiling_is_valid(p, t1.anchors, corners)  # ... and the heuristic keeps it one
     assert cdd(Shape(p, t1.anchors), rotation) < before
 
 
@@ -422,3 +424,20 @@ def test_outward_radii_property(seed):
     # already outward radii are kept (up to the margin)
     again = _outward_radii(rho, angles, 1e-6)
     assert np.allclose(again, rho, rtol=1e-5)
+
+
+def test_cli_output_keeps_the_repair_report_and_input_cdd(tmp_path):
+    import json
+
+    from auxfab.cli import main
+    from auxfab.io import read
+    from auxfab.metric import evaluate
+
+    out = tmp_path / "o.json"
+    assert main(["optimize", "example:", "--target-angle", "20", "-o", str(out)]) == 0
+    report = json.loads(out.read_text())["report"]
+    assert report["repair"]["status"] in ("already-free", "reached")
+    assert report["repair"]["free_angle_after_deg"] >= 20
+    # "before" figures are the input's own, as `auxfab metric` gives them (no resampling in between)
+    m = evaluate(read("example:"))
+    assert report["cdd_before"] == pytest.approx([s.cdd for s in m.shapes], abs=1e-12)

@@ -480,7 +480,8 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
         "lambda": merge.lam,
         "e_sim": merge.e_sim,
         "sim": {"S1": merge.sim1.to_dict(), "S2": merge.sim2.to_dict()},
-        "cdd_before": [cdd(s1, rotation), cdd(s2a, opposite(rotation))],
+        # measured on the input as given (CDD is similarity- and labelling-invariant; resampling is not)
+        "cdd_before": [cdd(tess.t1, rotation), cdd(tess.t2, opposite(rotation))],
         "cdd_after": cdd_after,
         "iterations": iterations,
         "seconds": {"frame": t_frame - t_start, "merge": t_merge - t_frame, "contour": t_contour - t_merge,
@@ -488,11 +489,22 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     }
     ap = t1.anchor_points
     out = Tessellation(t1, t2, rotation=rotation, frame=Frame(family, ap[1] - ap[0], ap[3] - ap[0]),
-                       metadata={**dict(tess.metadata), "report": report}, units=tess.units)
+                       metadata={**_carried(tess.metadata), "report": report}, units=tess.units)
     if target_angle is not None:
         out = _repair(out, float(target_angle), (s1, s2a))
     return OptimizationResult(out, s1, s2a, corners, (d1.arap, d2.arap), (d1.recovered, d2.recovered),
                               merged, heur, blend, match.shift, report)
+
+
+def _carried(metadata) -> dict:
+    """The input's metadata minus its old report, keeping what an earlier stage recorded there."""
+    meta = dict(metadata)
+    previous = meta.pop("report", None)
+    if isinstance(previous, dict) or hasattr(previous, "items"):
+        for key in ("tessellate", "repair"):
+            if key in previous and key not in meta:
+                meta[key] = previous[key]
+    return meta
 
 
 def _repair(out: Tessellation, target_angle: float, reference: tuple[Shape, Shape]) -> Tessellation:

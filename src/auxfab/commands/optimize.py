@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     for target, suffixes in ((args.output, (".json",)), (args.plot, (".png",))):
         if target is not None and not str(target).lower().endswith(suffixes):
             raise ExportError(f"{target}: expected a {' or '.join(suffixes)} file name")
-    tess = load_tessellation(args.inputs, points=args.points)
+    tess = load_tessellation(args.inputs)  # optimize resamples once, to --points
     result = optimize_stages(tess, frame=args.frame, rotation=args.rotation, points=args.points,
                              s2_anchor_shift=args.s2_anchor_shift, target_angle=args.target_angle)
     if args.target_angle is not None:
@@ -121,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         plot_stages(result, args.plot)
     if args.output:
-        write(result.tessellation, args.output, result.report)
+        write(result.tessellation, args.output)
         print(f"wrote {args.output}")
     else:
         print(summary_line(" ".join(args.inputs), result.report))

@@ -95,6 +95,9 @@ def to_document(obj: Tessellation | Shape, report: dict | None = None) -> dict:
     else:
         shapes, rotation, units, frame = [obj.t1, obj.t2], obj.rotation, obj.units, obj.frame
         rep = report if report is not None else dict(obj.metadata.get("report", {}))
+        for key in ("tessellate", "repair"):  # what earlier stages recorded travels with the file
+            if key in obj.metadata and key not in rep:
+                rep[key] = obj.metadata[key]
     doc: dict[str, Any] = {
         "format": FORMAT,
         "rotation": rotation,
