@@ -413,6 +413,32 @@ def test_bad_parameters(argv, words, inputs, work, capsys):
     assert out == ""
 
 
+@pytest.mark.parametrize("argv, flag, reason", [
+    (["metric", "example:", "--points", "0"], "--points", "'0' must be a positive integer"),
+    (["metric", "example:", "--points", "zero"], "--points", "'zero' is not an integer"),
+    (["optimize", "example:", "--points", "-3"], "--points", "'-3' must be a positive integer"),
+    (["tessellate", "example:", "--candidates", "0"], "--candidates", "'0' must be a positive integer"),
+    (["run", "--grid", "0x4"], "--grid", "grid '0x4' is out of range"),
+    (["run", "--grid", "4by4"], "--grid", "grid '4by4' is not of the form RxC"),
+    (["run", "--bed", "3"], "--bed", "'3' is not of the form WxH"),
+    (["run", "--cell", "nan"], "--cell", "'nan' must be a finite number"),
+    (["run", "--angle", "ten"], "--angle", "'ten' is not a number"),
+    (["deploy", "EXACT", "--grid", "0x4"], "--grid", "grid '0x4' is out of range"),
+    (["deploy", "EXACT", "--max-angle", "inf"], "--max-angle", "'inf' must be a finite number"),
+    (["sweep", "--vary", "clearance_mm=0.2", "--grid", "0x4"], "--grid", "grid '0x4' is out of range"),
+    (["sweep", "--vary", "clearance_mm=0.2", "--workers", "0"], "--workers", "'0' must be a positive integer"),
+])
+def test_issue_7_argument_errors_name_the_flag(argv, flag, reason, inputs, work, capsys):
+    """argparse type errors said only the reason, or "invalid _grid value": they name the flag and the reason."""
+    argv = [inputs["exact.json"] if a == "EXACT" else a for a in argv]
+    out_opt = ["-o", work / "out"] if argv[0] in ("run", "sweep") else []
+    code, out, err = run_main(capsys, [*argv, *out_opt])
+    check_refused(code, err, ())
+    assert err.startswith(f"auxfab: error: argument {flag}: {reason}"), err
+    assert "invalid" not in err and "_value" not in err, err
+    assert out == ""
+
+
 # -- output folders ----------------------------------------------------------------------
 
 @pytest.mark.parametrize("command", ["run", "optimize", "deploy", "tessellate", "plot", "sweep"])

@@ -1,4 +1,9 @@
-"""Argument helpers shared by the commands."""
+"""Argument helpers shared by the commands.
+
+The ``type=`` functions raise :class:`argparse.ArgumentTypeError`, so that
+argparse names the flag: ``argument --points: '0' must be a positive integer``
+(the CLI's parser turns that into one ``auxfab: error: ...`` line, exit 2).
+"""
 
 from __future__ import annotations
 
@@ -8,29 +13,38 @@ FRAME_CHOICES = ("auto", "square", "rectangle", "rhombus", "parallelogram")
 
 
 def positive_int(text: str) -> int:
-    from ..cli import ArgumentError
-
+    """``type=`` for a count: an integer >= 1."""
     try:
         v = int(text)
     except ValueError:
-        raise ArgumentError(f"{text!r} is not an integer") from None
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
     if v < 1:
-        raise ArgumentError(f"{text!r} must be a positive integer")
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive integer")
     return v
 
 
 def finite_float(text: str) -> float:
+    """``type=`` for a number that is not NaN or infinite."""
     import math
-
-    from ..cli import ArgumentError
 
     try:
         v = float(text)
     except ValueError:
-        raise ArgumentError(f"{text!r} is not a number") from None
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
     if not math.isfinite(v):
-        raise ArgumentError(f"{text!r} must be a finite number")
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number")
     return v
+
+
+def grid_size(text: str) -> tuple[int, int]:
+    """``type=`` for a patch size ``RxC`` (see :func:`auxfab.tiling.parse_grid`)."""
+    from ..errors import AuxfabError
+    from ..tiling import parse_grid
+
+    try:
+        return parse_grid(text)
+    except AuxfabError as exc:  # a ValueError subclass: argparse would say only "invalid grid_size value"
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def add_frame_options(p: argparse.ArgumentParser) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from .common import finite_float
+from .common import finite_float, grid_size
 
 NAME = "deploy"
 HELP = "deploy a patch: largest collision-free angle, limiting collision, Poisson's ratio"
@@ -18,7 +18,7 @@ DESCRIPTION = (
 
 def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("input", metavar="TESS", help="tessellation file (.json, .txt) or example:")
-    p.add_argument("--grid", default="4x4", metavar="RxC", help="patch size, rows x columns (default 4x4)")
+    p.add_argument("--grid", type=grid_size, default=(4, 4), metavar="RxC", help="patch size, rows x columns (default 4x4)")
     p.add_argument("--max-angle", type=finite_float, default=45.0, metavar="DEG",
                    help="largest per-tile angle searched, degrees (default 45)")
     p.add_argument("--rotation", choices=("ccw", "cw"), default=None,
@@ -34,9 +34,8 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import NotDeployable
     from ..io import load_tessellation
     from ..kinematics import deploy_summary, max_free_angle, require_exact_dual
-    from ..tiling import parse_grid
 
-    rows, cols = parse_grid(args.grid)
+    rows, cols = args.grid
     if not 0.0 < args.max_angle <= 90.0:
         raise NotDeployable(f"--max-angle {args.max_angle:g} is out of range; give a per-tile angle in (0, 90] degrees")
     tess = load_tessellation(args.input)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import add_frame_options, finite_float
+from .common import add_frame_options, finite_float, grid_size
 
 NAME = "run"
 HELP = "optimize, check deployment, build the joints and write STL/3MF/DXF/SVG/PNG (the whole pipeline)"
@@ -16,24 +16,11 @@ DESCRIPTION = (
 
 
 def _size(text: str) -> tuple[float, float]:
-    from ..cli import ArgumentError
-
     try:
         w, h = (float(x) for x in str(text).lower().split("x"))
     except ValueError:
-        raise ArgumentError(f"bed {text!r} is not of the form WxH in mm, e.g. 256x256") from None
+        raise argparse.ArgumentTypeError(f"{text!r} is not of the form WxH in mm, e.g. 256x256") from None
     return w, h
-
-
-def _grid(text: str) -> tuple[int, int]:
-    from ..cli import ArgumentError
-    from ..errors import AuxfabError
-    from ..tiling import parse_grid
-
-    try:
-        return parse_grid(text)
-    except AuxfabError as exc:  # argparse would swallow a ValueError into "invalid _grid value"
-        raise ArgumentError(str(exc)) from None
 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
@@ -41,7 +28,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="a tessellation (.json, .txt, example:), or one or two shapes/silhouettes (default: example:)")
     p.add_argument("--joint", default="snap-ring", metavar="NAME|PATH",
                    help="joint preset: snap-ring, bridge-pla, bridge-leather, or a preset .toml file (default snap-ring)")
-    p.add_argument("--grid", type=_grid, default=(4, 4), metavar="RxC", help="patch rows x columns (default 4x4)")
+    p.add_argument("--grid", type=grid_size, default=(4, 4), metavar="RxC", help="patch rows x columns (default 4x4)")
     p.add_argument("--cell", type=finite_float, default=40.0, metavar="MM", help="length of the frame vector u in mm (default 40)")
     p.add_argument("--height", type=finite_float, default=6.0, metavar="MM", help="unit thickness in mm (default 6)")
     p.add_argument("--angle", type=finite_float, default=None, metavar="DEG",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import positive_int
+from .common import grid_size, positive_int
 
 NAME = "sweep"
 HELP = "run the pipeline over a grid of joint parameters; results.csv/json and plots"
@@ -20,7 +20,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--joint", default="snap-ring", help="joint preset name or TOML path (default snap-ring)")
     p.add_argument("--vary", action="append", default=[], metavar="KEY=VALUES", required=True,
                    help="KEY=V1,V2,... or KEY=START:STOP:STEP (repeatable)")
-    p.add_argument("--grid", default="4x4", help="patch RxC (default 4x4)")
+    p.add_argument("--grid", type=grid_size, default=(4, 4), metavar="RxC", help="patch rows x columns (default 4x4)")
     p.add_argument("-o", "--out", default=None, metavar="DIR", help="output folder (default outputs/sweep-<input>-<joint>)")
     p.add_argument("--workers", type=positive_int, default=None, help="local worker processes (default: cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="submit to a dask.distributed scheduler")
@@ -32,14 +32,12 @@ def run(args: argparse.Namespace) -> int:
 
     from ..io import input_label
     from ..sweep import parse_vary, sweep
-    from ..tiling import parse_grid
 
     varies = [parse_vary(v) for v in args.vary]
-    grid_size = parse_grid(args.grid)
     inputs = tuple(args.inputs) or ("example:",)
     joint_label = Path(args.joint).stem if args.joint.endswith(".toml") else args.joint
     out = args.out or str(Path("outputs") / f"sweep-{input_label(list(inputs))}-{joint_label}")
-    rows = sweep(inputs, args.joint, varies, out, grid_size=grid_size, workers=args.workers,
+    rows = sweep(inputs, args.joint, varies, out, grid_size=tuple(args.grid), workers=args.workers,
                  scheduler=args.scheduler, yes=args.yes)
     ok = sum(r["status"] == "ok" for r in rows)
     print(f"{len(rows)} points, {ok} ok, {len(rows) - ok} failed; results in {Path(out) / 'results.csv'}")
