@@ -8,7 +8,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..errors import AuxfabError, InputFormatError
+from ..errors import InputFormatError
 from ..model import Frame, Shape, Tessellation
 
 __all__ = ["FORMAT", "loads", "dumps", "to_document", "from_document", "json_safe"]
@@ -114,6 +114,3 @@ def dumps(obj: Tessellation | Shape, report: dict | None = None) -> str:
     """Serialize; floats are written with ``repr`` precision so reading back is exact."""
     return json.dumps(to_document(obj, report), indent=1)
 
-
-def _reraise(exc: AuxfabError) -> None:  # pragma: no cover - helper for type checkers
-    raise exc
