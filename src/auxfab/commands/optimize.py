@@ -125,4 +125,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {args.output}")
     else:
         print(summary_line(" ".join(args.inputs), result.report))
+    silhouettes = result.tessellation.metadata.get("tessellate")
+    if silhouettes and silhouettes.get("e_sim") is not None:
+        # from silhouettes the merge ran inside tessellate: its E_sim compares with the drawings
+        print(f"E_sim against the input silhouettes: {silhouettes['e_sim']:.3f}")
     return 0
