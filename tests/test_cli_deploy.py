@@ -100,3 +100,17 @@ def test_bad_arguments_exit_2(tmp_path, capsys, args):
     path = write(exact((1.0, 0.0), (0.0, 1.0)), tmp_path / "s.json")
     code, _, err = _deploy(capsys, path, *args)
     assert code == 2 and err.startswith("auxfab: error:") and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("where", ["file", "under-file"])
+def test_output_folder_message_names_the_out_flag(tmp_path, capsys, where):
+    """deploy's folder flag is --out: the message said "give a folder path with -o"."""
+    path = write(exact((1.0, 0.0), (0.0, 1.0)), tmp_path / "s.json")
+    blocker = tmp_path / "afile"
+    blocker.write_text("not a folder\n")
+    target = blocker if where == "file" else blocker / "pics"
+    code, out, err = _deploy(capsys, path, "--max-angle", "5", "--out", target)
+    assert code == 2 and out == "" and err.count("\n") == 1, err
+    assert str(blocker) in err and "with --out" in err and " -o" not in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "s.json"]
+    assert blocker.read_text() == "not a folder\n"

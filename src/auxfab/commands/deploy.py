@@ -111,7 +111,7 @@ def write_pictures(tess, doc: dict, free, out_dir, rows: int, cols: int) -> list
     from ..io.atomic import atomic_path, ensure_dir
     from ..poisson import closed_form, poisson_ratio
 
-    out = ensure_dir(out_dir)
+    out = ensure_dir(out_dir, flag="--out")
     written = []
     limit = doc["limit"]
     top = free.angle

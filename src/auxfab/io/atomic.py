@@ -14,30 +14,36 @@ from ..errors import ExportError
 __all__ = ["atomic_path", "atomic_write_text", "ensure_dir"]
 
 
-def ensure_dir(path: str | os.PathLike) -> Path:
-    """Create folder ``path`` (and parents); a clear error when it is a file or read-only."""
+def ensure_dir(path: str | os.PathLike, flag: str = "-o") -> Path:
+    """Create folder ``path`` (and parents); a clear error when it is a file or read-only.
+
+    ``flag`` is the command-line option the messages tell the user to change.
+    """
     p = Path(path)
     if p.exists() and not p.is_dir():
-        raise ExportError(f"output folder {str(p)!r} is a file; give a folder path with -o")
+        raise ExportError(f"output folder {str(p)!r} is a file; give a folder path with {flag}")
     try:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise ExportError(f"cannot create output folder {str(p)!r}: {exc.strerror or exc}") from None
+        raise ExportError(f"cannot create output folder {str(p)!r}: {exc.strerror or exc}; "
+                          f"give another path with {flag}") from None
     if not os.access(p, os.W_OK | os.X_OK):
-        raise ExportError(f"output folder {str(p)!r} is not writable; choose another with -o or fix its permissions")
+        raise ExportError(f"output folder {str(p)!r} is not writable; choose another with {flag} or fix its permissions")
     return p
 
 
 @contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+def atomic_path(path: str | os.PathLike, flag: str = "-o") -> Iterator[Path]:
     """Yield a temporary path; on success it is renamed to ``path``, on error removed.
+
+    ``flag`` names the option that gave ``path``, for the message when its folder is unusable.
 
     >>> with atomic_path("/tmp/auxfab-doctest.txt") as tmp:
     ...     _ = tmp.write_text("ok")
     """
     target = Path(path)
     parent = target.parent if str(target.parent) else Path(".")
-    ensure_dir(parent)
+    ensure_dir(parent, flag)
     fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=parent)
     os.close(fd)
     tmp = Path(name)
