@@ -91,6 +91,28 @@ def test_table_output(capsys, inputs):
     assert totals[1] == pytest.approx(evaluate(io.read("example:")).depdis, abs=1e-4)
 
 
+def test_table_keeps_the_file_names_of_long_paths(capsys, tmp_path, example_tessellation):
+    """Long paths were cut from the right, so two files in one deep folder showed identically."""
+    deep = tmp_path / ("a-rather-long-folder-name-" * 3) / "tests" / "data"
+    deep.mkdir(parents=True)
+    specs = [str(io.write(example_tessellation, deep / name)) for name in ("fish_and_birds_v1.json",
+                                                                         "fish_and_birds_v2.json")]
+    specs.append(str(DATA / "golden_tessellation.txt"))
+    code, out, err = run_main(capsys, "metric", *specs)
+    assert code == 0 and err == ""
+    lines = out.splitlines()
+    start = lines[0].index("input")
+    width = lines[0].index("rot") - start - 1
+    shown = [ln[start:start + width + 1] for ln in lines[2:] if ln[:4].strip().isdigit()]
+    assert len(shown) == 3 and all(s.endswith(" ") for s in shown)  # the column keeps its width
+    shown = [s.strip() for s in shown]
+    assert len(set(shown)) == 3, shown
+    for spec in specs:  # every file name is shown whole, the start of a path that does not fit is cut
+        name = Path(spec).name
+        row = next(s for s in shown if s.endswith(name))
+        assert len(spec) <= width or (row.startswith("...") and spec.endswith(row[3:]) and len(row) <= width)
+
+
 def test_points_option_resamples(capsys, example_tessellation):
     code, out, _ = run_main(capsys, "metric", "example:", "--points", "64", "--json")
     assert code == 0

@@ -34,6 +34,24 @@ def _entry(spec, obj, args):
     return {"input": spec, "rotation": d["rotation"], "depdis": d["depdis"], "shapes": d["shapes"]}
 
 
+def _fit(text: str, width: int) -> str:
+    """``text`` in at most ``width`` characters: a long path loses its start, not its file name.
+
+    The cut is made at a folder separator when the tail holds one, so that the
+    file name and the nearest folders stay whole.
+
+    >>> _fit("/home/me/tests/data/golden_tessellation.txt", 28)
+    '.../golden_tessellation.txt'
+    >>> _fit("/home/me/tests/data/golden_cw_shape.txt", 28)
+    '.../data/golden_cw_shape.txt'
+    """
+    if len(text) <= width:
+        return text
+    tail = text[len(text) - (width - 3):]
+    cut = min((i for i in (tail.find("/"), tail.find("\\")) if i > 0), default=0)
+    return "..." + tail[cut:]
+
+
 def run(args: argparse.Namespace) -> int:
     import json
 
@@ -50,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     for i, r in enumerate(results, 1):
         for j, s in enumerate(r["shapes"]):
             first = j == 0
-            print(f"{(str(i) if first else ''):>4}  {(r['input'] if first else ''):<28.28} "
+            print(f"{(str(i) if first else ''):>4}  {(_fit(r['input'], 28) if first else ''):<28} "
                   f"{(r['rotation'] if first else ''):<4} {s['name']:<10.10} {s['frame']:<13} "
                   f"{s['fdd_frame']:8.4f} {s['cdd']:8.4f} {s['depdis']:8.4f}")
         print(f"{'':>4}  {'':<28} {'':<4} {'DepDis of the tessellation':<33} {r['depdis']:17.4f}")
