@@ -370,3 +370,80 @@ def test_step_assembly_reads_back_with_the_part_volumes(fab, tmp_path):
                                 for p in fab.parts])
     assert np.allclose(lo[:2], placed.bounds[:2], atol=1e-4)
     assert sorted(c.label for c in shape.children) == sorted(p.name for p in fab.parts)
+
+
+# -- snap-ring cut drawing (issue 5 audit) -------------------------------------
+
+@pytest.fixture(scope="module")
+def snap_fab():
+    """A real snap-ring fabrication: its deployed footprints stack at the ring discs."""
+    from conftest import exact
+
+    from auxfab.fabricate import fabricate
+
+    return fabricate(exact((1.0, 0.0), (0.0, 1.0)), joint="snap-ring", grid=(2, 3))
+
+
+def _dxf_cut_rings(msp):
+    return [Polygon([p[:2] for p in e.get_points("xy")]) for e in msp.query("LWPOLYLINE[layer=='CUT']")]
+
+
+def test_snap_ring_dxf_cuts_each_outline_and_bore_once_without_overlap(snap_fab, tmp_path):
+    import ezdxf
+
+    from auxfab.export.drawing import FLAT_NOTE
+    from auxfab.export.layout import overlapping_pairs
+
+    fab = snap_fab
+    lay = layout(fab)
+    assert overlapping_pairs(lay.items)  # deployed, the ring discs of neighbours stack
+    doc = ezdxf.readfile(export(fab, tmp_path / "layout.dxf"))
+    auditor = doc.audit()
+    assert not auditor.has_errors, [str(e) for e in auditor.errors]
+    assert doc.header["$INSUNITS"] == 4 and doc.dxfversion == "AC1024" and doc.layers.get("CUT").color == 1
+    msp = doc.modelspace()
+    cuts = msp.query("*[layer=='CUT']")
+    assert all(e.dxftype() == "LWPOLYLINE" and e.closed for e in cuts)
+    n_outer, _ = _cut_order_ok(msp)
+    assert n_outer == len(fab.parts)
+    rings = _dxf_cut_rings(msp)
+    outers = [r for r in rings if shapely.LinearRing(r.exterior.coords).is_ccw]
+    worst = max(outers[a].intersection(outers[b]).area for a in range(len(outers)) for b in range(a + 1, len(outers)))
+    assert worst < 1e-6
+    # each part's whole footprint is cut once
+    want = sorted(shapely.Polygon(p.outline.exterior).area for p in fab.parts)
+    assert sorted(r.area for r in outers) == pytest.approx(want, rel=1e-9)
+    # every bore once: a HOLES circle, and no CUT ring where a bore is
+    circles = msp.query("CIRCLE[layer=='HOLES']")
+    bores = [(c.dxf.center.x, c.dxf.center.y, c.dxf.radius) for c in circles]
+    assert len(bores) == sum(len(p.holes) for p in fab.parts) > 0
+    assert len({(round(x, 6), round(y, 6)) for x, y, _ in bores}) == len(bores)
+    for x, y, r in bores:
+        near = Point(x, y).buffer(2 * r)
+        assert not [g for g in rings if near.contains(g)]
+    assert sum(1 for e in msp.query("CIRCLE") if e.dxf.layer != "HOLES") == 0
+    texts = {e.dxf.text for e in msp.query("TEXT[layer=='MARK']")}
+    assert texts >= {p.name for p in fab.parts} | {FLAT_NOTE}
+    assert any(t.startswith("h") for t in texts)  # hinge marks
+
+
+def test_snap_ring_svg_matches_the_flat_dxf_drawing(snap_fab, tmp_path):
+    import re
+
+    path = export(snap_fab, tmp_path / "layout.svg")
+    root = ET.parse(path).getroot()
+    svg = "{http://www.w3.org/2000/svg}"
+    groups = {g.get("id"): g for g in root.iter(f"{svg}g")}
+    paths = [Polygon(np.array(re.findall(r"(-?[\d.]+),(-?[\d.]+)", p.get("d")), float))
+             for p in groups["CUT"].findall(f"{svg}path")]
+    assert len(paths) == len(snap_fab.parts)  # no bore drawn as a contour
+    assert max(paths[a].intersection(paths[b]).area for a in range(len(paths)) for b in range(a + 1, len(paths))) < 1e-6
+    assert len(groups["HOLES"].findall(f"{svg}circle")) == sum(len(p.holes) for p in snap_fab.parts)
+    vb = [float(x) for x in root.get("viewBox").split()]
+    note = [t for t in groups["MARK"].findall(f"{svg}text") if "laid flat" in t.text]
+    assert len(note) == 1 and vb[1] <= float(note[0].get("y")) <= vb[1] + vb[3]
+
+
+def test_bridge_sheet_drawing_stays_deployed(sheet):
+    lay = layout(sheet)
+    assert lay.flat is None and lay.cut_items == lay.items

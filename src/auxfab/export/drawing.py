@@ -4,6 +4,17 @@ A :class:`Drawing` lists what a laser cutter does, in the order it should do
 it: engrave the marks, cut the pin holes, cut every inner contour, and only
 then the outer contours, so that no part falls out of the sheet before its
 inner cuts are done.
+
+Each cut is drawn once:
+
+- a pin hole or bore that a part lists in ``holes`` is a circle on the
+  HOLES layer only; the matching inner ring of its outline is not drawn again
+  on CUT;
+- parts whose deployed footprints overlap (snap-ring parts, whose ring discs
+  stack at every hinge) are drawn laid flat as on their print plates
+  (:attr:`~auxfab.export.layout.Layout.flat`), each footprint whole and
+  apart from the others, with a note on the MARK layer saying so.  A
+  deployed drawing of them would cut every stacked disc twice.
 """
 
 from __future__ import annotations
@@ -12,12 +23,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .layout import Layout, placed_outline, placed_points
+from .layout import Layout, affine2d, placed_points
 
-__all__ = ["Drawing", "drawing", "label_height", "MARK_SIZE"]
+__all__ = ["Drawing", "drawing", "label_height", "MARK_SIZE", "FLAT_NOTE"]
 
 #: Half the arm length (mm) of a hinge cross on the MARK layer.
 MARK_SIZE = 1.0
+
+#: MARK-layer note of a drawing laid out flat instead of deployed.
+FLAT_NOTE = "parts laid flat as on the print plates (deployed, their ring discs stack); assemble as assembly.3mf"
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,6 +71,28 @@ def _polygons(geom):
     return list(geom.geoms) if hasattr(geom, "geoms") else [geom]
 
 
+def _without_listed_holes(outline, holes):
+    """``outline`` without the inner rings that are its listed circular holes (those go on HOLES)."""
+    import shapely
+
+    if not holes:
+        return outline
+    circles = [shapely.Point(x, y).buffer(r * 1.02 + 1e-3, quad_segs=32) for x, y, r in holes]
+    areas = [np.pi * r * r for _, _, r in holes]
+    out = []
+    for poly in _polygons(outline):
+        if poly.geom_type != "Polygon":
+            out.append(poly)
+            continue
+        keep = []
+        for ring in poly.interiors:
+            hole = shapely.Polygon(ring)
+            if not any(c.contains(hole) and hole.area >= 0.8 * a for c, a in zip(circles, areas)):
+                keep.append(ring)
+        out.append(shapely.Polygon(poly.exterior, keep))
+    return out[0] if len(out) == 1 else shapely.MultiPolygon(out)
+
+
 def drawing(lay: Layout, *, kerf_mm: float = 0.0, labels: bool = True) -> Drawing:
     """The cut drawing of a layout.
 
@@ -72,11 +108,15 @@ def drawing(lay: Layout, *, kerf_mm: float = 0.0, labels: bool = True) -> Drawin
 
     Notes
     -----
-    Marks whose text is empty become hinge crosses; the others are texts.
+    The parts are drawn at :attr:`Layout.cut_items` (laid flat when their
+    deployed footprints overlap).  A listed hole is a HOLES circle, never
+    also a CUT contour.  Marks whose text is empty become hinge crosses; the
+    others are texts.
     A part without any text mark gets its name at its pole of
     inaccessibility (a sheet that labels its tiles is not labelled again).
     """
     import shapely
+    from shapely import affinity
     from shapely.ops import polylabel
 
     from ..errors import ExportError
@@ -85,10 +125,10 @@ def drawing(lay: Layout, *, kerf_mm: float = 0.0, labels: bool = True) -> Drawin
         raise ExportError(f"kerf {kerf_mm!r} mm is invalid; give a kerf width >= 0 (e.g. 0.15)")
     half = 0.5 * float(kerf_mm)
     inner, outer, holes, texts, crosses = [], [], [], [], []
-    for part, m in lay.items:
-        geom = placed_outline(part, m)
-        if geom.is_empty:
+    for part, m in lay.cut_items:
+        if part.outline.is_empty:
             raise ExportError(f"part {part.name!r} has an empty outline; nothing to cut")
+        geom = affinity.affine_transform(_without_listed_holes(part.outline, part.holes), affine2d(m))
         if half > 0:
             geom = geom.buffer(half, join_style="round", quad_segs=8)
         geom = shapely.make_valid(geom) if not geom.is_valid else geom
@@ -122,4 +162,6 @@ def drawing(lay: Layout, *, kerf_mm: float = 0.0, labels: bool = True) -> Drawin
                     break
     pts = np.vstack(outer) if outer else np.zeros((1, 2))
     bounds = np.array([*pts.min(axis=0), *pts.max(axis=0)])
+    if lay.flat is not None:  # say why the drawing is not the deployed panel, below the parts
+        texts.append((float(0.5 * (bounds[0] + bounds[2])), float(bounds[1] - 4.0), 3.0, FLAT_NOTE))
     return Drawing(tuple(inner), tuple(outer), tuple(holes), tuple(texts), tuple(crosses), bounds)

@@ -8,7 +8,14 @@ Layers:
   any outer one.
 
 Entities are written in that order, which is the order most laser software
-runs them in when "cut inner first" is off.
+runs them in when "cut inner first" is off.  Every cut is drawn once: a
+listed pin hole or bore is a HOLES circle and not also a CUT contour.
+
+Snap-ring parts are two-layer prints whose deployed footprints overlap at the
+stacked ring discs; their drawing lays each whole footprint flat as on the
+print plates (plates side by side), so no two CUT outlines overlap, and says
+so in a MARK note under the parts (:data:`~auxfab.export.drawing.FLAT_NOTE`).
+A bridged sheet is drawn deployed: one outer cut boundary with its holes.
 """
 
 from __future__ import annotations

@@ -5,6 +5,20 @@ A :class:`Layout` is the common input of every writer.  It is picked from a
 plate) or a single :class:`~auxfab.parts.Part` by :func:`layout`.  Helpers
 here move meshes, outlines, holes and marks into layout coordinates; they
 are pure and touch no file.
+
+Cut drawings of stacked parts
+-----------------------------
+Snap-ring parts are two-layer parts: at every hinge one tile's ring disc
+lies under its neighbour's ring.  Their deployed footprints overlap there, so
+a deployed cut drawing would cut each stacked disc twice and no laser cutter
+or CNC could cut it.  When the deployed footprints of a fabrication overlap,
+its layout carries :attr:`Layout.flat`: the parts laid flat as on the print
+plates (each footprint whole, 5 mm apart, the plates side by side along x),
+and the cut drawings (DXF, SVG) use that arrangement; the 3MF, STL and PNG
+of the assembly keep the deployed one.  A maker cuts or routes each part's
+full footprint once (a blank or a template of the printed part) and
+assembles them as ``assembly.3mf`` shows.  Fabrications whose deployed
+footprints do not overlap (a bridged sheet, flat tiles) are drawn deployed.
 """
 
 from __future__ import annotations
@@ -17,7 +31,10 @@ import numpy as np
 from ..errors import ExportError
 from ..parts import Fabrication, Part, Plate
 
-__all__ = ["Layout", "layout", "mesh_arrays", "placed_vertices", "placed_outline", "placed_points", "affine2d"]
+#: Space between plates laid side by side in a flat cut drawing (mm).
+PLATE_SPACING_MM = 10.0
+
+__all__ = ["Layout", "layout", "overlapping_pairs", "PLATE_SPACING_MM", "mesh_arrays", "placed_vertices", "placed_outline", "placed_points", "affine2d"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -34,16 +51,26 @@ class Layout:
         Print bed size of a plate layout, else None.
     deployed : bool
         True when the parts sit where they are in the deployed assembly.
+    flat : tuple of (Part, (4, 4) float), optional
+        For a deployed layout whose footprints overlap (stacked snap-ring
+        discs): the same parts laid flat without overlap, as on the print
+        plates side by side.  Cut drawings use it (see the module docstring).
     """
 
     items: tuple[tuple[Part, np.ndarray], ...]
     name: str
     bed: tuple[float, float] | None = None
     deployed: bool = False
+    flat: tuple[tuple[Part, np.ndarray], ...] | None = None
 
     @property
     def parts(self) -> tuple[Part, ...]:
         return tuple(p for p, _ in self.items)
+
+    @property
+    def cut_items(self) -> tuple[tuple[Part, np.ndarray], ...]:
+        """What a cut drawing draws: :attr:`flat` when set, else :attr:`items`."""
+        return self.items if self.flat is None else self.flat
 
 
 def layout(obj: Any, *, plate: int | None = None) -> Layout:
@@ -70,7 +97,11 @@ def layout(obj: Any, *, plate: int | None = None) -> Layout:
         if not obj.parts:
             raise ExportError("the fabrication has no parts to export")
         if plate is None:
-            return Layout(tuple((p, _matrix(p.placement)) for p in obj.parts), "assembly", None, True)
+            items = tuple((p, _matrix(p.placement)) for p in obj.parts)
+            flat = None
+            if obj.plates and overlapping_pairs(items):
+                flat = _plates_side_by_side(obj)
+            return Layout(items, "assembly", None, True, flat)
         if isinstance(plate, bool) or not isinstance(plate, (int, np.integer)):
             raise ExportError(f"plate must be a plate index, not {plate!r}")
         if not 0 <= plate < len(obj.plates):
@@ -83,6 +114,47 @@ def layout(obj: Any, *, plate: int | None = None) -> Layout:
             items.append((obj.parts[index], _matrix(m)))
         return Layout(tuple(items), f"plate{plate + 1}", (float(pl.size[0]), float(pl.size[1])), False)
     raise ExportError(f"cannot export a {type(obj).__name__}; give a Fabrication, a Part or a Layout")
+
+
+def overlapping_pairs(items, *, tol: float = 1e-6) -> list[tuple[int, int, float]]:
+    """Pairs of placed footprints that overlap by more than ``tol`` mm², with the overlap area.
+
+    Parameters
+    ----------
+    items : sequence of (Part, (4, 4) float)
+
+    Returns
+    -------
+    list of (i, j, area)
+        ``i < j`` index ``items``.
+    """
+    import shapely
+
+    polys = [placed_outline(p, m) for p, m in items]
+    tree = shapely.STRtree(polys)
+    out = []
+    for i, j in zip(*tree.query(polys, predicate="intersects")):
+        if i < j:
+            area = float(polys[i].intersection(polys[j]).area)
+            if area > tol:
+                out.append((int(i), int(j), area))
+    return out
+
+
+def _plates_side_by_side(fab: Fabrication) -> tuple[tuple[Part, np.ndarray], ...]:
+    """Every part at its print-plate transform, plate ``k`` moved ``k`` bed widths (plus spacing) along x."""
+    items, x = [], 0.0
+    for k, pl in enumerate(fab.plates):
+        for index, m in pl.items:
+            if not 0 <= index < len(fab.parts):
+                raise ExportError(f"plate {k} refers to part {index}, but there are {len(fab.parts)} parts")
+            t = _matrix(m).copy()
+            t[0, 3] += x
+            items.append((fab.parts[index], t))
+        x += float(pl.size[0]) + PLATE_SPACING_MM
+    if sorted(id(p) for p, _ in items) != sorted(id(p) for p in fab.parts):
+        raise ExportError("the print plates do not hold every part once; cannot lay the cut drawing out flat")
+    return tuple(items)
 
 
 def _matrix(m: Any) -> np.ndarray:

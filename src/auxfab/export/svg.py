@@ -4,7 +4,9 @@ The document is ``width``/``height`` in mm with a ``viewBox`` in mm, so one
 user unit is one millimetre.  SVG's y axis points down: points are written as
 ``(x, -y)``.  Layers are Inkscape layer groups ``MARK``, ``HOLES``, ``CUT``
 (same order and meaning as the DXF); cut paths are red hairlines, one
-``<path>`` per contour, inner contours first.
+``<path>`` per contour, inner contours first.  Parts whose deployed
+footprints overlap (snap-ring parts) are drawn laid flat as on their print
+plates, like the DXF (see :mod:`auxfab.export.drawing`).
 """
 
 from __future__ import annotations
@@ -39,6 +41,9 @@ def write(lay: Layout, path: Path, *, kerf_mm: float = 0.0, labels: bool = True)
     x0, y0, x1, y1 = d.bounds
     if lay.bed is not None:  # a plate drawing shows the whole bed
         x0, y0, x1, y1 = min(x0, 0.0), min(y0, 0.0), max(x1, lay.bed[0]), max(y1, lay.bed[1])
+    if lay.flat is not None:  # the note under the flat layout stays on the page
+        for x, y, th, _ in d.texts:
+            y0, y1 = min(y0, y - th), max(y1, y + th)
     x0, y0, x1, y1 = x0 - MARGIN_MM, y0 - MARGIN_MM, x1 + MARGIN_MM, y1 + MARGIN_MM
     w, h = x1 - x0, y1 - y0
     out = [
