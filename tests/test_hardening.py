@@ -569,6 +569,13 @@ def test_issue_7_failed_replace_leaves_no_old_folder(tmp_path, monkeypatch):
     (["clearance_mm"], [], ("KEY=",)),
     (["clearance_mm=0.2"], ["--joint", "snap-rign"], ("snap-rign",)),
     (["clearance_mm=0.2"], ["--workers", "0"], ("positive integer",)),
+    (["clearance_mm=0:100000:0.5"], ["--yes"], ("200001 values", "larger STEP")),
+    # values no point could run with are refused up front, not recorded as failed points
+    (["clearance_mm=a,b"], [], ("clearance_mm=a", "must be a number")),
+    (["clearance_mm=-1,0.2"], [], ("clearance_mm=-1", "out of range")),
+    (["cell_mm=-5"], [], ("--vary cell_mm -5 mm", "positive")),
+    (["height_mm=0,6"], [], ("--vary height_mm 0 mm", "positive")),
+    (["kerf_mm=5"], [], ("--vary kerf_mm 5", "[0, 5)")),
 ])
 def test_sweep_refuses_bad_grids_and_writes_nothing(varies, extra, words, work, capsys):
     argv = ["sweep", *[a for v in varies for a in ("--vary", v)], *extra, "--grid", "2x2", "-o", work / "sweep"]

@@ -14,7 +14,7 @@ import pytest
 
 from auxfab.cli import main
 from auxfab.errors import SweepError
-from auxfab.sweep import MAX_POINTS, SweepPoint, grid, parse_vary, point_id, run_point, sweep
+from auxfab.sweep import MAX_POINTS, MAX_VALUES, SweepPoint, grid, parse_vary, point_id, run_point, sweep
 
 VARY = [("clearance_mm", [0.3, 0.4, 0.5]), ("ring_height_mm", [2.5, 3.0])]
 
@@ -74,6 +74,68 @@ def test_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path):
     assert (tmp_path / "plot_ring_height_mm.png").stat().st_size > 1000
     manifest = json.loads((Path(rows[0]["folder"]) / "manifest.json").read_text())
     assert manifest["joint"]["ring_height_mm"] == 2.5
+
+
+def test_per_key_cap_says_how_to_fix_it():
+    with pytest.raises(SweepError, match=f"at most {MAX_VALUES}.*even with --yes.*larger STEP"):
+        parse_vary(f"clearance_mm=0:{MAX_VALUES}:0.5")
+    assert len(parse_vary(f"x=1:{MAX_VALUES}:1")[1]) == MAX_VALUES  # the cap itself is allowed
+
+
+@pytest.mark.parametrize("varies, words", [
+    ([("clearance_mm", ["a", "b"])], ("clearance_mm=a", "must be a number")),
+    ([("clearance_mm", [0.2, -1])], ("clearance_mm=-1", "out of range")),
+    # a combination of preset keys that no preset allows: lip_mm must exceed clearance_mm
+    ([("clearance_mm", [0.2, 0.6]), ("lip_mm", [0.7, 0.5])], ("clearance_mm=0.6, lip_mm=0.5", "must exceed")),
+    ([("cell_mm", [40, -5])], ("--vary cell_mm -5", "positive")),
+    ([("height_mm", [6, 0])], ("--vary height_mm 0", "positive")),
+    ([("height_mm", [6, "x"])], ("--vary height_mm", "'x' is not a number")),
+    ([("kerf_mm", [0.1, 5])], ("--vary kerf_mm 5", "[0, 5)")),
+    ([("angle_deg", [10, 90])], ("--vary angle_deg 90", "[0, 90)")),
+])
+def test_bad_values_are_refused_before_any_point_runs(tmp_path, varies, words):
+    out = tmp_path / "s"
+    with pytest.raises(SweepError) as info:
+        sweep(["example:"], "snap-ring", varies, out, grid_size=(2, 2), workers=1, progress=False)
+    for w in words:
+        assert w in str(info.value), str(info.value)
+    assert not out.exists()
+
+
+def test_cli_refuses_bad_values_in_one_line_and_writes_nothing(tmp_path, capsys):
+    for vary in ("clearance_mm=a,b", "cell_mm=-5"):
+        out = tmp_path / "o"
+        assert main(["sweep", "--vary", vary, "--grid", "2x2", "-o", str(out)]) == 2
+        captured = capsys.readouterr()
+        err = captured.err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("auxfab: error: --vary"), err
+        assert captured.out == "" and not out.exists()
+
+
+def test_ring_taller_than_a_varied_height_fails_at_its_point_and_the_cli_exits_1(tmp_path, capsys):
+    # ring_height_mm 2.5 fits h = 6 but not h = 4 (h/2 = 2): only fabricating that point can tell
+    vary = [("height_mm", [6, 4]), ("ring_height_mm", [2.5])]
+    seen = []
+
+    def on_row(row):
+        seen.append(json.loads((tmp_path / "results.json").read_text()))
+
+    rows = sweep(["example:"], "snap-ring", vary, tmp_path, grid_size=(2, 2), workers=1, progress=False,
+                 on_row=on_row)
+    assert [r["status"] == "ok" for r in rows] == [True, False]
+    assert "h/2 = 2" in rows[1]["status"]
+    # the file written while a point was pending says so; the last one is complete
+    assert [(d["complete"], d["points_total"], len(d["rows"])) for d in seen] == [(False, 2, 1), (True, 2, 2)]
+    final = json.loads((tmp_path / "results.json").read_text())
+    assert final["complete"] is True and final["points_total"] == 2 and len(final["rows"]) == 2
+    # the CLI reruns nothing (both points are done) and exits 1 with the count of failed points
+    code = main(["sweep", "--vary", "height_mm=6,4", "--vary", "ring_height_mm=2.5", "--grid", "2x2",
+                 "-o", str(tmp_path)])
+    captured = capsys.readouterr()
+    assert code == 1
+    assert "2 points, 1 ok, 1 failed" in captured.out
+    assert "1 of 2 sweep points failed" in captured.err and "already done" in captured.err
+    assert captured.err.count("sweep: [") == 0
 
 
 @pytest.mark.slow

@@ -49,6 +49,10 @@ METRIC_COLUMNS = (
 )
 #: Above this many points a sweep needs ``yes=True`` (``--yes``).
 MAX_POINTS = 10_000
+#: Hard cap on the values of one ``--vary`` range (``--yes`` does not lift it).
+MAX_VALUES = 10 * MAX_POINTS
+#: The ``auxfab run`` flag of each run key, as :meth:`RunConfig.validate` names it.
+_RUN_FLAGS = {"cell_mm": "--cell", "height_mm": "--height", "angle_deg": "--angle", "kerf_mm": "--kerf"}
 
 
 def _number(text: str, vary: str) -> int | float | str:
@@ -94,8 +98,9 @@ def parse_vary(text: str) -> tuple[str, list]:
         if step == 0 or (stop - start) / step < -1e-9:
             raise SweepError(f"--vary {text!r}: the range is empty; STEP must go from START toward STOP")
         count = int(math.floor((stop - start) / step + 1e-9)) + 1
-        if count > MAX_POINTS * 10:
-            raise SweepError(f"--vary {text!r}: {count} values is too many")
+        if count > MAX_VALUES:
+            raise SweepError(f"--vary {text!r}: {count} values is too many; one key takes at most {MAX_VALUES} "
+                             f"values, even with --yes: use a larger STEP or a narrower START:STOP")
         decimals = max(_decimals(p) for p in parts)
         values = [round(start + i * step, decimals + 2) for i in range(count)]
         if all(float(v).is_integer() for v in values) and all(_decimals(p) == 0 for p in parts):
@@ -227,10 +232,17 @@ def _done_row(point: SweepPoint) -> dict[str, Any] | None:
     return row if row.get("point") == point.id else None
 
 
-def write_results(out_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> None:
-    """Write ``results.csv`` and ``results.json`` atomically (rows in grid order)."""
+def write_results(out_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]], keys: Sequence[str], *,
+                  total: int | None = None) -> None:
+    """Write ``results.csv`` and ``results.json`` atomically (rows in grid order).
+
+    ``total`` is the number of points of the sweep (default: ``len(rows)``);
+    ``results.json`` says ``"complete": false`` while rows are missing, so a
+    reader of a file written during the run knows that points are pending.
+    """
     from .io.atomic import atomic_write_text
 
+    total = len(rows) if total is None else int(total)
     columns = ["point", *keys, "status", *METRIC_COLUMNS, "folder"]
     buf = _io.StringIO()
     w = csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
@@ -239,7 +251,8 @@ def write_results(out_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
         w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in columns})
     atomic_write_text(Path(out_dir) / "results.csv", buf.getvalue())
     atomic_write_text(Path(out_dir) / "results.json",
-                      json.dumps({"columns": columns, "rows": [{k: r.get(k) for k in columns} for r in rows]}, indent=1))
+                      json.dumps({"complete": len(rows) >= total, "points_total": total, "columns": columns,
+                                  "rows": [{k: r.get(k) for k in columns} for r in rows]}, indent=1))
 
 
 def plot_results(out_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> list[Path]:
@@ -332,6 +345,7 @@ def sweep(inputs: Sequence[str], joint: str, varies: Sequence[tuple[str, list]],
     keys = [k for k, _ in varies]
     _check_keys(joint, keys)
     inputs = tuple(inputs) or ("example:",)
+    _check_values(joint, varies, inputs, tuple(grid_size), dict(options or {}))
     _check_inputs(inputs)
     out = ensure_dir(out_dir)
     points = [SweepPoint(i, p, inputs, joint, tuple(grid_size), dict(options or {}), str(out))
@@ -351,12 +365,12 @@ def sweep(inputs: Sequence[str], joint: str, varies: Sequence[tuple[str, list]],
             todo, workers or os.cpu_count() or 1)
         for row in execute:
             rows[row["point"]] = row
-            write_results(out, [rows[i] for i in order if i in rows], keys)
+            write_results(out, [rows[i] for i in order if i in rows], keys, total=len(points))
             bar(row)
             if on_row is not None:
                 on_row(row)
     all_rows = [rows[i] for i in order]
-    write_results(out, all_rows, keys)
+    write_results(out, all_rows, keys, total=len(points))
     plot_results(out, all_rows, keys)
     return all_rows
 
@@ -371,6 +385,40 @@ def _check_keys(joint: str, keys: Sequence[str]) -> None:
     if bad:
         raise SweepError(f"unknown sweep key(s) {', '.join(bad)} for joint {joint!r}; "
                          f"use a preset key ({', '.join(sorted(preset.params))}) or one of {', '.join(RUN_KEYS)}")
+
+
+def _check_values(joint: str, varies: Sequence[tuple[str, list]], inputs: tuple[str, ...],
+                  grid_size: tuple[int, int], options: Mapping[str, Any]) -> None:
+    """Refuse a varied value that no point could run with, before any point runs.
+
+    Every combination of the varied preset keys must make a valid preset
+    (:meth:`JointPreset.replace`), and every value of a run key must pass
+    :meth:`RunConfig.validate`.  What needs both (a ring taller than half of
+    a varied ``height_mm``) is only known when fabricating: such a point fails
+    on its own and the sweep goes on.
+    """
+    from .joints import load_preset
+    from .pipeline import RunConfig
+
+    preset = load_preset(joint)
+    joint_varies = [(k, v) for k, v in varies if k not in RUN_KEYS]
+    names = [k for k, _ in joint_varies]
+    for combo in itertools.product(*(v for _, v in joint_varies)):
+        try:
+            preset.replace(**dict(zip(names, combo)))
+        except AuxfabError as exc:
+            where = ", ".join(f"{k}={v}" for k, v in zip(names, combo))
+            raise SweepError(f"--vary {where}: {exc}; change the --vary values") from None
+    for key, values in varies:
+        if key not in RUN_KEYS:
+            continue
+        for v in values:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise SweepError(f"--vary {key}: {v!r} is not a number")
+            try:
+                RunConfig(inputs=inputs, joint=joint, grid=grid_size, **{**dict(options), key: v}).validate()
+            except AuxfabError as exc:
+                raise SweepError(str(exc).replace(_RUN_FLAGS[key], f"--vary {key}", 1)) from None
 
 
 def _check_inputs(inputs: Sequence[str]) -> None:

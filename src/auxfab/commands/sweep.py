@@ -11,7 +11,8 @@ HELP = "run the pipeline over a grid of joint parameters; results.csv/json and p
 DESCRIPTION = (
     "Run `auxfab run` for every point of the cartesian grid of --vary keys (preset keys or cell_mm, "
     "height_mm, angle_deg, kerf_mm). A rerun skips the points already done. Results go to "
-    "DIR/results.csv, DIR/results.json and DIR/plot_<key>.png, one folder per point."
+    "DIR/results.csv, DIR/results.json and DIR/plot_<key>.png, one folder per point. Exit code 1 when "
+    "some points failed (their status says why), 2 when the sweep is refused before it runs."
 )
 
 
@@ -28,6 +29,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import sys
     from pathlib import Path
 
     from ..io import input_label
@@ -40,5 +42,10 @@ def run(args: argparse.Namespace) -> int:
     rows = sweep(inputs, args.joint, varies, out, grid_size=tuple(args.grid), workers=args.workers,
                  scheduler=args.scheduler, yes=args.yes)
     ok = sum(r["status"] == "ok" for r in rows)
-    print(f"{len(rows)} points, {ok} ok, {len(rows) - ok} failed; results in {Path(out) / 'results.csv'}")
+    failed = len(rows) - ok
+    print(f"{len(rows)} points, {ok} ok, {failed} failed; results in {Path(out) / 'results.csv'}")
+    if failed:  # exit 1, not 2: the sweep ran; its failed points are recorded, not refused
+        print(f"auxfab: {failed} of {len(rows)} sweep points failed; the status column of "
+              f"{Path(out) / 'results.csv'} says why", file=sys.stderr)
+        return 1
     return 0
