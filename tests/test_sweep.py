@@ -85,8 +85,8 @@ def test_per_key_cap_says_how_to_fix_it():
 @pytest.mark.parametrize("varies, words", [
     ([("clearance_mm", ["a", "b"])], ("clearance_mm=a", "must be a number")),
     ([("clearance_mm", [0.2, -1])], ("clearance_mm=-1", "out of range")),
-    # a combination of preset keys that no preset allows: lip_mm must exceed clearance_mm
-    ([("clearance_mm", [0.2, 0.6]), ("lip_mm", [0.7, 0.5])], ("clearance_mm=0.6, lip_mm=0.5", "must exceed")),
+    # a value that no combination allows: lip_mm (0.5 only) must exceed clearance_mm
+    ([("clearance_mm", [0.2, 0.6]), ("lip_mm", [0.5])], ("clearance_mm=0.6", "must exceed")),
     ([("cell_mm", [40, -5])], ("--vary cell_mm -5", "positive")),
     ([("height_mm", [6, 0])], ("--vary height_mm 0", "positive")),
     ([("height_mm", [6, "x"])], ("--vary height_mm", "'x' is not a number")),
@@ -100,6 +100,13 @@ def test_bad_values_are_refused_before_any_point_runs(tmp_path, varies, words):
     for w in words:
         assert w in str(info.value), str(info.value)
     assert not out.exists()
+
+
+def test_values_invalid_only_together_are_left_to_their_points():
+    from auxfab.sweep import _check_values
+
+    # clearance 0.6 runs with lip 0.7; only the (0.6, 0.5) point will fail, as its own row
+    _check_values("snap-ring", [("clearance_mm", [0.2, 0.6]), ("lip_mm", [0.7, 0.5])], ("example:",), (2, 2), {})
 
 
 def test_cli_refuses_bad_values_in_one_line_and_writes_nothing(tmp_path, capsys):

@@ -391,11 +391,14 @@ def _check_values(joint: str, varies: Sequence[tuple[str, list]], inputs: tuple[
                   grid_size: tuple[int, int], options: Mapping[str, Any]) -> None:
     """Refuse a varied value that no point could run with, before any point runs.
 
-    Every combination of the varied preset keys must make a valid preset
-    (:meth:`JointPreset.replace`), and every value of a run key must pass
-    :meth:`RunConfig.validate`.  What needs both (a ring taller than half of
-    a varied ``height_mm``) is only known when fabricating: such a point fails
-    on its own and the sweep goes on.
+    A value of a preset key is refused when no combination of the varied
+    preset keys that contains it makes a valid preset
+    (:meth:`JointPreset.replace`): a typo or an out-of-range number.  A
+    combination that is invalid only together (``clearance_mm`` above a
+    varied ``lip_mm``) fails as its own point and the sweep goes on.  Every
+    value of a run key must pass :meth:`RunConfig.validate`.  What needs both
+    (a ring taller than half of a varied ``height_mm``) is only known when
+    fabricating: such a point fails on its own too.
     """
     from .joints import load_preset
     from .pipeline import RunConfig
@@ -403,12 +406,22 @@ def _check_values(joint: str, varies: Sequence[tuple[str, list]], inputs: tuple[
     preset = load_preset(joint)
     joint_varies = [(k, v) for k, v in varies if k not in RUN_KEYS]
     names = [k for k, _ in joint_varies]
-    for combo in itertools.product(*(v for _, v in joint_varies)):
+    usable: set[tuple[str, int]] = set()
+    first_error: dict[tuple[str, int], str] = {}
+    for idx in itertools.product(*(range(len(v)) for _, v in joint_varies)):
+        combo = {k: joint_varies[j][1][i] for j, (k, i) in enumerate(zip(names, idx))}
         try:
-            preset.replace(**dict(zip(names, combo)))
+            preset.replace(**combo)
         except AuxfabError as exc:
-            where = ", ".join(f"{k}={v}" for k, v in zip(names, combo))
-            raise SweepError(f"--vary {where}: {exc}; change the --vary values") from None
+            for k, i in zip(names, idx):
+                first_error.setdefault((k, i), str(exc))
+            continue
+        usable.update(zip(names, idx))
+    for j, (key, values) in enumerate(joint_varies):
+        for i, v in enumerate(values):
+            if (key, i) not in usable:
+                raise SweepError(f"--vary {key}={v}: {first_error[(key, i)]}; no point can run with it, "
+                                 f"change the --vary values")
     for key, values in varies:
         if key not in RUN_KEYS:
             continue
