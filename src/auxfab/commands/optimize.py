@@ -98,7 +98,7 @@ def plot_stages(result, path) -> None:
         ax.axis("off")
     fig.suptitle(summary_line("", result.report).strip(), fontsize=9)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
+    with atomic_path(path, flag="--plot") as tmp:
         fig.savefig(tmp, format="png", dpi=110)
     plt.close(fig)
 
