@@ -325,3 +325,37 @@ def test_issue_7_example_at_clearance_0_2_stays_watertight_in_single_precision(e
     for part in fab.parts:
         chk = check_solid(part.mesh, name=part.name, components=1)
         assert chk.ok, chk.problems
+
+
+# -- measured walls (issue 5 audit) --------------------------------------------
+
+@pytest.mark.parametrize("snap", FAMILIES[:2], indirect=True)
+def test_min_wall_is_measured_on_the_solids(snap):
+    from auxfab.joints.snap_ring import part_wall
+
+    tess, fab = snap
+    p, d = fab.info["joint"], fab.info["ring"]
+    measured = fab.info["walls_measured_mm"]
+    assert set(measured) == {q.name for q in fab.parts}
+    wall = fab.info["checks"]["min_wall_mm"]
+    assert wall == pytest.approx(min(measured.values()), abs=1e-4)
+    assert wall >= p["min_wall_mm"] and wall != p["min_wall_mm"]
+    assert not [w for w in fab.info["warnings"] if "wall" in w]
+    # the thinnest wall is the T2 ring at the top of its countersink: R (polygon, at its chord midpoints)
+    # minus the countersink's top radius
+    quad = max(3, p["segments"] // 4)
+    ring = d["outer_radius_mm"] * math.cos(math.pi / (4 * quad)) - d["bore_radius_mm"] - 2 * d["lip_mm"]
+    assert wall == pytest.approx(ring, abs=0.01)
+    t2 = next(q for q in fab.parts if q.kind == 1)
+    w, z = part_wall(t2.mesh)
+    assert w == pytest.approx(measured[t2.name], abs=1e-4) and z < 0.01  # T2 prints upside down: the top is z = 0
+
+
+def test_a_thin_ring_wall_is_measured_and_warned(square_tessellation):
+    ref = fabricate(square_tessellation, joint="snap-ring", grid=(2, 2))
+    thin = fabricate(square_tessellation, joint=load_preset("snap-ring").replace(ring_wall_mm=0.8, segments=24),
+                     grid=(2, 2))
+    got = thin.info["checks"]["min_wall_mm"]
+    assert got < ref.info["checks"]["min_wall_mm"] - 0.3
+    assert got < 0.8 and got == pytest.approx(0.8, abs=0.05)  # the 24-gon ring is thinner than the nominal 0.8
+    assert any("thinner than min_wall_mm" in w for w in thin.info["warnings"])

@@ -26,6 +26,17 @@ share a layer, so the range starts where the hinges are ``2 R + c`` apart:
 ``theta_min`` is as small as the ring size allows.  ``theta_max`` is the
 first of: the preset's ``max_angle_deg``, the fully open state, a tile
 collision, or hinges closing in again.
+
+The thinnest wall (``checks["min_wall_mm"]``) is measured on the solids, not
+taken from the preset: each part is sliced just above and below every height
+where its section changes (so cone ends, such as the top of the countersink,
+are seen at their thinnest), and the wall width of a section is the largest
+``r`` such that eroding it by ``r / 2`` keeps its topology (the same pieces,
+the same holes).  A ring wall around a bore, the wall around the pin relief,
+a pin half, or a neck of tile left between cuts vanishes or opens at its
+width; tile tips and slivers that stay attached do not change the topology
+and are measured separately (the cut slivers).  Walls below the preset's
+``min_wall_mm`` are warned.
 """
 
 from __future__ import annotations
@@ -43,7 +54,8 @@ from . import JointPreset
 from .layout import pack_plates
 from .patch import PatchGeometry, interval_where
 
-__all__ = ["RingDims", "ring_dims", "build_snap_ring", "interference", "assembly_matrices", "FLIP_T2"]
+__all__ = ["RingDims", "ring_dims", "build_snap_ring", "interference", "assembly_matrices", "FLIP_T2",
+           "section_wall", "part_wall"]
 
 
 class RingDims:
@@ -237,6 +249,70 @@ def _sliver_thickness(section, min_wall: float, reference, near) -> float | None
     return min(2 * g.area / max(g.length, 1e-9) for g in getattr(t, "geoms", [t]))
 
 
+def _topology(section, min_area: float) -> tuple[int, int]:
+    """``(pieces, holes)`` of a manifold3d CrossSection, ignoring pieces under ``min_area`` mm²."""
+    comps = [c for c in section.decompose() if c.area() >= min_area]
+    return len(comps), sum(c.num_contour() - 1 for c in comps)
+
+
+def section_wall(section, *, cap: float = 5.0, tol: float = 0.005, min_area: float = 0.01) -> float:
+    """Wall width (mm) of a cross section: the largest ``r`` whose erosion by ``r / 2`` keeps its topology.
+
+    Parameters
+    ----------
+    section : manifold3d.CrossSection
+    cap : float
+        Widths above ``cap`` are reported as ``cap``.
+    tol : float
+        Bisection tolerance (mm); the result is a lower bound within ``tol``.
+    min_area : float
+        Pieces smaller than this (mm²) are numerical dust, not material.
+
+    >>> from manifold3d import CrossSection
+    >>> ring = CrossSection.circle(3.0, 256) - CrossSection.circle(2.0, 256)
+    >>> round(section_wall(ring), 2)
+    1.0
+    """
+    from manifold3d import JoinType
+
+    if section.is_empty():
+        return cap
+    base = _topology(section, min_area)
+    if _topology(section.offset(-cap / 2, JoinType.Round), min_area) == base:
+        return float(cap)
+    lo, hi = 0.0, float(cap)
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if _topology(section.offset(-mid / 2, JoinType.Round), min_area) == base:
+            lo = mid
+        else:
+            hi = mid
+    return float(lo)
+
+
+def part_wall(mesh, *, cap: float = 5.0) -> tuple[float, float]:
+    """Thinnest wall ``(width, z)`` of a solid over its sections (mm, part coordinates).
+
+    The solid is sliced ``min(1e-3, gap / 4)`` above and below each height
+    where it has vertices, so every prismatic stretch and both ends of every
+    cone are seen; identical sections are measured once.
+    """
+    z = np.unique(np.round(np.asarray(mesh.to_mesh().vert_properties, float)[:, 2], 4))
+    best, seen = (float(cap), float(z[0]) if len(z) else 0.0), set()
+    for a, b in zip(z[:-1], z[1:]):
+        if b - a < 1e-3:
+            continue
+        d = min(1e-3, (b - a) / 4)
+        for h in (a + d, b - d):
+            cs = mesh.slice(float(h))
+            key = (round(cs.area(), 3), cs.num_vert())
+            if key in seen:
+                continue
+            seen.add(key)
+            best = min(best, (section_wall(cs, cap=cap), float(h)))
+    return best
+
+
 def interference(parts: list[Part], geom: PatchGeometry, dims: RingDims, origins, thetas) -> list[float]:
     """Largest overlap volume (mm³) between two parts, at each angle of ``thetas`` (rad).
 
@@ -345,6 +421,7 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, *, height_mm: floa
     t2_cut, t2_bore = dims.t2_cut(), dims.t2_bore()
     parts, origins, problems = [], [], []
     slivers = []
+    measured: dict[str, tuple[float, float]] = {}
     corner_min = math.inf
     for i, (r, c, k) in enumerate(geom.cells):
         name = f"T{k + 1}_r{r}c{c}"
@@ -427,6 +504,8 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, *, height_mm: floa
         label_at = outline.representative_point()
         marks = ((float(label_at.x), float(label_at.y), name),) + tuple(
             (*map(float, a @ q + b), f"h{hg.index}") for (hg, _), q in zip(own, centres))
+        wall, wall_z = part_wall(mesh)
+        measured[name] = (wall, wall_z if k == 0 else dims.h - wall_z)  # z in the assembled tile
         chk = check_solid(mesh, name=name, components=1)
         expected_genus = 0 if k == 0 else len(centres)
         if chk.genus != expected_genus:
@@ -472,13 +551,20 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, *, height_mm: floa
     mats = assembly_matrices(geom, origins, [q.kind for q in parts], dims.h, np.deg2rad(angle_deg))
     parts = [Part(q.name, q.kind, q.mesh, q.outline, m, q.holes, q.marks) for q, m in zip(parts, mats)]
     plates = pack_plates([q.outline for q in parts], bed=bed, gap=gap_mm)
-    min_wall = min([*dims.walls.values(), *slivers])
-    if min_wall < dims.min_wall - 1e-9:
+    # measured on the solids (see the module docstring), and the slivers the cuts leave
+    min_wall = min([w for w, _ in measured.values()] + slivers)
+    below = sorted((w, n, z) for n, (w, z) in measured.items() if w < dims.min_wall - 1e-9)
+    if below:
+        where = ", ".join(f"{n} {w:.2f} mm at z = {z:.2f} mm" for w, n, z in below[:4])
+        warnings.append(f"{len(below)} part(s) have walls thinner than min_wall_mm {dims.min_wall:g} ({where}"
+                        f"{', ...' if len(below) > 4 else ''}); thicken ring_wall_mm or raise segments")
+    elif min_wall < dims.min_wall - 1e-9:
         warnings.append(f"thinnest wall {min_wall:.2f} mm is below min_wall_mm {dims.min_wall:g}")
     info: dict[str, Any] = {
         "joint": preset.as_dict(),
         "ring": dims.as_dict(),
         "walls_mm": dims.walls,
+        "walls_measured_mm": {n: round(w, 4) for n, (w, _) in measured.items()},
         "angle_range_deg": [lo, hi],
         "assembly_angle_deg": float(angle_deg),
         "height_mm": dims.h,
