@@ -359,3 +359,21 @@ def test_a_thin_ring_wall_is_measured_and_warned(square_tessellation):
     assert got < ref.info["checks"]["min_wall_mm"] - 0.3
     assert got < 0.8 and got == pytest.approx(0.8, abs=0.05)  # the 24-gon ring is thinner than the nominal 0.8
     assert any("thinner than min_wall_mm" in w for w in thin.info["warnings"])
+
+
+@pytest.mark.parametrize("joint", ["bridge-pla", "bridge-leather"])
+def test_optimized_example_necks_root_inside_their_tile_corners(example_tessellation, joint):
+    """No neck hangs over a tile corner's side (issue 5 audit: 6 PLA and 18 leather necks did); the sheet stays one body."""
+    from auxfab.optimize import optimize
+
+    fab = fabricate(optimize(example_tessellation), joint=joint)
+    b = fab.info["bridge"]
+    assert b["narrow_necks"] == 0 and b["bent_necks"] > 0
+    assert not [w for w in fab.info["warnings"] if "necks meet" in w or "tip, not the neck" in w]
+    sheet = fab.parts[0]
+    assert sheet.outline.geom_type == "Polygon" and len(sheet.outline.interiors) == b["holes"] == 3 * 3
+    chk = check_solid(sheet.mesh, expected_volume=sheet.outline.area * b["thickness_mm"], rtol=1e-6, components=1)
+    assert chk.ok and chk.watertight, chk.problems
+    lo, hi = b["deploy_range_deg"]
+    d = 2 * math.radians(max(b["fabrication_angle_deg"] - lo, hi - b["fabrication_angle_deg"]))
+    assert b["peak_strain"] == pytest.approx(b["width_mm"] * d / (2 * b["length_mm"]))

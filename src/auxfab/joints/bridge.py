@@ -7,7 +7,14 @@ about ``H`` and a straight neck of width ``w`` crosses the circle through
 the hinge, so the sheet deploys with the tessellation's kinematics.
 
 The neck's direction is chosen so both ends land as deep inside their tile
-corners as possible.  Moving away from ``theta_f`` the neighbours turn by
+corners as possible.  Where no straight line through ``H`` puts both roots
+inside their corners (the neck would hang over a corner's side, so the tip,
+not the neck, would be the weakest section), the neck is bent at ``H``: each
+arm runs along the middle of its own corner and a disc of diameter ``w``
+rounds the bend.  Its free length is still ``L`` and its moment under the
+relative rotation is uniform along it, so the strain below holds for both
+shapes; ``info["bridge"]["bent_necks"]`` counts the bent ones and
+``narrow_necks`` those whose corner is narrower than the neck even so.  Moving away from ``theta_f`` the neighbours turn by
 ``D = 2 |theta - theta_f|`` relative to each other; a beam of length ``L``
 bent by ``D`` has curvature ``D / L``, so the peak surface strain is
 ``w D / (2 L)`` (Euler-Bernoulli, the neck bends in its plane).  Laying the
@@ -179,7 +186,7 @@ def build_bridge(geom: PatchGeometry, preset: JointPreset, *, height_mm: float, 
     def layout(length: float):
         r_trim = 0.5 * length
         trimmed = list(tiles)
-        necks, corner_widths, narrow = [], [], []
+        necks, corner_widths, narrow, kinked = [], [], [], []
         for j, h in enumerate(geom.hinge_list):
             c = hp[j]
             disc = shapely.Point(c).buffer(r_trim, quad_segs=quad)
@@ -189,10 +196,17 @@ def build_bridge(geom: PatchGeometry, preset: JointPreset, *, height_mm: float, 
                 raise FabricationError(f"hinge {j}: a tile corner is narrower than the {length:g} mm neck's clearance; "
                                        "use a shorter neck or a larger --cell")
             phi, margin = _neck_direction(ia[:2], ib[:2])
-            if margin < math.asin(min(1.0, w / length)):
-                narrow.append(j)
+            need = math.asin(min(1.0, w / length))  # half the angle the neck spans at its root
             half = r_trim + w
-            rect = affinity.rotate(shapely.box(-half, -w / 2, half, w / 2), phi, origin=(0, 0), use_radians=True)
+            if margin >= need:  # straight through the hinge, both roots inside their corners
+                rect = affinity.rotate(shapely.box(-half, -w / 2, half, w / 2), phi, origin=(0, 0), use_radians=True)
+            else:  # bent at the hinge: each arm along the middle of its own corner
+                arms = [affinity.rotate(shapely.box(0.0, -w / 2, half, w / 2), 0.5 * (iv[0] + iv[1]), origin=(0, 0),
+                                        use_radians=True) for iv in (ia, ib)]
+                rect = shapely.union_all(arms + [shapely.Point(0, 0).buffer(w / 2, quad_segs=quad)])
+                kinked.append(j)
+                if min(ia[1] - ia[0], ib[1] - ib[0]) < 2 * need:
+                    narrow.append(j)
             rect = affinity.translate(rect, c[0], c[1])
             core = rect.intersection(shapely.Point(c).buffer(r_trim * 1.001, quad_segs=quad))
             ext = rect.intersection(shapely.union_all([tiles[h.t1], tiles[h.t2]]))
@@ -204,14 +218,14 @@ def build_bridge(geom: PatchGeometry, preset: JointPreset, *, height_mm: float, 
                 widths = [(_arc_interval(trimmed[t], hp[j], r, quad) or (0, 0, 0.0))[2]
                           for r in np.linspace(r_trim * 1.02, r_trim + 2 * w, 4)]
                 corner_widths.append(min(widths))
-        return trimmed, necks, float(min(corner_widths)), narrow
+        return trimmed, necks, float(min(corner_widths)), narrow, kinked
 
-    trimmed, necks, min_corner, narrow = layout(length)
+    trimmed, necks, min_corner, narrow, kinked = layout(length)
     # an automatic neck grows (within the cell's limit) until the tile corners hold it
     while (p["length_mm"] == "auto" and min_corner < p["corner_width_factor"] * w
            and length * 1.1 <= max_length):
         length = math.ceil(length * 110) / 100
-        trimmed, necks, min_corner, narrow = layout(length)
+        trimmed, necks, min_corner, narrow, kinked = layout(length)
     strain = neck_strain(w, length, rotation)
     if narrow:
         warnings.append(f"{len(narrow)} of {len(geom.hinge_list)} necks meet a tile corner narrower than the neck "
@@ -265,6 +279,7 @@ def build_bridge(geom: PatchGeometry, preset: JointPreset, *, height_mm: float, 
             "peak_strain": strain, "allowable_strain": p["allowable_strain"],
             "min_corner_width_mm": min_corner, "min_gap_mm": float(min_gap),
             "hinges": len(geom.hinge_list), "holes": len(sheet.interiors),
+            "bent_necks": len(kinked), "narrow_necks": len(narrow),
         },
         "angle_range_deg": [lo, hi],
         "assembly_angle_deg": angle_deg,
