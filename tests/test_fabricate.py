@@ -93,7 +93,7 @@ def test_snap_part_volume_matches_its_layers(snap):
     tess, fab = snap
     d = fab.info["ring"]
     p = fab.info["joint"]
-    R, rc, ring_h = d["outer_radius_mm"], d["cut_radius_mm"], d["ring_height_mm"]
+    rc, ring_h = d["cut_radius_mm"], d["ring_height_mm"]
     for part in fab.parts:
         foot = shapely.Polygon(part.outline.exterior)  # the footprint without bores
         centres = [(x, y) for x, y, t in part.marks if t.startswith("h")]

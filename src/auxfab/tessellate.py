@@ -613,8 +613,22 @@ def _single_build(outline: Outline, sa, n: int, frame: str, name: str = "S1"):
     return s1, t1, t2, fams[0]
 
 
-def _score_single(outline: Outline, cand: _Candidate, n: int, frame: str, turn: str) -> None:
+def _monotone_pair(t1: Shape, t2: Shape, turn: str) -> tuple[Shape, Shape, float]:
+    """T1 with the cheap CDD repair and its swap, with no penalty; the raw pair and a 0.25
+    penalty when the cheap repair makes a shape cross (the real one keeps shapes simple,
+    but the estimate is trusted less)."""
     from .tiling import swap_edges
+
+    m1 = monotone_edges(t1, turn)
+    if m1 is not None:
+        try:
+            return m1, swap_edges(m1), 0.0
+        except InvalidShape:
+            pass
+    return t1, t2, 0.25
+
+
+def _score_single(outline: Outline, cand: _Candidate, n: int, frame: str, turn: str) -> None:
 
     try:
         s1, t1, t2, _ = _single_build(outline, cand.sa, n, frame)
@@ -622,15 +636,7 @@ def _score_single(outline: Outline, cand: _Candidate, n: int, frame: str, turn: 
         return
     if t2 is None:
         return
-    m1, penalty = monotone_edges(t1, turn), 0.0
-    m2 = None
-    if m1 is not None:
-        try:
-            m2 = swap_edges(m1)
-        except InvalidShape:
-            m2 = None
-    if m2 is None:  # the cheap repair crossed; the real one keeps shapes simple, but trust it less
-        m1, m2, penalty = t1, t2, 0.25
+    m1, m2, penalty = _monotone_pair(t1, t2, turn)
     a1 = iou(outline.contour, m1.points)
     # a fat dual is easier to hinge and to print: penalize slivers mildly
     r2 = m2.area / max(m1.area, 1e-300)
@@ -708,15 +714,7 @@ def _score_pair(A: Outline, B: Outline, cand: _Candidate, n: int, frame: str, tu
             t2 = swap_edges(t1)
         except InvalidShape:
             continue
-        m1, penalty = monotone_edges(t1, turn), 0.0
-        m2 = None
-        if m1 is not None:
-            try:
-                m2 = swap_edges(m1)
-            except InvalidShape:
-                m2 = None
-        if m2 is None:
-            m1, m2, penalty = t1, t2, 0.25
+        m1, m2, penalty = _monotone_pair(t1, t2, turn)
         # T2 sits on T1's frame; put it back where B was for the IoU
         shift = s2.anchor_points[0] - m2.anchor_points[0]
         i1, i2 = iou(a_contour, m1.points), iou(b_contour, m2.points + shift)

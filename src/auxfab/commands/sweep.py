@@ -25,7 +25,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--out", default=None, metavar="DIR", help="output folder (default outputs/sweep-<input>-<joint>)")
     p.add_argument("--workers", type=positive_int, default=None, help="local worker processes (default: cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="submit to a dask.distributed scheduler")
-    p.add_argument("--yes", action="store_true", help=f"allow more than 10,000 points")
+    p.add_argument("--yes", action="store_true", help="allow more than 10,000 points")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -126,7 +126,6 @@ class PatchGeometry:
 
     def placed_polygons(self, theta: float, polys_by_cell=None):
         """Shapely polygons of every tile placed at ``theta`` (tile polygons by default)."""
-        import shapely
         from shapely import affinity
 
         mats = self.matrices(theta)

@@ -54,7 +54,7 @@ from . import JointPreset
 from .layout import pack_plates
 from .patch import PatchGeometry, interval_where
 
-__all__ = ["RingDims", "ring_dims", "build_snap_ring", "interference", "assembly_matrices", "FLIP_T2",
+__all__ = ["RingDims", "build_snap_ring", "interference", "assembly_matrices", "FLIP_T2",
            "section_wall", "part_wall"]
 
 
