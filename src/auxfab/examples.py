@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import resample_polyline
+from .errors import InputFormatError
+from .geometry import resample_polyline, rotation_matrix
 from .model import Shape, Tessellation
 
 __all__ = ["example", "EXAMPLES", "edge_curve"]
@@ -71,9 +72,7 @@ def _fish_bird() -> Tessellation:
     bird = [([(-a, c, w) for a, c, w in bumps], hook) for bumps, hook in bird]
     s2 = _shape(q, bird, "bird")
     # S2 sits beside S1, turned and scaled as in a drawing
-    ang = np.deg2rad(12.0)
-    r = np.array([[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]]) * 0.8
-    s2 = s2.transformed(r, (170.0, 20.0))
+    s2 = s2.transformed(rotation_matrix(np.deg2rad(12.0)) * 0.8, (170.0, 20.0))
     return Tessellation(s1, s2, rotation="ccw", metadata={"source": "example:"})
 
 
@@ -83,8 +82,6 @@ EXAMPLES = {"fish-bird": _fish_bird}
 
 def example(name: str = "") -> Tessellation:
     """The built-in example tessellation ``name`` (default: the first)."""
-    from .errors import InputFormatError
-
     key = name or next(iter(EXAMPLES))
     if key not in EXAMPLES:
         raise InputFormatError(f"unknown example {name!r}; available: {', '.join(EXAMPLES)}")
