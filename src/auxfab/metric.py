@@ -172,6 +172,13 @@ def choose_family(fdds: dict[str, float], tolerance: float = 0.01, forced: str |
 
 # -- CDD ----------------------------------------------------------------------
 
+def _turn_sign(turn: np.ndarray | str, bsz: int) -> np.ndarray:
+    """``(B,)`` +1 (CCW) / -1 (CW) from ``"ccw"``, ``"cw"`` or a per-shape array."""
+    if isinstance(turn, str):
+        return np.full(bsz, 1 if turn == "ccw" else -1)
+    return np.asarray(turn).reshape(bsz)
+
+
 def edge_walk(points: np.ndarray, anchors: np.ndarray, turn: np.ndarray | str) -> tuple[np.ndarray, np.ndarray]:
     """Edges of a batch of shapes, each walked from its hinge end.
 
@@ -191,10 +198,7 @@ def edge_walk(points: np.ndarray, anchors: np.ndarray, turn: np.ndarray | str) -
     pts = np.asarray(points, float)
     anc = np.asarray(anchors, dtype=np.int64)
     bsz, n = pts.shape[:2]
-    if isinstance(turn, str):
-        sign = np.full(bsz, 1 if turn == "ccw" else -1)
-    else:
-        sign = np.asarray(turn).reshape(bsz)
+    sign = _turn_sign(turn, bsz)
     start, end = anc, np.roll(anc, -1, axis=1)
     length = (end - start) % n + 1  # (B, 4)
     m = int(length.max())
@@ -223,7 +227,7 @@ def cdd_edges_batch(points: np.ndarray, anchors: np.ndarray, turn: np.ndarray | 
     """
     pts = np.asarray(points, float)
     bsz = len(pts)
-    sign = np.full(bsz, 1 if turn == "ccw" else -1) if isinstance(turn, str) else np.asarray(turn).reshape(bsz)
+    sign = _turn_sign(turn, bsz)
     anc = np.asarray(anchors, dtype=np.int64)
     out = np.zeros((bsz, 4))
     if bsz == 0:
