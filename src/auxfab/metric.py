@@ -358,10 +358,10 @@ def depdis_batch(points: np.ndarray, anchors: np.ndarray, turn: np.ndarray | str
         mid = np.minimum(f["rectangle"], f["rhombus"])
         chosen = np.where(f["square"] - base <= tolerance, f["square"],
                           np.where(mid - base <= tolerance, mid, base))
+    elif frame in FAMILIES:
+        chosen = f[frame]
     else:
-        chosen = f[choose_family(f, tolerance, frame)] if frame in FAMILIES else None
-        if chosen is None:
-            raise InvalidShape(f"frame family {frame!r} is unknown")
+        raise InvalidShape(f"frame family {frame!r} is unknown")
     return chosen + cdd_edges_batch(pts, anc, turn).sum(axis=1)
 
 
