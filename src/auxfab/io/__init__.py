@@ -51,6 +51,19 @@ def _txt(path: str) -> Tessellation | Shape:
 READERS: dict[str, Reader] = {".json": _json, ".txt": _txt, ".dat": _txt, ".contour": _txt}
 
 
+def existing_file(spec: str, instead: str) -> Path:
+    """``Path(spec)`` of an existing file; :class:`InputFormatError` when it is missing or a folder.
+
+    ``instead`` says what to give in its place (``"a drawing"``).
+    """
+    p = Path(spec)
+    if not p.exists():
+        raise InputFormatError(f"{spec}: no such file")
+    if p.is_dir():
+        raise InputFormatError(f"{spec}: is a folder; give {instead}")
+    return p
+
+
 def read_text(path: str) -> str:
     return _read_text_file(Path(path))
 
@@ -73,11 +86,7 @@ def read(spec: str | os.PathLike, points: int | None = None) -> Tessellation | S
     elif spec.startswith("glyph:") and "glyph:" in READERS:
         obj = READERS["glyph:"](spec)
     else:
-        p = Path(spec)
-        if not p.exists():
-            raise InputFormatError(f"{spec}: no such file")
-        if p.is_dir():
-            raise InputFormatError(f"{spec}: is a folder; give a tessellation file")
+        p = existing_file(spec, "a tessellation file")
         suffix = p.suffix.lower()
         reader = READERS.get(suffix)
         if reader is None:

@@ -34,6 +34,7 @@ import numpy as np
 
 from ..errors import InputFormatError
 from ..geometry import resample_polyline, signed_area
+from . import existing_file
 
 __all__ = [
     "read_contour",
@@ -403,11 +404,7 @@ def read_contour(spec: str | os.PathLike) -> np.ndarray:
     spec = str(spec)
     if spec.startswith("glyph:"):
         return read_glyph(spec)
-    p = Path(spec)
-    if not p.exists():
-        raise InputFormatError(f"{spec}: no such file")
-    if p.is_dir():
-        raise InputFormatError(f"{spec}: is a folder; give a drawing")
+    p = existing_file(spec, "a drawing")
     suffix = p.suffix.lower()
     try:
         if suffix == ".svg":
