@@ -341,11 +341,14 @@ def sweep(inputs: Sequence[str], joint: str, varies: Sequence[tuple[str, list]],
     """
     from .io.atomic import ensure_dir
 
+    from .joints import load_preset
+
     points_params = grid(varies, yes=yes)
     keys = [k for k, _ in varies]
-    _check_keys(joint, keys)
+    preset = load_preset(joint)
+    _check_keys(preset, joint, keys)
     inputs = tuple(inputs) or ("example:",)
-    _check_values(joint, varies, inputs, tuple(grid_size), dict(options or {}))
+    _check_values(joint, varies, inputs, tuple(grid_size), dict(options or {}), preset=preset)
     _check_inputs(inputs)
     out = ensure_dir(out_dir)
     points = [SweepPoint(i, p, inputs, joint, tuple(grid_size), dict(options or {}), str(out))
@@ -375,11 +378,8 @@ def sweep(inputs: Sequence[str], joint: str, varies: Sequence[tuple[str, list]],
     return all_rows
 
 
-def _check_keys(joint: str, keys: Sequence[str]) -> None:
-    """Reject a varied key that is neither a run option nor a key of the preset."""
-    from .joints import load_preset
-
-    preset = load_preset(joint)
+def _check_keys(preset: Any, joint: str, keys: Sequence[str]) -> None:
+    """Reject a varied key that is neither a run option nor a key of ``preset`` (loaded from ``joint``)."""
     known = set(preset.params) | set(RUN_KEYS)
     bad = [k for k in keys if k not in known]
     if bad:
@@ -388,7 +388,7 @@ def _check_keys(joint: str, keys: Sequence[str]) -> None:
 
 
 def _check_values(joint: str, varies: Sequence[tuple[str, list]], inputs: tuple[str, ...],
-                  grid_size: tuple[int, int], options: Mapping[str, Any]) -> None:
+                  grid_size: tuple[int, int], options: Mapping[str, Any], preset: Any = None) -> None:
     """Refuse a varied value that no point could run with, before any point runs.
 
     A value of a preset key is refused when no combination of the varied
@@ -398,12 +398,14 @@ def _check_values(joint: str, varies: Sequence[tuple[str, list]], inputs: tuple[
     varied ``lip_mm``) fails as its own point and the sweep goes on.  Every
     value of a run key must pass :meth:`RunConfig.validate`.  What needs both
     (a ring taller than half of a varied ``height_mm``) is only known when
-    fabricating: such a point fails on its own too.
+    fabricating: such a point fails on its own too.  ``preset`` is ``joint``
+    already loaded (default: load it).
     """
     from .joints import load_preset
     from .pipeline import RunConfig
 
-    preset = load_preset(joint)
+    if preset is None:
+        preset = load_preset(joint)
     joint_varies = [(k, v) for k, v in varies if k not in RUN_KEYS]
     names = [k for k, _ in joint_varies]
     usable: set[tuple[str, int]] = set()
@@ -417,7 +419,7 @@ def _check_values(joint: str, varies: Sequence[tuple[str, list]], inputs: tuple[
                 first_error.setdefault((k, i), str(exc))
             continue
         usable.update(zip(names, idx))
-    for j, (key, values) in enumerate(joint_varies):
+    for key, values in joint_varies:
         for i, v in enumerate(values):
             if (key, i) not in usable:
                 raise SweepError(f"--vary {key}={v}: {first_error[(key, i)]}; no point can run with it, "
