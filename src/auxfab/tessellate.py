@@ -692,14 +692,14 @@ def _score_pair(A: Outline, B: Outline, cand: _Candidate, n: int, frame: str, tu
     from .tiling import swap_edges
 
     try:
-        s1, s2 = _pair_build(A, B, cand.sa, cand.sb, cand.sim, n)
+        raw1, raw2 = _pair_build(A, B, cand.sa, cand.sb, cand.sim, n)
     except InvalidShape:
         return
-    q, _ = _template(0.5 * (s1.anchor_points + s2.anchor_points)[None], frame)
+    q, _ = _template(0.5 * (raw1.anchor_points + raw2.anchor_points)[None], frame)
     try:
         # both on the common template, corners opened so that each one's dual has room at the hinges
-        s1 = open_corners(_warp_shape(s1, q[0]))
-        s2 = open_corners(_warp_shape(s2, q[0]))
+        s1 = open_corners(_warp_shape(raw1, q[0]))
+        s2 = open_corners(_warp_shape(raw2, q[0]))
     except InvalidShape:
         return
     a_contour = A.contour
@@ -725,9 +725,7 @@ def _score_pair(A: Outline, B: Outline, cand: _Candidate, n: int, frame: str, tu
     from .merge import MATCH_LIMIT, edge_deviation
 
     cand.proxy, cand.iou = best[0], best[1]
-    raw1, raw2 = _pair_build(A, B, cand.sa, cand.sb, cand.sim, n)
-    cand.raw = raw1
-    cand.raw2 = raw2
+    cand.raw, cand.raw2 = raw1, raw2
     if float(edge_deviation(s1, s2).mean()) <= 0.9 * MATCH_LIMIT:
         # close enough for the paper's merge with lambda: let optimize do it
         cand.tess = Tessellation(s1, s2, rotation=turn, metadata={"source": [A.name, B.name]})
