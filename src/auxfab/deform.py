@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import OptimizationError
-from .geometry import is_simple
+from .geometry import is_simple, rotation_matrix
 
 __all__ = [
     "Mesh",
@@ -306,11 +306,6 @@ def anchor_angles(points: np.ndarray, anchor: int, t_max: int) -> np.ndarray:
     return np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], (a * b).sum(axis=1))
 
 
-def _rot(phi: float) -> np.ndarray:
-    c, s = np.cos(phi), np.sin(phi)
-    return np.array([[c, -s], [s, c]])
-
-
 def boundary_recovery(before: np.ndarray, after: np.ndarray, anchors, t_max: int | None = None) -> np.ndarray:
     """Restore the contour angles near each anchor after a deformation.
 
@@ -361,7 +356,7 @@ def boundary_recovery(before: np.ndarray, after: np.ndarray, anchors, t_max: int
         if len(phis) != 2:
             continue
         phi = float(np.angle(np.exp(1j * phis[0]) + np.exp(1j * phis[1])))
-        r = _rot(phi) * float(np.mean(scales))
+        r = rotation_matrix(phi) * float(np.mean(scales))
         trial = q.copy()
         inner = (tm + 1) // 2
         for t in range(1, tm + 1):
