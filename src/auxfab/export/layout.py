@@ -34,7 +34,8 @@ from ..parts import Fabrication, Part, Plate
 #: Space between plates laid side by side in a flat cut drawing (mm).
 PLATE_SPACING_MM = 10.0
 
-__all__ = ["Layout", "layout", "overlapping_pairs", "PLATE_SPACING_MM", "mesh_arrays", "placed_vertices", "placed_outline", "placed_points", "affine2d"]
+__all__ = ["Layout", "layout", "overlapping_pairs", "PLATE_SPACING_MM", "mesh_arrays", "placed_mesh", "placed_vertices",
+           "placed_outline", "placed_points", "affine2d"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -176,6 +177,18 @@ def mesh_arrays(mesh: Any) -> tuple[np.ndarray, np.ndarray]:
         f = np.asarray(gl.tri_verts, dtype=np.int64).reshape(-1, 3)
         return v, f
     return np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64)
+
+
+def placed_mesh(part: Part, matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The part's triangle mesh in layout coordinates: vertices ``(V, 3)`` and triangles ``(F, 3)``.
+
+    A mirroring transform turns the faces inside out, so their order is
+    reversed to keep them counter-clockwise seen from outside.
+    """
+    v, f = mesh_arrays(part.mesh)
+    if np.linalg.det(np.asarray(matrix, float)[:3, :3]) < 0:
+        f = f[:, ::-1]
+    return placed_vertices(v, matrix), f
 
 
 def placed_vertices(vertices: np.ndarray, matrix: np.ndarray) -> np.ndarray:

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ExportError
-from .layout import Layout, mesh_arrays, placed_vertices
+from .layout import Layout, placed_mesh
 
 __all__ = ["write", "brep_solid"]
 
@@ -161,10 +161,7 @@ def write(lay: Layout, path: Path) -> None:
 
     solids = []
     for part, m in lay.items:
-        v, f = mesh_arrays(part.mesh)
-        if np.linalg.det(np.asarray(m, float)[:3, :3]) < 0:
-            f = f[:, ::-1]
-        s = brep_solid(placed_vertices(v, m), f, part.name)
+        s = brep_solid(*placed_mesh(part, m), part.name)
         s.color = bd.Color(*(c / 255.0 for c in part.color))
         solids.append(s)
     shape = solids[0] if len(solids) == 1 else bd.Compound(label=lay.name, children=solids)

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ExportError
-from .layout import Layout, mesh_arrays, placed_vertices
+from .layout import Layout, placed_mesh
 
 __all__ = ["write", "layout_mesh"]
 
@@ -24,12 +24,9 @@ def layout_mesh(lay: Layout):
 
     verts, faces, base = [], [], 0
     for part, m in lay.items:
-        v, f = mesh_arrays(part.mesh)
+        pv, f = placed_mesh(part, m)
         if len(f) == 0:
             raise ExportError(f"part {part.name!r} has an empty mesh; nothing to write")
-        pv = placed_vertices(v, m)
-        if np.linalg.det(np.asarray(m, float)[:3, :3]) < 0:  # a mirror turns the faces inside out
-            f = f[:, ::-1]
         verts.append(pv)
         faces.append(f + base)
         base += len(pv)
