@@ -33,7 +33,7 @@ from typing import Any, Mapping
 from .errors import ExportError, FabricationError
 from .io.jsonfmt import json_safe as _json_safe
 
-__all__ = ["RunConfig", "RunResult", "run", "default_output"]
+__all__ = ["RunConfig", "RunResult", "run", "default_output", "joint_label"]
 
 #: Default joint preset of ``auxfab run``.
 DEFAULT_JOINT = "snap-ring"
@@ -147,13 +147,17 @@ class RunResult:
         return [self.output / "manifest.json", *(self.output / n for n in rel)]
 
 
+def joint_label(joint: str) -> str:
+    """A preset's name for output folders: the name, or the file stem of a ``.toml`` path."""
+    return Path(joint).stem if joint.endswith(".toml") else joint
+
+
 def default_output(config: RunConfig) -> Path:
     """``outputs/<input-label>-<joint>/`` (the joint's file stem for a path)."""
     from .io import input_label
 
     label = input_label(list(config.inputs)) if config.inputs else "input"
-    joint = Path(config.joint).stem if config.joint.endswith(".toml") else config.joint
-    return Path("outputs") / f"{label}-{joint}"
+    return Path("outputs") / f"{label}-{joint_label(config.joint)}"
 
 
 class _Progress:

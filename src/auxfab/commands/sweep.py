@@ -33,12 +33,12 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..io import input_label
+    from ..pipeline import joint_label
     from ..sweep import parse_vary, sweep
 
     varies = [parse_vary(v) for v in args.vary]
     inputs = tuple(args.inputs) or ("example:",)
-    joint_label = Path(args.joint).stem if args.joint.endswith(".toml") else args.joint
-    out = args.out or str(Path("outputs") / f"sweep-{input_label(list(inputs))}-{joint_label}")
+    out = args.out or str(Path("outputs") / f"sweep-{input_label(list(inputs))}-{joint_label(args.joint)}")
     rows = sweep(inputs, args.joint, varies, out, grid_size=tuple(args.grid), workers=args.workers,
                  scheduler=args.scheduler, yes=args.yes)
     ok = sum(r["status"] == "ok" for r in rows)
