@@ -133,19 +133,20 @@ def hinge_gap(tess: Tessellation, rows: int, cols: int, theta: float, rotation: 
     pl = {(p.row, p.col): p for p in placements(tess, rows, cols, theta)}
     worst = 0.0
     for h in hinges(tess, rows, cols):
-        p = np.asarray(h.point)
-        pa, pb = pl[h.a], pl[h.b]
-        # the hinge in each tile's own coordinates: closed position minus the cell corner, plus the tile's P0
-        ca = _cell_corner(tess, *h.a)
-        cb = _cell_corner(tess, *h.b)
-        xa = pa.apply((p - ca + np.asarray(pa.origin))[None])[0]
-        xb = pb.apply((p - cb + np.asarray(pb.origin))[None])[0]
+        xa, xb = _hinge_image(tess, pl[h.a], h.point), _hinge_image(tess, pl[h.b], h.point)
         worst = max(worst, float(np.hypot(*(xa - xb))))
     return worst
 
 
 def _cell_corner(tess: Tessellation, r: int, c: int) -> np.ndarray:
     return tess.t1.anchor_points[0] + c * np.asarray(tess.u) + r * np.asarray(tess.v)
+
+
+def _hinge_image(tess: Tessellation, pl: Placement, point) -> np.ndarray:
+    """``(2,)`` where tile ``pl`` carries the hinge at closed position ``point`` in the deployed patch."""
+    # the hinge in the tile's own coordinates: closed position minus the cell corner, plus the tile's P0
+    local = np.asarray(point) - _cell_corner(tess, pl.row, pl.col) + np.asarray(pl.origin)
+    return pl.apply(local[None])[0]
 
 
 # -- exact collisions ---------------------------------------------------------
@@ -422,21 +423,17 @@ def paper_inequality(tess: Tessellation, rows: int = 4, cols: int = 4, theta: fl
     import shapely
 
     g = _PatchGeometry(tess, rows, cols, theta)
-    pl = {(p.row, p.col): p for p in g.pls}
+    at = {(p.row, p.col): i for i, p in enumerate(g.pls)}
     out = []
     for h1, h3 in _holes(tess, rows, cols):
-        ends = []
-        for h in (h1, h3):
-            p = pl[h.a]
-            ends.append(p.apply((np.asarray(h.point) - _cell_corner(tess, *h.a) + np.asarray(p.origin))[None])[0])
-        c1, c3 = ends
+        c1, c3 = (_hinge_image(tess, g.pls[at[h.a]], h.point) for h in (h1, h3))
         length = float(np.hypot(*(c3 - c1)))
         seg = shapely.LineString([c1, c3])
         reach = []
         for h, c in ((h1, c1), (h3, c3)):
             best = 0.0
             for cell in (h.a, h.b):
-                part = shapely.intersection(seg, g.polys[g.pls.index(pl[cell])])
+                part = shapely.intersection(seg, g.polys[at[cell]])
                 if part.is_empty:
                     continue
                 xy = shapely.get_coordinates(part)
@@ -564,11 +561,6 @@ def _radially_monotone(edge: np.ndarray, eps: float = 1e-4) -> np.ndarray:
     return out
 
 
-def _hinge_walks(tess: Tessellation) -> list[bool]:
-    """For T1 edge k: True when it is hinged at its start (T1 turns CCW)."""
-    return [tess.rotation == "ccw"] * 4
-
-
 def _overlap_measure(tess: Tessellation, rows: int, cols: int, angles: Sequence[float], rel_area: float) -> float:
     total = 0.0
     for t in angles:
@@ -630,13 +622,13 @@ def _smooth_edge_moves(m: int, moves, width_frac: float, scale: float) -> np.nda
 def _apply_moves(tess: Tessellation, moves, width_frac: float, scale: float) -> Tessellation:
     """New exact-dual tessellation with T1's edges moved (smoothly, CDD kept 0)."""
     edges = [tess.t1.edge(k).copy() for k in range(4)]
-    hinged_start = _hinge_walks(tess)
+    hinged_start = tess.rotation == "ccw"  # T1 edges are hinged at their start when T1 turns CCW
     for k in range(4):
         if moves[k]:
             edges[k] = edges[k] + _smooth_edge_moves(len(edges[k]), moves[k], width_frac, scale)
-        walk = edges[k] if hinged_start[k] else edges[k][::-1]
+        walk = edges[k] if hinged_start else edges[k][::-1]
         walk = _radially_monotone(walk)
-        edges[k] = walk if hinged_start[k] else walk[::-1]
+        edges[k] = walk if hinged_start else walk[::-1]
     t1 = Shape.from_edges(edges, tess.t1.name)
     t2 = swap_edges(t1, name=tess.t2.name)
     shift = tess.t2.anchor_points[0] - t2.anchor_points[0]
@@ -748,10 +740,10 @@ def repair(tess: Tessellation, target_angle_deg: float = 30.0, *, rows: int = 4,
     })
     if res.limit is not None:
         report["limit_after"] = res.limit.to_dict()
-    moved = [np.hypot(*(cur.t1.points - tess.t1.points).T)]
-    report["points_moved"] = int(np.sum(moved[0] > 1e-12 * scale))
-    report["max_move"] = float(moved[0].max())
-    report["max_move_rel"] = float(moved[0].max() / scale)
+    moved = np.hypot(*(cur.t1.points - tess.t1.points).T)
+    report["points_moved"] = int(np.sum(moved > 1e-12 * scale))
+    report["max_move"] = float(moved.max())
+    report["max_move_rel"] = float(moved.max() / scale)
     report["iou"] = {"T1": iou(tess.t1, cur.t1), "T2": iou(tess.t2, cur.t2)}
     if reference is not None:
         report["iou_reference"] = {
