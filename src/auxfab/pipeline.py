@@ -343,6 +343,7 @@ def run(config: RunConfig) -> RunResult:
     _check_output(out)
     from .fabricate import fabricate
     from .io import ensure_dir, load_tessellation
+    from .io.atomic import default_mode
     from .joints import load_preset
     from .optimize import optimize
 
@@ -367,9 +368,7 @@ def run(config: RunConfig) -> RunResult:
 
     ensure_dir(out.parent)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp's 0700 would make the output folder private
+    os.chmod(tmp, default_mode(directory=True))  # mkdtemp's 0700 would make the output folder private
     try:
         files = _write_outputs(fab, tmp, config, progress)
         info = dict(fab.info)

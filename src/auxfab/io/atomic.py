@@ -11,7 +11,7 @@ from typing import Iterator
 
 from ..errors import ExportError
 
-__all__ = ["atomic_path", "atomic_write_text", "ensure_dir"]
+__all__ = ["atomic_path", "atomic_write_text", "ensure_dir", "default_mode"]
 
 
 def ensure_dir(path: str | os.PathLike, flag: str = "-o") -> Path:
@@ -32,6 +32,16 @@ def ensure_dir(path: str | os.PathLike, flag: str = "-o") -> Path:
     return p
 
 
+def default_mode(directory: bool = False) -> int:
+    """The mode a plain ``open`` / ``mkdir`` gives: ``0o666`` / ``0o777`` less the umask.
+
+    ``mkstemp`` and ``mkdtemp`` make private (``0600`` / ``0700``) entries; chmod them to this.
+    """
+    umask = os.umask(0)
+    os.umask(umask)
+    return (0o777 if directory else 0o666) & ~umask
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike, flag: str = "-o") -> Iterator[Path]:
     """Yield a temporary path; on success it is renamed to ``path``, on error removed.
@@ -50,10 +60,7 @@ def atomic_path(path: str | os.PathLike, flag: str = "-o") -> Iterator[Path]:
     try:
         yield tmp
         if tmp.exists():
-            # mkstemp makes 0600 files; give them the usual umask-based mode
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp, (0o777 if tmp.is_dir() else 0o666) & ~umask)
+            os.chmod(tmp, default_mode(tmp.is_dir()))
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(OSError):
