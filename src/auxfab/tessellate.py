@@ -42,6 +42,7 @@ import numpy as np
 
 from .errors import InputFormatError, InvalidShape, InvalidTessellation, OptimizationError
 from .geometry import is_simple, resample_polyline, signed_area
+from .merge import _polygon, closed_resample
 from .metric import FAMILIES, choose_family, depdis_batch, fdd_batch, nearest_frame
 from .model import Shape, Tessellation
 
@@ -178,7 +179,7 @@ def outline_from_spec(spec: str) -> Outline:
             raise InputFormatError(f"{spec}: is a tessellation (two shapes); give single shapes or silhouettes")
         contour, name = obj.points, obj.name
     if len(contour) < 8:
-        contour = resample_polyline(np.vstack([contour, contour[:1]]), 65)[:-1]
+        contour = closed_resample(contour, 0, 64)
     return Outline(name, contour)
 
 
@@ -442,17 +443,9 @@ def monotone_edges(shape: Shape, turn: str) -> Shape:
     return Shape(pts, shape.anchors, shape.name) if is_simple(pts) else None
 
 
-def _poly(points):
-    from shapely.geometry import Polygon
-    import shapely
-
-    g = Polygon(points)
-    return g if g.is_valid else shapely.make_valid(g)
-
-
 def iou(a: np.ndarray, b: np.ndarray) -> float:
     """Intersection over union of two contours ``(N, 2)``, ``(M, 2)`` as placed."""
-    pa, pb = _poly(a), _poly(b)
+    pa, pb = _polygon(a), _polygon(b)
     u = pa.union(pb).area
     return float(pa.intersection(pb).area / u) if u > 0 else 0.0
 
@@ -460,14 +453,14 @@ def iou(a: np.ndarray, b: np.ndarray) -> float:
 def aligned_iou(source: np.ndarray, target: np.ndarray, iterations: int = 300) -> float:
     """IoU of ``target`` with ``source`` moved by the best similarity transform.
 
-    Starts from the identity (shapes are compared where they were built) and
-    from the moment-matching alignment, refined by Nelder-Mead over rotation,
-    log-scale and translation.
+    The better of the identity (shapes are compared where they were built)
+    and a Nelder-Mead search over rotation, log-scale and translation that
+    starts with the centroids matched and the areas equal.
     """
     from scipy.optimize import minimize
     from shapely import affinity
 
-    pa, pb = _poly(source), _poly(target)
+    pa, pb = _polygon(source), _polygon(target)
     ca, cb = pa.centroid, pb.centroid
     base = affinity.translate(pa, cb.x - ca.x, cb.y - ca.y)
     size = np.sqrt(max(pb.area, 1e-300))
