@@ -229,6 +229,11 @@ def _deploy_check(tess, config: RunConfig, progress: _Progress):
     return tess, summary
 
 
+def _kerf(fab, config: RunConfig) -> float:
+    """The kerf of the cut drawing, mm: a cut preset carries its own, else ``--kerf``."""
+    return float(fab.info.get("kerf_mm", config.kerf_mm))
+
+
 def _write_outputs(fab, folder: Path, config: RunConfig, progress: _Progress) -> dict[str, list[str]]:
     """Write every file of ``fab`` into ``folder``; the manifest's ``files``."""
     from .export import export
@@ -247,7 +252,7 @@ def _write_outputs(fab, folder: Path, config: RunConfig, progress: _Progress) ->
         put(fab, "assembly.3mf", "3mf")
         for i in range(len(fab.plates)):
             put(fab, f"plate{i + 1}.3mf", "3mf", plate=i)
-        kerf = float(fab.info.get("kerf_mm", config.kerf_mm))  # a cut preset carries its own kerf
+        kerf = _kerf(fab, config)
         put(fab, "layout.dxf", "dxf", kerf_mm=kerf)
         put(fab, "layout.svg", "svg", kerf_mm=kerf)
         put(fab, "deployed.png", "png")
@@ -386,8 +391,9 @@ def run(config: RunConfig) -> RunResult:
             "files": files,
             "checks": _json_safe(_checks(fab)),
         }
-        if info.get("kerf_mm", config.kerf_mm):
-            manifest["kerf_mm"] = float(info.get("kerf_mm", config.kerf_mm))
+        kerf = _kerf(fab, config)
+        if kerf:
+            manifest["kerf_mm"] = kerf
         if info.get("warnings"):
             manifest["warnings"] = _json_safe(info["warnings"])
         manifest["seconds"] = {**progress.timings, "total": round(time.perf_counter() - started, 3)}
