@@ -28,10 +28,7 @@ def _entry(spec, obj, args):
         return {"input": spec, "rotation": rot, "depdis": m.depdis, "shapes": [m.to_dict()]}
     if args.rotation:
         obj = obj.replace(rotation=args.rotation)
-    m = evaluate(obj, args.frame, args.tolerance)
-    d = m.to_dict()
-    d["input"] = spec
-    return {"input": spec, "rotation": d["rotation"], "depdis": d["depdis"], "shapes": d["shapes"]}
+    return {"input": spec, **evaluate(obj, args.frame, args.tolerance).to_dict()}
 
 
 def _fit(text: str, width: int) -> str:
