@@ -38,7 +38,7 @@ from ..parts import Fabrication, Part
 from ..solids import check_solid, extrude
 from . import JointPreset
 from .layout import pack_plates
-from .patch import PatchGeometry
+from .patch import PatchGeometry, corner_width, longest_arc
 
 __all__ = ["build_bridge", "neck_strain", "choose_neck"]
 
@@ -108,14 +108,9 @@ def choose_neck(preset: JointPreset, *, thickness: float, kerf: float, rotation:
 
 def _arc_interval(poly, centre: np.ndarray, radius: float, quad: int) -> tuple[float, float, float] | None:
     """Angular interval ``(a0, a1)`` of the longest arc of the circle about ``centre`` inside ``poly``, and its length."""
-    import shapely
-
-    ring = shapely.Point(centre).buffer(radius, quad_segs=quad).exterior
-    inside = ring.intersection(poly)
-    pieces = [g for g in getattr(inside, "geoms", [inside]) if g.geom_type == "LineString" and g.length > 0]
-    if not pieces:
+    arc = longest_arc(poly, centre, radius, quad)
+    if arc is None:
         return None
-    arc = max(pieces, key=lambda g: g.length)
     pts = np.asarray(arc.coords) - centre
     ang = np.unwrap(np.arctan2(pts[:, 1], pts[:, 0]))
     return float(min(ang[0], ang[-1])), float(max(ang[0], ang[-1])), float(arc.length)
@@ -215,9 +210,8 @@ def build_bridge(geom: PatchGeometry, preset: JointPreset, *, height_mm: float, 
             trimmed[h.t2] = trimmed[h.t2].difference(disc)
         for j, h in enumerate(geom.hinge_list):  # corner widths on the final trimmed tiles
             for t in (h.t1, h.t2):
-                widths = [(_arc_interval(trimmed[t], hp[j], r, quad) or (0, 0, 0.0))[2]
-                          for r in np.linspace(r_trim * 1.02, r_trim + 2 * w, 4)]
-                corner_widths.append(min(widths))
+                radii = np.linspace(r_trim * 1.02, r_trim + 2 * w, 4)
+                corner_widths.append(corner_width(trimmed[t], hp[j], radii, quad))
         return trimmed, necks, float(min(corner_widths)), narrow, kinked
 
     trimmed, necks, min_corner, narrow, kinked = layout(length)

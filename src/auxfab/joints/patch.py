@@ -17,7 +17,7 @@ from ..errors import FabricationError, InvalidTessellation
 from ..model import Tessellation
 from ..tiling import cell_kind, dual_error, hinges, lattice_vectors, placements
 
-__all__ = ["HingeInfo", "PatchGeometry", "interval_where"]
+__all__ = ["HingeInfo", "PatchGeometry", "interval_where", "longest_arc", "corner_width"]
 
 
 @dataclass(frozen=True)
@@ -175,6 +175,28 @@ class PatchGeometry:
                 return lo
             prev = t
         return float(limit)
+
+
+def longest_arc(poly, centre, radius: float, quad: int):
+    """The longest arc (shapely LineString) of the circle of ``radius`` about ``centre`` inside ``poly``, or None.
+
+    The circle is a polygon of ``4 quad`` segments.
+    """
+    import shapely
+
+    ring = shapely.Point(centre).buffer(radius, quad_segs=quad).exterior
+    inside = ring.intersection(poly)
+    pieces = [g for g in getattr(inside, "geoms", [inside]) if g.geom_type == "LineString" and g.length > 0]
+    return max(pieces, key=lambda g: g.length) if pieces else None
+
+
+def corner_width(poly, centre, radii, quad: int) -> float:
+    """Width (mm) of a tile corner about ``centre``: the shortest of the longest arcs inside ``poly`` at ``radii``.
+
+    0 when a circle misses ``poly``.
+    """
+    arcs = [longest_arc(poly, centre, float(r), quad) for r in radii]
+    return float(min(0.0 if a is None else a.length for a in arcs))
 
 
 def interval_where(ok, lo: float, hi: float, step: float, tol: float = 1e-5) -> tuple[float, float] | None:

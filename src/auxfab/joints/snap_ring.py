@@ -52,7 +52,7 @@ from ..solids import (check_solid, cylinder, extrude, planar_to_3d, revolve_prof
                       union_all)
 from . import JointPreset
 from .layout import pack_plates
-from .patch import PatchGeometry, interval_where
+from .patch import PatchGeometry, corner_width, interval_where
 
 __all__ = ["RingDims", "build_snap_ring", "interference", "assembly_matrices", "FLIP_T2",
            "section_wall", "part_wall"]
@@ -199,22 +199,6 @@ def _sweep_regions(geom: PatchGeometry, lo: float, hi: float, radius: float, ste
             pieces.append(path.buffer(radius, quad_segs=12))
         out.append(shapely.union_all(pieces) if pieces else None)
     return out
-
-
-def _corner_width(poly, centre, r0: float, r1: float, n: int = 5) -> float:
-    """Narrowest arc length of ``poly`` around ``centre`` for radii in ``[r0, r1]`` (the tile corner's width)."""
-    import shapely
-
-    best = math.inf
-    cpt = shapely.Point(centre)
-    for r in np.linspace(r0, r1, n):
-        ring = cpt.buffer(r, quad_segs=32).exterior
-        inside = ring.intersection(poly)
-        parts = getattr(inside, "geoms", [inside])
-        # the piece of arc nearest the corner's own wedge (the one the ring hangs on)
-        lengths = [g.length for g in parts if g.length > 0]
-        best = min(best, max(lengths) if lengths else 0.0)
-    return float(best)
 
 
 def _thin_parts(section, min_wall: float, reference, near):
@@ -443,7 +427,7 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, *, height_mm: floa
                 raise FabricationError(f"{name}: a neighbouring ring passes through this tile's ring; use a larger --cell")
         # printability of the corners that hold the rings
         for q in centres:
-            w = _corner_width(body2d, q, dims.r_cut, dims.r_cut + 2 * dims.min_wall)
+            w = corner_width(body2d, q, np.linspace(dims.r_cut, dims.r_cut + 2 * dims.min_wall, 5), 32)
             corner_min = min(corner_min, w)
             if w < p["min_corner_mm"]:
                 warnings.append(f"{name}: the tile corner at ({q[0] - origin[0]:.1f}, {q[1] - origin[1]:.1f}) mm is "
