@@ -42,9 +42,10 @@ import numpy as np
 
 from .errors import InputFormatError, InvalidShape, InvalidTessellation, OptimizationError
 from .geometry import is_simple, resample_polyline, signed_area
-from .merge import _polygon, closed_resample
+from .merge import MATCH_LIMIT, _polygon, closed_resample, edge_deviation, similarity
 from .metric import FAMILIES, choose_family, depdis_batch, fdd_batch, nearest_frame
 from .model import Shape, Tessellation
+from .tiling import swap_edges
 
 __all__ = [
     "Outline",
@@ -593,8 +594,6 @@ def open_corners(shape: Shape, min_wedge_deg: float = 14.0, reach: float = 0.2, 
 
 def _single_build(outline: Outline, sa, n: int, frame: str, name: str = "S1"):
     """T1 (warped onto its template) and T2 = its swap, or None when T2 is not a simple polygon."""
-    from .tiling import swap_edges
-
     lengths = np.array([(sa[(k + 1) % 4] - sa[k]) % 1.0 for k in range(4)])
     s1 = outline.shape(sa, _counts(lengths, n), name=outline.name)
     q, fams = _template(s1.anchor_points[None], frame)
@@ -610,8 +609,6 @@ def _monotone_pair(t1: Shape, t2: Shape, turn: str) -> tuple[Shape, Shape, float
     """T1 with the cheap CDD repair and its swap, with no penalty; the raw pair and a 0.25
     penalty when the cheap repair makes a shape cross (the real one keeps shapes simple,
     but the estimate is trusted less)."""
-    from .tiling import swap_edges
-
     m1 = monotone_edges(t1, turn)
     if m1 is not None:
         try:
@@ -622,7 +619,6 @@ def _monotone_pair(t1: Shape, t2: Shape, turn: str) -> tuple[Shape, Shape, float
 
 
 def _score_single(outline: Outline, cand: _Candidate, n: int, frame: str, turn: str) -> None:
-
     try:
         s1, t1, t2, _ = _single_build(outline, cand.sa, n, frame)
     except InvalidShape:
@@ -682,8 +678,6 @@ def _merged(s1: Shape, s2: Shape, frame: str, lam: float):
 
 
 def _score_pair(A: Outline, B: Outline, cand: _Candidate, n: int, frame: str, turn: str) -> None:
-    from .tiling import swap_edges
-
     try:
         raw1, raw2 = _pair_build(A, B, cand.sa, cand.sb, cand.sim, n)
     except InvalidShape:
@@ -715,8 +709,6 @@ def _score_pair(A: Outline, B: Outline, cand: _Candidate, n: int, frame: str, tu
             best = (min(i1, i2) - penalty, (i1, i2), (t1, t2))
     if best[0] == -np.inf:
         return
-    from .merge import MATCH_LIMIT, edge_deviation
-
     cand.proxy, cand.iou = best[0], best[1]
     cand.raw, cand.raw2 = raw1, raw2
     if float(edge_deviation(s1, s2).mean()) <= 0.9 * MATCH_LIMIT:
@@ -932,8 +924,6 @@ def from_inputs(specs: Sequence[str] | str, points: int | None = None, frame: st
             rep = dict(out.metadata.get("report", {}))
             c.report = rep
             # E_sim against the inputs themselves (paper Eq. 8): Sim(A, T1) and, for two shapes, Sim(B, T2)
-            from .merge import similarity
-
             sims = [similarity(c.raw.points, out.t1.points, c.raw.anchors[0], out.t1.anchors[0])]
             if c.raw2 is not None:
                 sims.append(similarity(c.raw2.points, out.t2.points, c.raw2.anchors[0], out.t2.anchors[0]))
