@@ -250,10 +250,11 @@ def lattice_vectors(tess: Tessellation, theta: float) -> np.ndarray:
     They are ``D(1, 1) - D(0, 0)`` and ``D(-1, 1) - D(0, 0)`` in (row, col),
     i.e. the diagonal T1 neighbours along ``u + v`` and ``u - v``.
     """
-    pl = {(p.row, p.col): np.asarray(p.offset) for p in placements(tess, 3, 3, theta)}
-    # cell (-1, 1) follows from (1, 1) and (0, 0) by the lattice: use (2, 0) -> shift
+    # a 2 x 3 patch holds the three T1 cells needed; D(-1, 1) - D(0, 0) is, by periodicity,
+    # D(0, 2) - D(1, 1): T1 at (0, 2) minus T1 at (1, 1), the u - v diagonal
+    pl = {(p.row, p.col): np.asarray(p.offset) for p in placements(tess, 2, 3, theta)}
     a = pl[(1, 1)] - pl[(0, 0)]
-    b = pl[(0, 2)] - pl[(1, 1)]  # T1 at (0, 2) minus T1 at (1, 1): the u - v diagonal
+    b = pl[(0, 2)] - pl[(1, 1)]
     return np.column_stack([a, b])
 
 
