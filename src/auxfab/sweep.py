@@ -340,7 +340,6 @@ def sweep(inputs: Sequence[str], joint: str, varies: Sequence[tuple[str, list]],
     scheduler : a Dask scheduler address (or a ``distributed.Client``)
     """
     from .io.atomic import ensure_dir
-
     from .joints import load_preset
 
     points_params = grid(varies, yes=yes)
