@@ -180,6 +180,8 @@ def build_bridge(geom: PatchGeometry, preset: JointPreset, *, height_mm: float, 
 
     def layout(length: float):
         r_trim = 0.5 * length
+        need = math.asin(min(1.0, w / length))  # half the angle the neck spans at its root
+        half = r_trim + w
         trimmed = list(tiles)
         necks, corner_widths, narrow, kinked = [], [], [], []
         for j, h in enumerate(geom.hinge_list):
@@ -191,8 +193,6 @@ def build_bridge(geom: PatchGeometry, preset: JointPreset, *, height_mm: float, 
                 raise FabricationError(f"hinge {j}: a tile corner is narrower than the {length:g} mm neck's clearance; "
                                        "use a shorter neck or a larger --cell")
             phi, margin = _neck_direction(ia[:2], ib[:2])
-            need = math.asin(min(1.0, w / length))  # half the angle the neck spans at its root
-            half = r_trim + w
             if margin >= need:  # straight through the hinge, both roots inside their corners
                 rect = affinity.rotate(shapely.box(-half, -w / 2, half, w / 2), phi, origin=(0, 0), use_radians=True)
             else:  # bent at the hinge: each arm along the middle of its own corner

@@ -116,7 +116,6 @@ class RingDims:
                 "snap_strain": self.snap_strain}
 
     # -- the hinge kits (built once, translated per hinge) -------------------
-    # -- the hinge kits (built once, translated per hinge) -------------------
     # The tile is extruded with its ring discs (radius R) included, so no
     # boolean has coplanar faces: cuts cross the tile's walls transversally
     # and the pin's base is buried in the disc floor.
@@ -403,6 +402,7 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, *, height_mm: floa
     sweeps = _sweep_regions(geom, th_lo, th_hi, dims.r_cut)
     t1_cut, t1_relief, t1_pin = dims.t1_cut(), dims.t1_relief(), dims.t1_pin()
     t2_cut, t2_bore = dims.t2_cut(), dims.t2_bore()
+    quad = max(3, dims.seg // 4)  # quarter-circle segments of the ring and bore discs
     parts, origins, problems = [], [], []
     slivers = []
     measured: dict[str, tuple[float, float]] = {}
@@ -450,7 +450,6 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, *, height_mm: floa
                     slivers.append(t)
                     warnings.append(f"{name}: a cut leaves a sliver about {t:.2f} mm thick")
         # -- solid in tile coordinates (assembled orientation) ---------------
-        quad = max(3, dims.seg // 4)
         ring_discs = shapely.union_all([shapely.Point(q).buffer(dims.R, quad_segs=quad) for q in centres])
         footprint = shapely.union_all([body2d, ring_discs])
         body = extrude(footprint, dims.h)
