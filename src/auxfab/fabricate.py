@@ -67,9 +67,10 @@ def fabricate(tess: Tessellation, *, joint: str | Path | JointPreset = "snap-rin
     """
     preset = joint if isinstance(joint, JointPreset) else load_preset(joint)
     rows, cols = (int(x) for x in grid)
-    for label, value in (("height", height_mm), ("kerf", kerf_mm)):
-        if not np.isfinite(value) or value < 0 or (label == "height" and value == 0):
-            raise FabricationError(f"--{label} {value!r} mm must be a {'positive' if label == 'height' else 'non-negative'} number")
+    if not (np.isfinite(height_mm) and height_mm > 0):
+        raise FabricationError(f"--height {height_mm!r} mm must be a positive number")
+    if not (np.isfinite(kerf_mm) and kerf_mm >= 0):
+        raise FabricationError(f"--kerf {kerf_mm!r} mm must be a non-negative number")
     geom = PatchGeometry(to_mm(tess, cell_mm), rows, cols)
     if preset.kind == "snap-ring":
         from .joints.snap_ring import build_snap_ring
