@@ -154,8 +154,9 @@ def drawing(lay: Layout, *, kerf_mm: float = 0.0, labels: bool = True) -> Drawin
             else:
                 crosses.append((float(px), float(py)))
         if labels and not named:
-            for poly in _polygons(part.outline):
-                if poly.area >= 0.5 * part.outline.area / max(1, len(_polygons(part.outline))):
+            polys = _polygons(part.outline)
+            for poly in polys:
+                if poly.area >= 0.5 * part.outline.area / max(1, len(polys)):
                     c = polylabel(poly, tolerance=0.1)
                     (px, py), = placed_points([[c.x, c.y]], m)
                     texts.append((float(px), float(py), h, part.name))
