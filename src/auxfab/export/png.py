@@ -6,6 +6,7 @@ a plate preview also draws the bed.  Axes are in mm.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -44,7 +45,8 @@ def write(lay: Layout, path: Path, *, dpi: int = 150, title: str | None = None) 
     from matplotlib.figure import Figure
     from matplotlib.patches import Circle, Rectangle
 
-    d = drawing(lay, labels=True)
+    # the preview shows lay.items (the deployed panel), not the flat cut arrangement of stacked parts
+    d = drawing(replace(lay, flat=None), labels=True)
     x0, y0, x1, y1 = d.bounds
     if lay.bed is not None:
         x0, y0, x1, y1 = min(x0, 0.0), min(y0, 0.0), max(x1, lay.bed[0]), max(y1, lay.bed[1])
