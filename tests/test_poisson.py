@@ -37,6 +37,22 @@ def _finite(*values, big=1e6):
     return all(abs(float(x)) < big for x in values)
 
 
+def _agree(tess, closed):
+    """Check numeric nu against ``closed(theta) -> (nu_xy, nu_yx)`` at every finite angle of ANGLES.
+
+    Returns the ``(theta, numeric nu_yx)`` pairs that were checked.
+    """
+    checked = []
+    for t in ANGLES:
+        cxy, cyx = closed(t)
+        if not _finite(cxy, cyx):
+            continue
+        nxy, nyx = poisson_ratio(tess, t)
+        assert _close(nxy, float(cxy)) and _close(nyx, float(cyx))
+        checked.append((t, nyx))
+    return checked
+
+
 def rhombus(phi, rotation="ccw"):
     """A rhombus frame with angle ``phi`` at P0 and the diagonal ``u + v`` on the x-axis."""
     u = (math.cos(-phi / 2), math.sin(-phi / 2))
@@ -58,17 +74,11 @@ def test_rotating_squares_are_minus_one(rotation):
 @pytest.mark.parametrize("rotation", ["ccw", "cw"])
 def test_rectangles_match_eq9_with_angle_between_units_2theta(a, b, rotation):
     tess = exact((a, 0.0), (0.0, b), rotation=rotation)
-    checked = 0
-    for t in ANGLES:
-        nxy, nyx = poisson_ratio(tess, t)
-        cxy, cyx = nu_rectangle(a, b, t)
-        if not _finite(cxy, cyx):
-            continue
-        checked += 1
-        assert _close(nxy, float(cxy)) and _close(nyx, float(cyx))
+    checked = _agree(tess, lambda t: nu_rectangle(a, b, t))
+    for t, nyx in checked:
         # the paper's Eq. 9 is our nu_yx when its angle (between units) is 2 theta
         assert _close(nyx, float(paper_eq9(a, b, 2 * t)))
-    assert checked >= 4
+    assert len(checked) >= 4
 
 
 def test_eq9_does_not_match_with_the_per_tile_angle():
@@ -84,34 +94,20 @@ def test_eq9_does_not_match_with_the_per_tile_angle():
 def test_rhombi_match_eq10_11_with_phi_the_frame_angle(phi_deg, rotation):
     phi = math.radians(phi_deg)
     tess = rhombus(phi, rotation)
-    checked = 0
-    for t in ANGLES:
-        nxy, nyx = poisson_ratio(tess, t)
-        cxy, cyx = nu_rhombus(phi, t)
-        if not _finite(cxy, cyx):
-            continue
-        checked += 1
-        assert _close(nxy, float(cxy)) and _close(nyx, float(cyx))
+    checked = _agree(tess, lambda t: nu_rhombus(phi, t))
+    for t, nyx in checked:
         assert _close(nyx, float(paper_eq11(2 * t, phi)))
         # Eq. 10 is the same expression before the tangent identity
         eq10 = (math.sin((2 * t - phi) / 2) * math.sin((2 * t + phi) / 2)) / (
             math.cos((2 * t - phi) / 2) * math.cos((2 * t + phi) / 2))
         assert _close(float(paper_eq11(2 * t, phi)), eq10, 1e-12)
-    assert checked >= 4
+    assert len(checked) >= 4
 
 
 @pytest.mark.parametrize("family", ["square", "rectangle", "rhombus", "parallelogram"])
 def test_closed_form_parallelogram_covers_every_family(family, request):
     tess = request.getfixturevalue(f"{family}_tessellation")
-    checked = 0
-    for t in ANGLES:
-        nxy, nyx = poisson_ratio(tess, t)
-        cxy, cyx = closed_form(tess, t)
-        if not _finite(cxy, cyx):
-            continue
-        checked += 1
-        assert _close(nxy, float(cxy)) and _close(nyx, float(cyx))
-    assert checked >= 4
+    assert len(_agree(tess, lambda t: closed_form(tess, t))) >= 4
 
 
 @settings(max_examples=25, deadline=None)
