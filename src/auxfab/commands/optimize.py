@@ -56,18 +56,14 @@ def plot_stages(result, path) -> None:
     import numpy as np
 
     from ..io import atomic_path
-    from ..merge import contour_of, swap_edge_arrays
+    from ..optimize import _t2_points
     from ..tiling import patch_polygons
 
     corners = np.asarray(result.corners)
-    n1 = len(result.merged)
     tess = result.tessellation
 
     def t2_of(points):
-        from ..optimize import _walk
-
-        edges = [points[_walk(tess.t1.anchors, n1, k, 1)] for k in range(4)]
-        return contour_of(swap_edge_arrays(edges, corners))[0]
+        return _t2_points(points, tess.t1.anchors, corners)
 
     panels = [
         ("input (S2 aligned)", [result.s1.points, result.s2.points], [result.s1.anchor_points, result.s2.anchor_points]),

@@ -10,13 +10,13 @@ import os
 from pathlib import Path
 from typing import Callable
 
-from ..errors import InputFormatError, InvalidShape, InvalidTessellation
+from ..errors import ExportError, InputFormatError, InvalidShape, InvalidTessellation
 from ..model import Shape, Tessellation
 from . import jsonfmt, txtfmt
 from .atomic import atomic_path, atomic_write_text, ensure_dir
 from .resample import resample
 
-__all__ = ["read", "read_text", "load_tessellation", "SILHOUETTE_SUFFIXES", "write", "resample", "READERS", "atomic_path", "atomic_write_text",
+__all__ = ["read", "read_text", "load_tessellation", "is_silhouette", "SILHOUETTE_SUFFIXES", "write", "resample", "READERS", "atomic_path", "atomic_write_text",
            "ensure_dir", "input_label"]
 
 Reader = Callable[[str], "Tessellation | Shape"]
@@ -157,8 +157,6 @@ def write(obj: Tessellation | Shape, path: str | os.PathLike, report: dict | Non
     elif suffix in (".txt", ".dat", ".contour"):
         text = txtfmt.dumps(obj)
     else:
-        from ..errors import ExportError
-
         raise ExportError(f"{p}: unknown suffix {suffix!r} for a tessellation; use .json or .txt")
     return atomic_write_text(p, text)
 
