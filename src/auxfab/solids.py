@@ -399,8 +399,22 @@ def part_wall(solid, *, cap: float = 5.0, above: float | None = None) -> tuple[f
             if key in seen:
                 continue
             seen.add(key)
+            # only a section thinner than the thinnest so far can change the answer: one erosion by half of
+            # that width tells; where the topology changes once as the width grows (what section_wall's bisection
+            # assumes), the result is the same as measuring every section
+            if best[0] < cap and _keeps_topology(cs, best[0]):
+                continue
             best = min(best, (section_wall(cs, cap=cap), float(h)))
     return best
+
+
+def _keeps_topology(cs, width: float, min_area: float = 0.01) -> bool:
+    """True when eroding ``cs`` by ``width / 2`` keeps its pieces and holes: its wall is at least ``width``."""
+    from manifold3d import JoinType
+
+    if cs.is_empty():
+        return True
+    return section_topology(cs.offset(-width / 2, JoinType.Round), min_area) == section_topology(cs, min_area)
 
 
 def _vertical_plane(point: Sequence[float], angle: float) -> np.ndarray:
