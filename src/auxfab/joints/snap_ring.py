@@ -389,9 +389,10 @@ def interference_by_class(parts: list[Part], geom: PatchGeometry, dims: RingDims
     pairs of one class are the same two solids in the same relative placement
     (the lattice's periodicity, checked on the geometry), so the first pair
     of each class stands for all; the result equals :func:`interference`'s
-    all-pairs check.  At each angle the representative pairs whose boxes meet
-    are set side by side, far apart, and intersected as two composed solids;
-    where that overlaps, the pairs are intersected one by one.
+    all-pairs check.  At each angle a pair whose bounding circles or shadows
+    stay apart cannot meet; the others are intersected one by one, near
+    their hinges only where that is where their shadows meet
+    (:class:`_HingePieces`).
     """
     kinds = [p.kind for p in parts]
     reps = [g[0] for g in pairs]
@@ -401,33 +402,74 @@ def interference_by_class(parts: list[Part], geom: PatchGeometry, dims: RingDims
         b = bounds(parts[i].mesh)
         centre = np.array([(b[0] + b[3]) / 2, (b[1] + b[4]) / 2, 0.0, 1.0])
         circles[i] = centre, 0.5 * float(np.hypot(b[3] - b[0], b[4] - b[1]))
-    span = 4.0 * max(r for _, r in circles.values()) if circles else 0.0
     shadows = {i: footprint(parts[i].mesh) for i in circles}  # solids whose shadows stay apart cannot meet
+    local = _HingePieces(dims.r_cut + 0.5 * dims.min_wall)
     worst = []
     for t in thetas:
         mats = assembly_matrices(geom, origins, kinds, dims.h, t)
-        near: list[tuple] = []
+        vol = 0.0
         for i, j in reps:
             (ci, ri), (cj, rj) = circles[i], circles[j]
             if np.hypot(*((mats[i] @ ci)[:2] - (mats[j] @ cj)[:2])) >= ri + rj:
                 continue
-            if not _placed(shadows[i], mats[i]).intersects(_placed(shadows[j], mats[j])):
+            meet = _placed(shadows[i], mats[i]).intersection(_placed(shadows[j], mats[j]))
+            if meet.is_empty:
                 continue
-            # each pair is moved to its own slot, far from the others: the first part's circle at x = slot
-            home = np.eye(4)
-            home[:2, 3] = (len(near) * span, 0.0) - (mats[i] @ ci)[:2]
-            near.append((parts[i].mesh.transform(to_affine3x4(home @ mats[i])),
-                         parts[j].mesh.transform(to_affine3x4(home @ mats[j]))))
-        if not near:
-            worst.append(0.0)
-            continue
-        slots = [(0.0, 0.0, 0.0)] * len(near)
-        total = float(volume(compose([a.translate(o) for (a, _), o in zip(near, slots)])
-                             ^ compose([b.translate(o) for (_, b), o in zip(near, slots)])))
-        if total > 1e-4:
-            total = max(float(volume(a ^ b)) for a, b in near)
-        worst.append(max(total, 0.0))
+            vol = max(vol, local.overlap(parts[i], mats[i], parts[j], mats[j], meet))
+        worst.append(max(vol, 0.0))
     return worst
+
+
+class _HingePieces:
+    """Each part within a vertical cylinder about each of its hinges, cut once per solid.
+
+    Two neighbours' shadows meet about their shared hinge, where one's ring
+    lies in the other's cut.  Where the shadows meet only inside both parts'
+    cylinders, every point common to the two solids is in a cylinder of
+    each, so intersecting the pieces gives the same volume as intersecting
+    the whole parts, from meshes a fraction of their size.  The cylinders of
+    one part must be apart (else the part is intersected whole), so that the
+    pieces' overlaps add up without counting a volume twice.
+    """
+
+    def __init__(self, radius: float, segments: int = 64):
+        self.radius, self.segments = float(radius), int(segments)
+        self._cut: dict[int, list | None] = {}
+
+    def pieces(self, part: Part) -> list | None:
+        """``[(test disc, piece)]`` of ``part`` (part coordinates), or ``None`` when its cylinders meet."""
+        import shapely
+
+        key = id(part.mesh)
+        if key not in self._cut:
+            centres = [np.array(m[:2], float) for m in part.marks if str(m[2]).startswith("h")]
+            apart = all(np.hypot(*(a - b)) > 2 * self.radius for k, a in enumerate(centres) for b in centres[k + 1:])
+            out = None
+            if centres and apart:
+                b = bounds(part.mesh)
+                out = []
+                for q in centres:
+                    disc = shapely.Point(q).buffer(self.radius, quad_segs=self.segments // 4)
+                    piece = part.mesh ^ extrude(disc, b[5] - b[2] + 2.0, b[2] - 1.0)
+                    # the test disc lies inside the cylinder's inscribed polygon, clear of its facets
+                    out.append((shapely.Point(q).buffer(self.radius - 0.05, quad_segs=self.segments // 4), piece))
+            self._cut[key] = out
+        return self._cut[key]
+
+    def overlap(self, a: Part, ma: np.ndarray, b: Part, mb: np.ndarray, meet) -> float:
+        """Overlap volume (mm³) of ``a`` and ``b`` placed by ``ma`` and ``mb``, whose shadows meet in ``meet``."""
+        import shapely
+
+        pa, pb = self.pieces(a), self.pieces(b)
+        if pa is not None and pb is not None:
+            da = [(_placed(d, ma), s) for d, s in pa]
+            db = [(_placed(d, mb), s) for d, s in pb]
+            if meet.difference(shapely.union_all([d for d, _ in da])).area < 1e-12 and \
+                    meet.difference(shapely.union_all([d for d, _ in db])).area < 1e-12:
+                return math.fsum(volume(sa.transform(to_affine3x4(ma)) ^ sb.transform(to_affine3x4(mb)))
+                                 for xa, sa in da if xa.intersects(meet)
+                                 for xb, sb in db if xb.intersects(meet) and xa.intersects(xb))
+        return volume(a.mesh.transform(to_affine3x4(ma)) ^ b.mesh.transform(to_affine3x4(mb)))
 
 
 def resolve_pin(preset: JointPreset, height: float) -> tuple[JointPreset, str | None]:
