@@ -205,3 +205,20 @@ def test_one_edge_swap_for_shapes_edge_lists_and_batches(parallelogram_tessellat
     out = swap_edge_curves([batch[:, k] for k in range(4)], np.array([[2.0, 0]] * 2), np.array([[0, 2.0]] * 2))
     for k in range(4):
         assert np.array_equal(out[k][0], one[k]) and np.allclose(out[k][1], one[k] + [1.0, 2.0])
+
+
+@pytest.mark.parametrize("rotation", ["ccw", "cw"])
+@pytest.mark.parametrize("rows, cols", [(1, 2), (2, 1), (3, 4), (7, 6), (12, 12)])
+def test_placement_matrices_equal_the_walk_cell_by_cell(rotation, rows, cols):
+    # the vectorized transforms (lattice periodicity) are the placements' own, on both kinds of rotation
+    from dataclasses import replace
+
+    from auxfab.examples import example
+    from auxfab.tiling import placement_matrices
+
+    tess = replace(example(), rotation=rotation)
+    for theta in (0.0, 0.31, -0.2):
+        walk = np.stack([p.matrix for p in placements(tess, rows, cols, theta)])
+        assert np.abs(placement_matrices(tess, rows, cols, theta) - walk).max() < 1e-9
+    with pytest.raises(InvalidTessellation):
+        placement_matrices(tess, 0, 3)

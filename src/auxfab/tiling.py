@@ -25,6 +25,7 @@ __all__ = [
     "dual_error",
     "dual_tessellation",
     "Placement",
+    "placement_matrices",
     "Hinge",
     "cell_kind",
     "neighbour",
@@ -261,6 +262,48 @@ def placements(tess: Tessellation, rows: int, cols: int, theta: float = 0.0) -> 
         k = cell_kind(r, c)
         out.append(Placement(r, c, k, float(tile_sign(k, tess.rotation) * theta),
                              _xy(offsets[(r, c)]), _xy(origins[k])))
+    return out
+
+
+def placement_matrices(tess: Tessellation, rows: int, cols: int, theta: float = 0.0) -> np.ndarray:
+    """``(rows * cols, 3, 3)`` tile-to-patch transforms, row-major: :func:`placements`' matrices, vectorized.
+
+    A step from a cell to its right or upper neighbour moves the corner by a
+    vector that depends only on the kind of the cell it starts from (the
+    lattice's periodicity), so the corners are cumulative sums of two
+    alternating steps per direction, not a walk cell by cell.
+
+    >>> from auxfab.examples import example
+    >>> t = example()
+    >>> m = placement_matrices(t, 3, 4, 0.3)
+    >>> bool(np.allclose(m, [p.matrix for p in placements(t, 3, 4, 0.3)], atol=1e-12))
+    True
+    """
+    if rows < 1 or cols < 1:
+        raise InvalidTessellation(f"patch size {rows}x{cols} is empty; use at least 1x1")
+    u, v = np.asarray(tess.u, float), np.asarray(tess.v, float)
+    f = frame_corners(u, v)
+    rot = np.array([rotation_matrix(tile_sign(k, tess.rotation) * theta) for k in (0, 1)])
+
+    def step(ka: int, k: int, w: np.ndarray) -> np.ndarray:
+        # D_b = D_a + R_a (H - C_a) - R_b (H - C_b), with H - C_a a frame corner and C_b = C_a + w
+        h = f[hinge_corner(ka, k, tess.rotation)]
+        return rot[ka] @ h - rot[1 - ka] @ (h - w)
+
+    across = np.array([step(ka, 1, u) for ka in (0, 1)])  # to the right, from a T1 / a T2
+    up = np.array([step(ka, 2, v) for ka in (0, 1)])
+    r, c = np.divmod(np.arange(rows * cols), cols)
+    row0 = np.concatenate([[[0.0, 0.0]], np.cumsum(across[np.arange(cols - 1) % 2], axis=0)])
+    # the column starting at (0, c) steps up from kinds c, c + 1, ...
+    ups = np.concatenate([np.zeros((1, cols, 2)),
+                          np.cumsum(up[(np.arange(rows - 1)[:, None] + np.arange(cols)[None, :]) % 2], axis=0)])
+    offsets = tess.t1.anchor_points[0] + row0[c] + ups[r, c]
+    kind = (r + c) % 2
+    origins = np.array([tess.t1.anchor_points[0], tess.t2.anchor_points[0]], float)
+    out = np.zeros((rows * cols, 3, 3))
+    out[:, :2, :2] = rot[kind]
+    out[:, :2, 2] = offsets - np.einsum("nij,nj->ni", rot[kind], origins[kind])
+    out[:, 2, 2] = 1.0
     return out
 
 

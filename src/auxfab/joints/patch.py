@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import FabricationError, InvalidTessellation
 from ..model import Tessellation
-from ..tiling import cell_kind, dual_error, hinges, lattice_vectors, placements
+from ..tiling import cell_kind, dual_error, hinges, lattice_vectors, placement_matrices
 
 __all__ = ["HingeInfo", "PatchGeometry", "interval_where", "longest_arc", "corner_width"]
 
@@ -80,7 +80,7 @@ class PatchGeometry:
     # -- motion -------------------------------------------------------------
     def matrices(self, theta: float) -> np.ndarray:
         """``(n_cells, 3, 3)`` tile-to-patch transforms at angle ``theta``."""
-        return np.stack([p.matrix for p in placements(self.tess, self.rows, self.cols, float(theta))])
+        return placement_matrices(self.tess, self.rows, self.cols, float(theta))
 
     def hinge_points(self, theta: float, mats: np.ndarray | None = None) -> np.ndarray:
         """``(n_hinges, 2)`` deployed hinge positions at ``theta``."""
