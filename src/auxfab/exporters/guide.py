@@ -22,9 +22,8 @@ _LINE = 6.0  # mm per line of steps
 
 
 def _frame(guide) -> tuple[float, float, float, float]:
-    import shapely
-
-    return shapely.union_all([t.outline for t in guide.tiles]).bounds
+    b = np.array([t.outline.bounds for t in guide.tiles])
+    return float(b[:, 0].min()), float(b[:, 1].min()), float(b[:, 2].max()), float(b[:, 3].max())
 
 
 def _hex(kind: int, light: bool = False) -> str:
@@ -73,6 +72,7 @@ def write_svg(guide, path: Path) -> None:
 def write_png(guide, path: Path, *, dpi: int = 120) -> None:
     """Write the guide as PNG (matplotlib, Agg)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.collections import PatchCollection
     from matplotlib.figure import Figure
     from matplotlib.patches import PathPatch
     from matplotlib.path import Path as MPath
@@ -82,16 +82,19 @@ def write_png(guide, path: Path, *, dpi: int = 120) -> None:
     FigureCanvasAgg(fig)
     axes = [fig.add_axes((0.02 + 0.49 * i, 0.3, 0.47, 0.62)) for i in range(2)]
     for i, ax in enumerate(axes):
+        patches = []
         for t in guide.tiles:
             if i == 0 and t.kind == 1:
                 continue
             for p in getattr(t.outline, "geoms", [t.outline]):
                 rings = [np.asarray(r.coords) for r in (p.exterior, *p.interiors)]
                 codes = [c for r in rings for c in [MPath.MOVETO] + [MPath.LINETO] * (len(r) - 2) + [MPath.CLOSEPOLY]]
-                ax.add_patch(PathPatch(MPath(np.concatenate(rings), codes), facecolor=_hex(t.kind),
-                                       edgecolor="#222222", linewidth=0.5))
+                patches.append(PathPatch(MPath(np.concatenate(rings), codes), facecolor=_hex(t.kind),
+                                         edgecolor="#222222", linewidth=0.5))
             c = t.outline.representative_point()
             ax.text(c.x, c.y, t.id, ha="center", va="center", fontsize=8, weight="bold")
+        # one collection, not a patch each: add_patch updates the data limits patch by patch (set below)
+        ax.add_collection(PatchCollection(patches, match_original=True), autolim=False)
         ax.set_xlim(x0 - 2, x1 + 2)
         ax.set_ylim(y0 - 2, y1 + 2)
         ax.set_aspect("equal")

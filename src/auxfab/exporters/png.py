@@ -53,9 +53,12 @@ def write(lay: Layout, path: Path, *, dpi: int = 150, title: str | None = None) 
         x0, y0, x1, y1 = min(x0, 0.0), min(y0, 0.0), max(x1, lay.bed[0]), max(y1, lay.bed[1])
     w, h = max(x1 - x0, 1.0), max(y1 - y0, 1.0)
     scale = 8.0 / max(w, h)
-    fig = Figure(figsize=(max(w * scale, 3.0) + 0.8, max(h * scale, 3.0) + 0.8))
+    fw, fh = max(w * scale, 3.0) + 1.0, max(h * scale, 3.0) + 1.0
+    fig = Figure(figsize=(fw, fh))
     FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
+    # fixed margins in inches (ticks, the mm label, the title), not tight_layout: that draws the figure
+    # once more to measure it, every text included
+    ax = fig.add_axes((0.7 / fw, 0.5 / fh, 1 - 0.85 / fw, 1 - 0.85 / fh))
     if lay.bed is not None:
         ax.add_patch(Rectangle((0, 0), *lay.bed, facecolor="#f4f4f4", edgecolor="#888888", linewidth=0.8))
     # collections, not one add_patch per outline: the axes limits are set below, and a 30 x 30 panel has
@@ -78,5 +81,4 @@ def write(lay: Layout, path: Path, *, dpi: int = 150, title: str | None = None) 
     ax.set_aspect("equal")
     ax.set_xlabel("mm")
     ax.set_title(title or f"{lay.name}: {len(lay.items)} part(s)" + (" (deployed)" if lay.deployed else ""))
-    fig.tight_layout()
     fig.savefig(path, format="png", dpi=dpi)
