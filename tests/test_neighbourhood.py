@@ -122,3 +122,31 @@ def test_window_checks_equal_the_whole_patch(fixture, request, monkeypatch):
     whole = free_range(geom, dims, 80.0), geom.body_collision_angle(cap)
     assert windowed == whole
     assert whole[0][1] > whole[0][0] > 0.0
+
+
+def test_hinge_pieces_give_the_whole_parts_overlap(square_tessellation):
+    """Intersecting only the parts' pieces about their hinges gives the whole parts' overlap volume."""
+    import shapely
+
+    from auxfab.joints.snap_ring import _HingePieces, _placed, assembly_matrices
+    from auxfab.solids import footprint, to_affine3x4
+
+    geom = PatchGeometry(to_mm(square_tessellation, 40.0), 3, 3)
+    parts, _ = build(geom, load_preset("snap-ring"), FabricationSpec(), check_interference=False)
+    dims = RingDims(load_preset("snap-ring"), 6.0)
+    origins = [np.asarray(geom.origins[k], float) for _, _, k in geom.cells]
+    local = _HingePieces(dims.r_cut + 0.5 * dims.min_wall)
+    shadows = [footprint(p.mesh) for p in parts]
+    colliding = pieces_used = 0
+    for t in np.deg2rad([0.0, 3.0, 6.0, 20.0]):  # rings collide below the free range, not at 20 degrees
+        mats = assembly_matrices(geom, origins, [p.kind for p in parts], dims.h, t)
+        for i, j in geom.nearby_pairs(2):
+            meet = _placed(shadows[i], mats[i]).intersection(_placed(shadows[j], mats[j]))
+            if meet.is_empty:
+                continue
+            whole = volume(parts[i].mesh.transform(to_affine3x4(mats[i])) ^ parts[j].mesh.transform(to_affine3x4(mats[j])))
+            assert local.overlap(parts[i], mats[i], parts[j], mats[j], meet) == pytest.approx(whole, rel=1e-6, abs=1e-9)
+            colliding += whole > 1e-3
+            discs = shapely.union_all([_placed(d, mats[i]) for d, _ in local.pieces(parts[i])])
+            pieces_used += meet.difference(discs).area < 1e-12
+    assert colliding > 0 and pieces_used > 0  # the test sees collisions, and the pieces at work

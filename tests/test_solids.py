@@ -152,3 +152,22 @@ def test_vertical_wall_sees_a_floor_that_horizontal_sections_cannot():
     vertical, (x, y, _) = vertical_wall(part, [(0.0, 0.0)], 4.5)
     assert horizontal > 1.4  # the relief's inner and outer walls are 1.5 mm and more
     assert vertical == pytest.approx(1.2, abs=0.01) and (x, y) == (0.0, 0.0)
+
+
+def test_part_wall_equals_measuring_every_section():
+    # part_wall skips a section whose erosion by half the thinnest width so far keeps its topology; on a
+    # solid whose sections thin out and thicken again that gives the minimum over every section
+    from auxfab.solids import box, mesh_arrays, part_wall, section, section_wall, subtract_all, union_all
+
+    plate = box((0, 0, 0), (30, 20, 2))
+    tubes = [subtract_all(cylinder(ro, z0, z0 + 1.5, center=c, segments=96), [cylinder(ri, z0 - 1, z0 + 3, center=c,
+                                                                                      segments=96)])
+             for (ro, ri, z0, c) in ((4.0, 2.5, 2.0, (6, 6)), (4.0, 3.1, 3.5, (6, 6)), (3.0, 1.2, 2.0, (22, 12)))]
+    solid = union_all([plate, *tubes])
+    z = np.unique(np.round(mesh_arrays(solid)[0][:, 2], 4))
+    every = min((section_wall(section(solid, float(h))), float(h))
+                for a, b in zip(z[:-1], z[1:]) if b - a >= 1e-3 for h in (a + min(1e-3, (b - a) / 4),
+                                                                         b - min(1e-3, (b - a) / 4)))
+    width, height = part_wall(solid)
+    assert (width, height) == every
+    assert width == pytest.approx(0.9, abs=0.01)  # the 4.0 / 3.1 tube, the thinnest of the three
