@@ -144,8 +144,11 @@ def test_hinge_pieces_give_the_whole_parts_overlap(square_tessellation):
             meet = _placed(shadows[i], mats[i]).intersection(_placed(shadows[j], mats[j]))
             if meet.is_empty:
                 continue
-            whole = volume(parts[i].mesh.transform(to_affine3x4(mats[i])) ^ parts[j].mesh.transform(to_affine3x4(mats[j])))
-            assert local.overlap(parts[i], mats[i], parts[j], mats[j], meet) == pytest.approx(whole, rel=1e-6, abs=1e-9)
+            a, b = (parts[k].mesh.transform(to_affine3x4(mats[k])) for k in (i, j))
+            whole = volume(a ^ b)
+            at, bt = local.placed(parts[i], shadows[i], mats[i]), local.placed(parts[j], shadows[j], mats[j])
+            assert local.overlap(parts[i], mats[i], at, parts[j], mats[j], bt) == pytest.approx(whole, rel=1e-6,
+                                                                                               abs=1e-9)
             colliding += whole > 1e-3
             discs = shapely.union_all([_placed(d, mats[i]) for d, _ in local.pieces(parts[i])])
             pieces_used += meet.difference(discs).area < 1e-12

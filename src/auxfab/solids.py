@@ -382,8 +382,11 @@ def part_wall(solid, *, cap: float = 5.0, above: float | None = None) -> tuple[f
 
     The solid is sliced ``min(1e-3, gap / 4)`` above and below each height
     where it has vertices, so every prismatic stretch and both ends of every
-    cone are seen; identical sections are measured once.  ``above`` skips
-    the sections below that height (e.g. lettering cut into the bed face).
+    cone are seen.  Each section is measured piece by piece (the pieces of
+    a section erode apart, so its wall is its thinnest piece's), and a piece
+    met before, at the same place, is measured once: a tile's body is one
+    piece through all the heights of a pin's lip.  ``above`` skips the
+    sections below that height (e.g. lettering cut into the bed face).
     """
     z = np.unique(np.round(mesh_arrays(solid)[0][:, 2], 4))
     if above is not None:
@@ -394,17 +397,17 @@ def part_wall(solid, *, cap: float = 5.0, above: float | None = None) -> tuple[f
             continue
         d = min(1e-3, (b - a) / 4)
         for h in (a + d, b - d):
-            cs = section(solid, float(h))
-            key = (round(cs.area(), 3), cs.num_vert())
-            if key in seen:
-                continue
-            seen.add(key)
-            # only a section thinner than the thinnest so far can change the answer: one erosion by half of
-            # that width tells; where the topology changes once as the width grows (what section_wall's bisection
-            # assumes), the result is the same as measuring every section
-            if best[0] < cap and _keeps_topology(cs, best[0]):
-                continue
-            best = min(best, (section_wall(cs, cap=cap), float(h)))
+            for piece in section(solid, float(h)).decompose():
+                key = (round(piece.area(), 4), piece.num_vert(), *np.round(piece.bounds(), 4))
+                if piece.area() < 0.01 or key in seen:  # dust (see section_topology), or measured
+                    continue
+                seen.add(key)
+                # only a piece thinner than the thinnest so far can change the answer: one erosion by half
+                # of that width tells; where the topology changes once as the width grows (what
+                # section_wall's bisection assumes), the result is the same as measuring every section
+                if best[0] < cap and _keeps_topology(piece, best[0]):
+                    continue
+                best = min(best, (section_wall(piece, cap=cap), float(h)))
     return best
 
 

@@ -28,6 +28,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from .drawing import MARK_SIZE, drawing
 from .layout import Layout
 
@@ -49,12 +51,9 @@ def write(lay: Layout, path: Path, *, kerf_mm: float = 0.0, labels: bool = True)
     for name, color in LAYERS.items():
         doc.layers.add(name, color=color)
     msp = doc.modelspace()
-    for x, y, h, text in d.texts:
-        msp.add_text(text, height=h, dxfattribs={"layer": "MARK"}).set_placement(
-            (x, y), align=TextEntityAlignment.MIDDLE_CENTER)
-    for x, y, h, text in d.labels:
-        msp.add_text(text, height=h, dxfattribs={"layer": "LABEL"}).set_placement(
-            (x, y), align=TextEntityAlignment.MIDDLE_CENTER)
+    texts = [msp.add_text(text, height=h, dxfattribs={"layer": layer}).set_placement(
+        (x, y), align=TextEntityAlignment.MIDDLE_CENTER)
+        for layer, items in (("MARK", d.texts), ("LABEL", d.labels)) for x, y, h, text in items]
     for x, y in d.crosses:
         msp.add_line((x - MARK_SIZE, y), (x + MARK_SIZE, y), dxfattribs={"layer": "MARK"})
         msp.add_line((x, y - MARK_SIZE), (x, y + MARK_SIZE), dxfattribs={"layer": "MARK"})
@@ -63,6 +62,29 @@ def write(lay: Layout, path: Path, *, kerf_mm: float = 0.0, labels: bool = True)
     for ring in (*d.inner, *d.outer):
         msp.add_lwpolyline(ring.tolist(), format="xy", close=True, dxfattribs={"layer": "CUT"})
     # saving copies the model space's extents into $EXTMIN/$EXTMAX (1e20 placeholders unless set)
-    box = bbox.extents(msp)
-    msp.dxf.extmin, msp.dxf.extmax = (box.extmin.x, box.extmin.y, 0.0), (box.extmax.x, box.extmax.y, 0.0)
+    lo, hi = _extents(d, [(t, item) for t, item in zip(texts, (*d.texts, *d.labels))], bbox)
+    msp.dxf.extmin, msp.dxf.extmax = (lo[0], lo[1], 0.0), (hi[0], hi[1], 0.0)
     doc.saveas(path)
+
+
+def _extents(d, texts, bbox) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)`` of everything drawn: what ``ezdxf.bbox.extents`` of the model space gives.
+
+    Contours, circles and crosses bound themselves; ezdxf measures a text
+    from its font, slowly, so only the texts whose generous box (a full em
+    per character, 1.5 em high) reaches outside the rest are measured.
+    """
+    pts = [r for r in (*d.inner, *d.outer)]
+    pts += [np.array([[x - r, y - r], [x + r, y + r]]) for x, y, r in d.holes]
+    pts += [np.array([[x - MARK_SIZE, y - MARK_SIZE], [x + MARK_SIZE, y + MARK_SIZE]]) for x, y in d.crosses]
+    xy = np.concatenate(pts) if pts else np.zeros((0, 2))
+    lo, hi = (xy.min(axis=0), xy.max(axis=0)) if len(xy) else (np.full(2, np.inf), np.full(2, -np.inf))
+    far = []
+    for entity, (x, y, h, text) in texts:
+        half = np.array([0.5 * len(text) * h + h, 0.75 * h])
+        if np.any(np.array([x, y]) - half < lo) or np.any(np.array([x, y]) + half > hi):
+            far.append(entity)
+    if far:
+        box = bbox.extents(far)
+        lo, hi = np.minimum(lo, [box.extmin.x, box.extmin.y]), np.maximum(hi, [box.extmax.x, box.extmax.y])
+    return lo, hi

@@ -407,15 +407,15 @@ def interference_by_class(parts: list[Part], geom: PatchGeometry, dims: RingDims
     worst = []
     for t in thetas:
         mats = assembly_matrices(geom, origins, kinds, dims.h, t)
+        near = [(i, j) for i, j in reps
+                if np.hypot(*((mats[i] @ circles[i][0])[:2] - (mats[j] @ circles[j][0])[:2]))
+                < circles[i][1] + circles[j][1]]
+        # each part's shadow, body and hinge discs placed at this angle, once for all its pairs
+        seen = {i: local.placed(parts[i], shadows[i], mats[i]) for i in {c for ij in near for c in ij}}
         vol = 0.0
-        for i, j in reps:
-            (ci, ri), (cj, rj) = circles[i], circles[j]
-            if np.hypot(*((mats[i] @ ci)[:2] - (mats[j] @ cj)[:2])) >= ri + rj:
-                continue
-            meet = _placed(shadows[i], mats[i]).intersection(_placed(shadows[j], mats[j]))
-            if meet.is_empty:
-                continue
-            vol = max(vol, local.overlap(parts[i], mats[i], parts[j], mats[j], meet))
+        for i, j in near:
+            if seen[i][0].intersects(seen[j][0]):
+                vol = max(vol, local.overlap(parts[i], mats[i], seen[i], parts[j], mats[j], seen[j]))
         worst.append(max(vol, 0.0))
     return worst
 
@@ -424,17 +424,19 @@ class _HingePieces:
     """Each part within a vertical cylinder about each of its hinges, cut once per solid.
 
     Two neighbours' shadows meet about their shared hinge, where one's ring
-    lies in the other's cut.  Where the shadows meet only inside both parts'
-    cylinders, every point common to the two solids is in a cylinder of
-    each, so intersecting the pieces gives the same volume as intersecting
-    the whole parts, from meshes a fraction of their size.  The cylinders of
-    one part must be apart (else the part is intersected whole), so that the
-    pieces' overlaps add up without counting a volume twice.
+    lies in the other's cut.  Where neither part's *body* (its shadow less
+    the discs about its hinges) meets the other's shadow, every point common
+    to the two solids is in a cylinder of each, so intersecting the pieces
+    gives the same volume as intersecting the whole parts, from meshes a
+    fraction of their size.  The cylinders of one part must be apart (else
+    the part is intersected whole), so that the pieces' overlaps add up
+    without counting a volume twice.
     """
 
     def __init__(self, radius: float, segments: int = 64):
         self.radius, self.segments = float(radius), int(segments)
         self._cut: dict[int, list | None] = {}
+        self._body: dict[tuple, object] = {}  # each solid's shadow less its discs (part coordinates)
 
     def pieces(self, part: Part) -> list | None:
         """``[(test disc, piece)]`` of ``part`` (part coordinates), or ``None`` when its cylinders meet."""
@@ -456,19 +458,27 @@ class _HingePieces:
             self._cut[key] = out
         return self._cut[key]
 
-    def overlap(self, a: Part, ma: np.ndarray, b: Part, mb: np.ndarray, meet) -> float:
-        """Overlap volume (mm³) of ``a`` and ``b`` placed by ``ma`` and ``mb``, whose shadows meet in ``meet``."""
+    def placed(self, part: Part, shadow, m: np.ndarray) -> tuple:
+        """``(shadow, body, discs)`` of ``part`` placed by ``m``; ``body`` and ``discs`` are None without pieces."""
         import shapely
 
-        pa, pb = self.pieces(a), self.pieces(b)
-        if pa is not None and pb is not None:
-            da = [(_placed(d, ma), s) for d, s in pa]
-            db = [(_placed(d, mb), s) for d, s in pb]
-            if meet.difference(shapely.union_all([d for d, _ in da])).area < 1e-12 and \
-                    meet.difference(shapely.union_all([d for d, _ in db])).area < 1e-12:
-                return math.fsum(volume(sa.transform(to_affine3x4(ma)) ^ sb.transform(to_affine3x4(mb)))
-                                 for xa, sa in da if xa.intersects(meet)
-                                 for xb, sb in db if xb.intersects(meet) and xa.intersects(xb))
+        pieces = self.pieces(part)
+        if pieces is None:
+            return _placed(shadow, m), None, None
+        key = ("body", id(part.mesh))
+        if key not in self._body:
+            self._body[key] = shadow.difference(shapely.union_all([d for d, _ in pieces]))
+        return _placed(shadow, m), _placed(self._body[key], m), [_placed(d, m) for d, _ in pieces]
+
+    def overlap(self, a: Part, ma: np.ndarray, at: tuple, b: Part, mb: np.ndarray, bt: tuple) -> float:
+        """Overlap volume (mm³) of ``a`` and ``b`` placed by ``ma`` and ``mb`` (``at``, ``bt``: :meth:`placed`)."""
+        (sa, body_a, da), (sb, body_b, db) = at, bt
+        if da is not None and db is not None and not body_a.intersects(sb) and not body_b.intersects(sa):
+            pa, pb = self.pieces(a), self.pieces(b)
+            assert pa is not None and pb is not None
+            return math.fsum(volume(pa[x][1].transform(to_affine3x4(ma)) ^ pb[y][1].transform(to_affine3x4(mb)))
+                             for x, xa in enumerate(da) if xa.intersects(sb)
+                             for y, xb in enumerate(db) if xb.intersects(sa) and xa.intersects(xb))
         return volume(a.mesh.transform(to_affine3x4(ma)) ^ b.mesh.transform(to_affine3x4(mb)))
 
 
