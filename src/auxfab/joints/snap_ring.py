@@ -59,6 +59,7 @@ from ..solids import (
     cylinder,
     extrude,
     footprint,
+    mesh_arrays,
     part_wall,
     planar_to_3d,
     revolve_profile,
@@ -437,6 +438,9 @@ class _HingePieces:
         self.radius, self.segments = float(radius), int(segments)
         self._cut: dict[int, list | None] = {}
         self._body: dict[tuple, object] = {}  # each solid's shadow less its discs (part coordinates)
+        self._pairs: dict[tuple, float] = {}
+        self._keys: dict[int, int] = {}
+        self._ids: dict[bytes, int] = {}
 
     def pieces(self, part: Part) -> list | None:
         """``[(test disc, piece)]`` of ``part`` (part coordinates), or ``None`` when its cylinders meet."""
@@ -476,10 +480,30 @@ class _HingePieces:
         if da is not None and db is not None and not body_a.intersects(sb) and not body_b.intersects(sa):
             pa, pb = self.pieces(a), self.pieces(b)
             assert pa is not None and pb is not None
-            return math.fsum(volume(pa[x][1].transform(to_affine3x4(ma)) ^ pb[y][1].transform(to_affine3x4(mb)))
+            rel = np.linalg.inv(ma) @ mb  # b's pieces in a's frame
+            return math.fsum(self._pair(pa[x][1], pb[y][1], rel)
                              for x, xa in enumerate(da) if xa.intersects(sb)
                              for y, xb in enumerate(db) if xb.intersects(sa) and xa.intersects(xb))
         return volume(a.mesh.transform(to_affine3x4(ma)) ^ b.mesh.transform(to_affine3x4(mb)))
+
+    def _pair(self, pa, pb, rel: np.ndarray) -> float:
+        """Overlap volume of piece ``pa`` and piece ``pb`` moved by ``rel`` (4, 4), once per such pair.
+
+        The same hinge piece recurs in several variants (they differ at
+        other hinges) and so in several classes of pairs: a pair of pieces
+        equal vertex for vertex, placed alike within 1e-9, is one overlap.
+        """
+        key = (self._key(pa), self._key(pb), np.round(rel, 9).tobytes())
+        if key not in self._pairs:
+            self._pairs[key] = volume(pa ^ pb.transform(to_affine3x4(rel)))
+        return self._pairs[key]
+
+    def _key(self, piece) -> int:
+        """A number per distinct piece: its vertices to 1e-7 mm, sorted (another boolean lists them otherwise)."""
+        if id(piece) not in self._keys:
+            v = np.round(mesh_arrays(piece)[0], 7) + 0.0  # no negative zeros
+            self._keys[id(piece)] = self._ids.setdefault(v[np.lexsort(v.T[::-1])].tobytes(), len(self._ids))
+        return self._keys[id(piece)]
 
 
 def resolve_pin(preset: JointPreset, height: float) -> tuple[JointPreset, str | None]:
