@@ -76,14 +76,16 @@ def fabricate(tess: Tessellation, *, joint: str | Path | JointPreset = "snap-rin
     preset = joint if isinstance(joint, JointPreset) else load_preset(joint)
     rows, cols = (int(x) for x in grid)
     geom = PatchGeometry(to_mm(tess, spec.cell_mm), rows, cols)
+    free = None
     if auxetic and spec.angle_deg is None:
-        angle = auxetic_angle(tess, joint_range(geom, preset, spec))
+        free = joint_range(geom, preset, spec)
+        angle = auxetic_angle(tess, free)
         if angle is not None:
             try:
-                return _build(geom, preset, dataclasses.replace(spec, angle_deg=angle), gap_mm)
+                return _build(geom, preset, dataclasses.replace(spec, angle_deg=angle), gap_mm, free)
             except FabricationError:
                 pass  # the 3D check narrowed the joint's range past the auxetic one: the joint's own middle
-    return _build(geom, preset, spec, gap_mm)
+    return _build(geom, preset, spec, gap_mm, free)
 
 
 def joint_range(geom: PatchGeometry, preset: JointPreset, spec: FabricationSpec) -> tuple[float, float]:
@@ -124,11 +126,13 @@ def auxetic_angle(tess: Tessellation, joint: tuple[float, float]) -> float | Non
     return round(0.5 * (lo + hi), 2)
 
 
-def _build(geom: PatchGeometry, preset: JointPreset, spec: FabricationSpec, gap_mm: float) -> Fabrication:
+def _build(geom: PatchGeometry, preset: JointPreset, spec: FabricationSpec, gap_mm: float,
+           free: tuple[float, float] | None = None) -> Fabrication:
+    """The parts and plates; ``free`` is :func:`joint_range`'s answer when it is known already."""
     if preset.kind == "snap-ring":
         from .joints.snap_ring import build_snap_ring
 
-        parts, report = build_snap_ring(geom, preset, spec)
+        parts, report = build_snap_ring(geom, preset, spec, free_range_deg=free)
         plates = pack_plates([q.outline for q in parts], bed=spec.bed_mm, gap=gap_mm)
     elif preset.kind == "bridge":
         from .joints.bridge import build_bridge

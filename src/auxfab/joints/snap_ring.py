@@ -540,7 +540,8 @@ def _placed(shadow, m: np.ndarray):
 
 
 def build_snap_ring(geom: PatchGeometry, preset: JointPreset, spec: FabricationSpec, *,
-                    check_interference: bool = True, share: bool = True) -> tuple[tuple[Part, ...], FabricationReport]:
+                    check_interference: bool = True, share: bool = True,
+                    free_range_deg: tuple[float, float] | None = None) -> tuple[tuple[Part, ...], FabricationReport]:
     """Snap-ring parts of a patch, laid out deployed.
 
     The steps, each a function below: the free range of the rings
@@ -563,6 +564,10 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, spec: FabricationS
         Build each distinct part once (:mod:`.neighbourhood`) and check each
         class of neighbouring pairs once; ``False`` builds and checks every
         tile and pair (the reference the tests compare with).
+    free_range_deg : (lo, hi), optional
+        :func:`free_range` of this patch and joint, when the caller has it
+        already (:func:`auxfab.fabrication.fabricate` asks it first to find
+        the auxetic angle).
 
     Returns
     -------
@@ -576,7 +581,7 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, spec: FabricationS
     preset, chosen = resolve_pin(preset, spec.height_mm)
     dims = RingDims(preset, spec.height_mm)
     p = preset.params
-    lo, hi = free_range(geom, dims, p["max_angle_deg"])
+    lo, hi = free_range(geom, dims, p["max_angle_deg"]) if free_range_deg is None else free_range_deg
     angle_deg = _assembly_angle(lo, hi, spec.angle_deg)
     kits = _HingeKits(dims)
     snap = snap_check(dims, kits, p["permissible_strain"]) if dims.kit is None else None
