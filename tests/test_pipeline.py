@@ -299,6 +299,33 @@ def test_prusaslicer_slices_the_run_plate_and_3mf(tmp_path):
         assert used and used[0] > 0
 
 
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("prusa-slicer") is None, reason="prusa-slicer is not installed (CI installs it)")
+def test_prusaslicer_slices_a_30x30_panels_first_plate_and_reads_its_assembly(tmp_path):
+    # a wall-sized panel (issue 16): the assembly is 900 components objects over a handful of shared meshes
+    import trimesh
+
+    out = tmp_path / "out"
+    assert _run(out, "--grid", "30x30") == 0
+    ini = tmp_path / "printer.ini"
+    ini.write_text("bed_shape = 0x0,256x0,256x256,0x256\nmax_print_height = 200\n"
+                   "layer_height = 0.3\nfirst_layer_height = 0.3\nnozzle_diameter = 0.4\nfill_density = 15%\n")
+    gcode = tmp_path / "plate1.gcode"
+    proc = subprocess.run(["prusa-slicer", "--export-gcode", "--load", str(ini), "--dont-arrange", "--output",
+                           str(gcode), str(out / "plate1.stl")], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert gcode.read_text().count(";LAYER_CHANGE") == pytest.approx(6.0 / 0.3, abs=1)
+    info = subprocess.run(["prusa-slicer", "--info", str(out / "assembly.3mf")], capture_output=True, text=True,
+                          timeout=600)
+    assert info.returncode == 0, info.stderr[-2000:]
+    volumes = sorted(float(line.split("=")[1]) for line in info.stdout.splitlines() if line.startswith("volume ="))
+    assert len(volumes) == 900 and info.stdout.count("manifold = yes") == 900
+    # each object is its variant's solid: the STL of every variant, as many times as its count
+    m = json.loads((out / "manifest.json").read_text())
+    want = sorted(trimesh.load_mesh(out / f["file"]).volume for f in m["part_files"] for _ in range(f["count"]))
+    assert volumes == pytest.approx(want, rel=1e-5)
+
+
 def test_default_output_names_glyphs_and_pairs_readably():
     from auxfab.pipeline import RunConfig, default_output
 
