@@ -25,6 +25,7 @@ from .joints import JointPreset, load_preset
 from .joints.patch import PatchGeometry
 from .joints.plates import pack_plates
 from .model import Tessellation
+from .parallel import resolve_jobs
 from .parts import Fabrication
 from .records import FabricationSpec
 from .solids import to_mm
@@ -34,7 +35,7 @@ __all__ = ["fabricate", "auxetic_angle", "joint_range"]
 
 def fabricate(tess: Tessellation, *, joint: str | Path | JointPreset = "snap-ring", grid: tuple[int, int] = (4, 4),
               spec: FabricationSpec | None = None, gap_mm: float = 5.0, auxetic: bool = False,
-              **sizes: Any) -> Fabrication:
+              jobs: int | str = 1, **sizes: Any) -> Fabrication:
     """Build the parts of an ``R x C`` patch in millimetres and pack them on print plates.
 
     Parameters
@@ -56,6 +57,10 @@ def fabricate(tess: Tessellation, *, joint: str | Path | JointPreset = "snap-rin
         (bridges) at the middle of the joint's range *within the auxetic
         range* (:func:`auxetic_angle`) instead of the middle of the joint's
         range.  ``auxfab run`` passes True.
+    jobs : int or "auto"
+        Processes that build the distinct snap-ring parts
+        (:mod:`auxfab.parallel`; ``"auto"``: the CPUs this process may use).
+        The result is the same for any number.
 
     Returns
     -------
@@ -76,16 +81,16 @@ def fabricate(tess: Tessellation, *, joint: str | Path | JointPreset = "snap-rin
     preset = joint if isinstance(joint, JointPreset) else load_preset(joint)
     rows, cols = (int(x) for x in grid)
     geom = PatchGeometry(to_mm(tess, spec.cell_mm), rows, cols)
-    free = None
+    free, n = None, resolve_jobs(jobs)
     if auxetic and spec.angle_deg is None:
         free = joint_range(geom, preset, spec)
         angle = auxetic_angle(tess, free)
         if angle is not None:
             try:
-                return _build(geom, preset, dataclasses.replace(spec, angle_deg=angle), gap_mm, free)
+                return _build(geom, preset, dataclasses.replace(spec, angle_deg=angle), gap_mm, free, n)
             except FabricationError:
                 pass  # the 3D check narrowed the joint's range past the auxetic one: the joint's own middle
-    return _build(geom, preset, spec, gap_mm, free)
+    return _build(geom, preset, spec, gap_mm, free, n)
 
 
 def joint_range(geom: PatchGeometry, preset: JointPreset, spec: FabricationSpec) -> tuple[float, float]:
@@ -127,12 +132,12 @@ def auxetic_angle(tess: Tessellation, joint: tuple[float, float]) -> float | Non
 
 
 def _build(geom: PatchGeometry, preset: JointPreset, spec: FabricationSpec, gap_mm: float,
-           free: tuple[float, float] | None = None) -> Fabrication:
+           free: tuple[float, float] | None = None, jobs: int = 1) -> Fabrication:
     """The parts and plates; ``free`` is :func:`joint_range`'s answer when it is known already."""
     if preset.kind == "snap-ring":
         from .joints.snap_ring import build_snap_ring
 
-        parts, report = build_snap_ring(geom, preset, spec, free_range_deg=free)
+        parts, report = build_snap_ring(geom, preset, spec, free_range_deg=free, jobs=jobs)
         plates = pack_plates([q.outline for q in parts], bed=spec.bed_mm, gap=gap_mm)
     elif preset.kind == "bridge":
         from .joints.bridge import build_bridge

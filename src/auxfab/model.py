@@ -276,6 +276,11 @@ class Tessellation:
             raise InvalidTessellation(f"rotation {self.rotation!r} is unknown; use 'ccw' or 'cw'")
         object.__setattr__(self, "metadata", MappingProxyType(dict(self.metadata)))
 
+    def __reduce__(self):
+        # a mappingproxy does not pickle: the metadata travels as a dict, and __post_init__ freezes it again
+        # (worker processes of a build receive the tessellation this way)
+        return (type(self), (self.t1, self.t2, self.rotation, self.frame, dict(self.metadata), self.units))
+
     @property
     def shapes(self) -> tuple[Shape, Shape]:
         return (self.t1, self.t2)

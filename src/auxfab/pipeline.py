@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING, Any
 
 from .errors import ExportError, FabricationError
 from .io.jsonfmt import json_safe as _json_safe
+from .parallel import resolve_jobs
 from .parts import part_files, plate_files
 from .provenance import library_versions
 from .records import DeploySummary, FabricationReport, FabricationSpec, OptimizeReport
@@ -93,6 +94,10 @@ class RunConfig:
     clean_stale : bool
         Remove auxfab's own temporaries older than a day beside and inside
         the output folder first (a sweep does it once for all its points).
+    jobs : int or "auto"
+        Processes that build the distinct snap-ring parts
+        (:mod:`auxfab.parallel`); the files are the same for any number.
+        ``auxfab run`` passes ``"auto"``; a sweep's points build with one.
     """
 
     inputs: tuple[str, ...] = ("example:",)
@@ -116,6 +121,7 @@ class RunConfig:
     progress: bool = True
     joint_overrides: Mapping[str, Any] = field(default_factory=dict)
     clean_stale: bool = True
+    jobs: int | str = 1
 
     @property
     def spec(self) -> FabricationSpec:
@@ -135,6 +141,7 @@ class RunConfig:
         if self.labels not in (None, "engrave", "off"):
             raise InvalidTessellation(f"labels {self.labels!r} is invalid; use engrave or off")
         self.spec  # noqa: B018 - FabricationSpec validates its fields
+        resolve_jobs(self.jobs)
 
 
 @dataclass(frozen=True, eq=False)
@@ -599,7 +606,7 @@ def run(config: RunConfig, prepared: Prepared | None = None) -> RunResult:
         prepared = _prepare(config, progress)
     tess, report, deploy = prepared.tessellation, prepared.optimize, prepared.deploy
     with progress.stage("fabricate", f"fabricate ({config.joint}, {config.grid[0]}x{config.grid[1]})"):
-        fab = fabricate(tess, joint=preset, grid=config.grid, spec=config.spec, auxetic=True)
+        fab = fabricate(tess, joint=preset, grid=config.grid, spec=config.spec, auxetic=True, jobs=config.jobs)
     for warning in _report(fab).warnings:
         print(f"auxfab: warning: {warning}", file=sys.stderr, flush=True)
 

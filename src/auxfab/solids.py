@@ -57,6 +57,7 @@ __all__ = [
     "vertical_wall",
     "section_polygons",
     "mesh_arrays",
+    "from_arrays",
     "to_trimesh",
     "SolidCheck",
     "check_solid",
@@ -225,6 +226,19 @@ def subtract_all(solid, cutters: Iterable):
     if not items:
         return solid
     return Manifold.batch_boolean([solid, *items], OpType.Subtract)
+
+
+def from_arrays(vertices: np.ndarray, faces: np.ndarray):
+    """The solid of a closed triangle mesh: :func:`mesh_arrays` undone (e.g. after a trip between processes).
+
+    >>> b = box((0, 0, 0), (1, 2, 3))
+    >>> round(volume(from_arrays(*mesh_arrays(b))), 9)
+    6.0
+    """
+    from manifold3d import Manifold, Mesh64
+
+    return Manifold(Mesh64(vert_properties=np.ascontiguousarray(vertices, dtype=np.float64),
+                           tri_verts=np.ascontiguousarray(faces, dtype=np.uint64)))
 
 
 def compose(solids: Sequence):

@@ -24,6 +24,18 @@ def _size(text: str) -> tuple[float, float]:
     return w, h
 
 
+def _jobs(text: str) -> int | str:
+    if text == "auto":
+        return text
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number of at least 1, or auto")
+    return n
+
+
 def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("inputs", nargs="*", metavar="INPUT",
                    help="a tessellation (.json, .txt, example:), or one or two shapes/silhouettes "
@@ -54,6 +66,9 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", default=None, type=output_path, metavar="DIR",
                    help="output folder (default outputs/<input>-<joint>/)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument("--jobs", type=_jobs, default="auto", metavar="N|auto",
+                   help="processes that build the distinct snap-ring parts (default auto: the CPUs auxfab may "
+                        "use; the files are the same for any number)")
     add_frame_options(p)
     p.add_argument("--prefer", choices=("regular", "auxetic"), default="regular",
                    help="with --frame auto: the most regular frame family (default), or the one whose lattice "
@@ -81,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
         points=args.points if args.points is not None else 100,
         prefer=args.prefer,
         progress=not args.quiet,
+        jobs=args.jobs,
     )
     result = run_pipeline(config)
     m = result.manifest

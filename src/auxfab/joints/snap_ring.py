@@ -42,7 +42,7 @@ and are measured separately (the cut slivers).  Walls below the preset's
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -59,6 +59,7 @@ from ..solids import (
     cylinder,
     extrude,
     footprint,
+    from_arrays,
     mesh_arrays,
     part_wall,
     planar_to_3d,
@@ -541,7 +542,8 @@ def _placed(shadow, m: np.ndarray):
 
 def build_snap_ring(geom: PatchGeometry, preset: JointPreset, spec: FabricationSpec, *,
                     check_interference: bool = True, share: bool = True,
-                    free_range_deg: tuple[float, float] | None = None) -> tuple[tuple[Part, ...], FabricationReport]:
+                    free_range_deg: tuple[float, float] | None = None,
+                    jobs: int = 1) -> tuple[tuple[Part, ...], FabricationReport]:
     """Snap-ring parts of a patch, laid out deployed.
 
     The steps, each a function below: the free range of the rings
@@ -568,6 +570,9 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, spec: FabricationS
         :func:`free_range` of this patch and joint, when the caller has it
         already (:func:`auxfab.fabrication.fabricate` asks it first to find
         the auxetic angle).
+    jobs : int
+        Processes that build the distinct parts (:mod:`auxfab.parallel`);
+        the parts are the same for any number.
 
     Returns
     -------
@@ -587,7 +592,7 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, spec: FabricationS
     snap = snap_check(dims, kits, p["permissible_strain"]) if dims.kit is None else None
     if snap is not None:
         require_insertion(snap, preset.name)
-    tiles, hood = _build_tiles(geom, dims, kits, (lo, hi), p["min_corner_mm"], share)
+    tiles, hood = _build_tiles(geom, dims, kits, (lo, hi), p["min_corner_mm"], share, jobs)
     parts = [t.part for t in tiles]
     variants = part_variants(parts)
     origins = [t.origin for t in tiles]
@@ -719,24 +724,60 @@ def _assembly_angle(lo: float, hi: float, angle_deg: float | None) -> float:
 
 
 def _build_tiles(geom: PatchGeometry, dims: RingDims, kits: _HingeKits, rng: tuple[float, float],
-                 min_corner: float, share: bool):
-    """Every cell's :class:`_Tile`: built once per neighbourhood class (every cell when not ``share``)."""
+                 min_corner: float, share: bool, jobs: int = 1):
+    """Every cell's :class:`_Tile`: built once per neighbourhood class (every cell when not ``share``).
+
+    The classes are built in up to ``jobs`` processes (:func:`_build_classes`).
+    """
     lo, hi = np.deg2rad(rng[0]), np.deg2rad(rng[1])
     moved = motion(geom, lo, hi)
     hood = neighbourhoods(geom, moved, dims.r_cut)
-    built: dict[int, _Tile] = {}
+    first: dict[int, int] = {}  # class -> its first cell, the one that is built
+    for i in range(len(geom.cells)):
+        first.setdefault(hood.classes[i] if share else -1 - i, i)
+    todo = [(c, i, sweep_region(geom, i, hood, moved, dims.r_cut)) for c, i in first.items()]
+    built = _build_classes(geom, dims, kits, todo, min_corner, jobs)
     tiles = []
     for i in range(len(geom.cells)):
         c = hood.classes[i] if share else -1 - i
-        if c in built:
-            tiles.append(_instance(built[c], geom, i, dims))
-            continue
-        built[c] = _tile_part(geom, i, dims, sweep_region(geom, i, hood, moved, dims.r_cut), kits, min_corner)
-        tiles.append(built[c])
+        tiles.append(built[c] if first[c] == i else _instance(built[c], geom, i, dims))
     problems = [q for t in built.values() for q in t.problems]
     if problems:
         raise FabricationError("snap-ring solids failed their checks: " + "; ".join(problems[:4]))
     return tiles, hood
+
+
+def _build_classes(geom: PatchGeometry, dims: RingDims, kits: _HingeKits, todo: list[tuple[int, int, Any]],
+                   min_corner: float, jobs: int) -> dict[int, _Tile]:
+    """``{class: tile}`` of ``todo`` = ``[(class, cell, sweep region)]``, in up to ``jobs`` processes.
+
+    Each worker builds its share of the classes dealt round (a tile's cost
+    hardly depends on its class) with hinge kits of its own, and sends the
+    solids back as mesh arrays (manifold3d solids do not pickle).  Two
+    classes per job at least, or the pool costs more than it saves.
+    """
+    from ..parallel import map_jobs
+
+    chunks = [todo[k::jobs] for k in range(jobs)] if jobs > 1 and len(todo) >= 2 * jobs else [todo]
+    if len(chunks) == 1:
+        done = [_tile_chunk((geom, dims, todo, min_corner), kits)]
+    else:
+        done = map_jobs(_tile_chunk, [(geom, dims, chunk, min_corner) for chunk in chunks], jobs=jobs,
+                        preload=[__name__])
+    # a serial build takes the same trip through mesh arrays, so that any number of jobs gives the same
+    # solids, vertex for vertex (a solid rebuilt from its mesh orders it anew, and later booleans follow)
+    return {c: replace(t, part=replace(t.part, mesh=from_arrays(*t.part.mesh))) for res in done for c, t in res}
+
+
+def _tile_chunk(task, kits: _HingeKits | None = None) -> list[tuple[int, _Tile]]:
+    """A share of :func:`_build_classes`: its tiles, each part's solid as ``(vertices, faces)``."""
+    geom, dims, chunk, min_corner = task
+    kits = _HingeKits(dims) if kits is None else kits
+    out = []
+    for c, i, sweep in chunk:
+        t = _tile_part(geom, i, dims, sweep, kits, min_corner)
+        out.append((c, replace(t, part=replace(t.part, mesh=mesh_arrays(t.part.mesh)))))
+    return out
 
 
 def _part_frame(geom: PatchGeometry, k: int, dims: RingDims) -> np.ndarray:
@@ -754,8 +795,6 @@ def _hinge_marks(geom: PatchGeometry, i: int, dims: RingDims) -> tuple:
 
 def _instance(rep: _Tile, geom: PatchGeometry, i: int, dims: RingDims) -> _Tile:
     """Cell ``i`` as a copy of ``rep``, a tile of its neighbourhood class: the same mesh, its own name and marks."""
-    from dataclasses import replace
-
     r, c, k = geom.cells[i]
     name = f"T{k + 1}_r{r}c{c}"
     marks = ((*rep.part.marks[0][:2], name),) + _hinge_marks(geom, i, dims)
