@@ -608,14 +608,7 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, spec: FabricationS
         parts += pin_parts([q for q in parts if q.kind == 0], dims, kits.loose)
     measured = {t.part.name: (t.wall, t.wall_z) for t in tiles}
     min_wall = _wall_warnings(measured, [s for t in tiles for s in t.slivers], dims.min_wall, warnings)
-    checks = Checks(
-        # measured on every part's solid by check_solid (trimesh edges, manifold3d status)
-        watertight=all(t.check.watertight for t in tiles),
-        manifold=all(t.check.status == "NoError" for t in tiles),
-        max_interference_mm3=scan.max_volume, min_wall_mm=float(min_wall), peak_bridge_strain=None,
-        extra={"interference_samples": scan.samples, "interference_step_deg": scan.step_deg,
-               "min_corner_mm": float(min(t.corner_min for t in tiles)), "ring_height_mm": dims.ring_h,
-               **_snap_checks(dims, tiles, snap, variants)})
+    checks = _checks(dims, tiles, scan, snap, variants, min_wall)
     details = {"ring": dims.as_dict(), "walls_mm": dims.walls,
                "walls_measured_mm": {n: round(w, 4) for n, (w, _) in measured.items()},
                "walls_vertical_mm": {t.part.name: round(t.wall_v, 4) for t in tiles},
@@ -628,6 +621,19 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, spec: FabricationS
     report = FabricationReport("snap-ring", joint, (geom.rows, geom.cols), spec.cell_mm, dims.h, kerf,
                                (lo, hi), float(angle_deg), checks, tuple(warnings), details)
     return tuple(parts), report
+
+
+def _checks(dims: RingDims, tiles: list[_Tile], scan: _Scan, snap: SnapCheck | None, variants,
+            min_wall: float) -> Checks:
+    """The report's checks, measured on the solids."""
+    return Checks(
+        # measured on every part's solid by check_solid (trimesh edges, manifold3d status)
+        watertight=all(t.check.watertight for t in tiles),
+        manifold=all(t.check.status == "NoError" for t in tiles),
+        max_interference_mm3=scan.max_volume, min_wall_mm=float(min_wall), peak_bridge_strain=None,
+        extra={"interference_samples": scan.samples, "interference_step_deg": scan.step_deg,
+               "min_corner_mm": float(min(t.corner_min for t in tiles)), "ring_height_mm": dims.ring_h,
+               **_snap_checks(dims, tiles, snap, variants)})
 
 
 def _mark_variants(parts: list[Part], variants, dims: RingDims, depth: float, warnings: list[str]):
