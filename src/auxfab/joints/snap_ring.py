@@ -567,9 +567,7 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, spec: FabricationS
         class of neighbouring pairs once; ``False`` builds and checks every
         tile and pair (the reference the tests compare with).
     free_range_deg : (lo, hi), optional
-        :func:`free_range` of this patch and joint, when the caller has it
-        already (:func:`auxfab.fabrication.fabricate` asks it first to find
-        the auxetic angle).
+        :func:`free_range` of this patch and joint, when the caller has it.
     jobs : int
         Processes that build the distinct parts (:mod:`auxfab.parallel`);
         the parts are the same for any number.
