@@ -54,8 +54,12 @@ def _worker_init() -> None:
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
-def run_point(point: SweepPoint) -> dict[str, Any]:
+def run_point(point: SweepPoint, jobs: int | str = 1) -> dict[str, Any]:
     """Run one point and return its row; a failure becomes the row's status.
+
+    ``jobs`` builds the point's parts in that many processes
+    (:mod:`auxfab.parallel`): the serial executor's points use the CPUs the
+    sweep's workers would, pools and Dask run one job per point.
 
     Writes ``<out_dir>/<id>/`` through the pipeline and ``row.json`` last;
     the stages before fabricate come through the sweep's cache
@@ -79,7 +83,7 @@ def run_point(point: SweepPoint) -> dict[str, Any]:
             raise KeyboardInterrupt
         config = RunConfig(inputs=tuple(point.inputs), joint=point.joint, joint_overrides=joint_overrides,
                            grid=point.grid, output=str(folder), progress=False, clean_stale=False,
-                           **run_options)
+                           jobs=jobs, **run_options)
         stages = _prepared(point, config)
         used = "off" if stages is None else stages.cache
         result = run(config, stages)
@@ -137,7 +141,7 @@ def interrupts_recorded():
 def local_executor(points: Sequence[SweepPoint], workers: int) -> Iterator[dict[str, Any]]:
     if workers <= 1:
         for p in points:
-            yield run_point(p)
+            yield run_point(p, jobs="auto")
         return
     import multiprocessing as mp
     import signal
