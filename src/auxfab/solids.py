@@ -398,8 +398,9 @@ def part_wall(solid, *, cap: float = 5.0, above: float | None = None) -> tuple[f
     where it has vertices, so every prismatic stretch and both ends of every
     cone are seen.  Each section is measured piece by piece (the pieces of
     a section erode apart, so its wall is its thinnest piece's), and a piece
-    met before, at the same place, is measured once: a tile's body is one
-    piece through all the heights of a pin's lip.  ``above`` skips the
+    met before (the same area, vertex count and extents, anywhere) is
+    measured once: a tile's body is one piece through all the heights of a
+    pin's lip, and the pins of every hinge are alike.  ``above`` skips the
     sections below that height (e.g. lettering cut into the bed face).
     """
     z = np.unique(np.round(mesh_arrays(solid)[0][:, 2], 4))
@@ -412,7 +413,8 @@ def part_wall(solid, *, cap: float = 5.0, above: float | None = None) -> tuple[f
         d = min(1e-3, (b - a) / 4)
         for h in (a + d, b - d):
             for piece in section(solid, float(h)).decompose():
-                key = (round(piece.area(), 4), piece.num_vert(), *np.round(piece.bounds(), 4))
+                lo_x, lo_y, hi_x, hi_y = piece.bounds()  # a wall does not depend on where the piece is
+                key = (round(piece.area(), 4), piece.num_vert(), round(hi_x - lo_x, 4), round(hi_y - lo_y, 4))
                 if piece.area() < 0.01 or key in seen:  # dust (see section_topology), or measured
                     continue
                 seen.add(key)
