@@ -246,6 +246,7 @@ def test_a_failing_export_leaves_no_output(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow  # over 10 s: the slow lane (CI runs both)
 def test_rerun_replaces_an_earlier_output_but_not_a_foreign_folder(tmp_path, capsys):
     out = tmp_path / "out"
     assert _run(out, "--grid", "2x2") == 0

@@ -178,6 +178,7 @@ def test_issue_11_no_plausible_outline_is_refused(tmp_path, body, match):
         read_contour(_svg_file(tmp_path, body))
 
 
+@pytest.mark.slow  # over 10 s: the slow lane (CI runs both)
 def test_issue_11_tessellate_builds_from_the_outline_not_a_marker(tmp_path, capsys):
     from auxfab import cli, io
 

@@ -217,6 +217,7 @@ def test_dask_gives_the_same_rows_as_the_local_pool(tmp_path):
     assert local[0]["geometry_sha1"] != local[1]["geometry_sha1"]  # the clearance changes the cuts
 
 
+@pytest.mark.slow  # over 10 s: the slow lane (CI runs both)
 def test_same_point_twice_gives_identical_geometry(tmp_path):
     with pytest.raises(SweepError):  # clearance is not a bridge key: refused up front by sweep()
         sweep(["example:"], "bridge-pla", [("clearance_mm", [0.3])], tmp_path / "c")
