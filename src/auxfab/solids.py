@@ -237,8 +237,9 @@ def from_arrays(vertices: np.ndarray, faces: np.ndarray):
     """
     from manifold3d import Manifold, Mesh64
 
-    return Manifold(Mesh64(vert_properties=np.ascontiguousarray(vertices, dtype=np.float64),
-                           tri_verts=np.ascontiguousarray(faces, dtype=np.uint64)))
+    # writable copies: manifold3d 3.x refuses the read-only views that its own meshes hand out
+    return Manifold(Mesh64(vert_properties=np.array(vertices, dtype=np.float64, order="C"),
+                           tri_verts=np.array(faces, dtype=np.uint64, order="C")))
 
 
 def compose(solids: Sequence):

@@ -481,22 +481,25 @@ class _HingePieces:
         if da is not None and db is not None and not body_a.intersects(sb) and not body_b.intersects(sa):
             pa, pb = self.pieces(a), self.pieces(b)
             assert pa is not None and pb is not None
-            rel = np.linalg.inv(ma) @ mb  # b's pieces in a's frame
-            return math.fsum(self._pair(pa[x][1], pb[y][1], rel)
+            return math.fsum(self._pair(pa[x][1], ma, pb[y][1], mb)
                              for x, xa in enumerate(da) if xa.intersects(sb)
                              for y, xb in enumerate(db) if xb.intersects(sa) and xa.intersects(xb))
         return volume(a.mesh.transform(to_affine3x4(ma)) ^ b.mesh.transform(to_affine3x4(mb)))
 
-    def _pair(self, pa, pb, rel: np.ndarray) -> float:
-        """Overlap volume of piece ``pa`` and piece ``pb`` moved by ``rel`` (4, 4), once per such pair.
+    def _pair(self, pa, ma: np.ndarray, pb, mb: np.ndarray) -> float:
+        """Overlap volume of piece ``pa`` placed by ``ma`` and ``pb`` by ``mb``, once per such pair.
 
         The same hinge piece recurs in several variants (they differ at
         other hinges) and so in several classes of pairs: a pair of pieces
-        equal vertex for vertex, placed alike within 1e-9, is one overlap.
+        equal vertex for vertex, placed alike relative to each other within
+        1e-9, is one overlap.  It is intersected where the patch puts it, as
+        the whole parts are: tiles of a kind share their rotation, so the
+        pairs of one key differ by a translation, and manifold3d 3.x answers
+        a boolean in a turned frame differently at touching faces.
         """
-        key = (self._key(pa), self._key(pb), np.round(rel, 9).tobytes())
+        key = (self._key(pa), self._key(pb), np.round(np.linalg.inv(ma) @ mb, 9).tobytes())
         if key not in self._pairs:
-            self._pairs[key] = volume(pa ^ pb.transform(to_affine3x4(rel)))
+            self._pairs[key] = volume(pa.transform(to_affine3x4(ma)) ^ pb.transform(to_affine3x4(mb)))
         return self._pairs[key]
 
     def _key(self, piece) -> int:
