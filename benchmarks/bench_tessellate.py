@@ -1,8 +1,9 @@
 """Benchmark: tessellate + optimize on figure pairs and single figures drawn from font pictographs.
 
-Prints per case the wall time, E_sim (against the input silhouettes), the exactness checks (CDD, FDD,
-dual error) and the similarity-aligned, area-equalized IoU of each input silhouette with its tile
-(:func:`auxfab.tessellate.silhouette_iou`), then the medians and the worst.  Run it on one core:
+Prints per case the wall time and the CPU time (the same on an idle core), E_sim (against the input
+silhouettes), the exactness checks (CDD, FDD, dual error) and the similarity-aligned, area-equalized
+IoU of each input silhouette with its tile (:func:`auxfab.tessellate.silhouette_iou`), then the
+medians and the worst.  Run it on one core:
 
     .venv/bin/python benchmarks/bench_tessellate.py [--pairs-only | --singles-only]
 
@@ -41,9 +42,9 @@ SINGLES = [(label, [spec]) for label, spec in [
 
 
 def case(label: str, specs: list[str], partner: str = "auto") -> list[float]:
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     found = tessellate(specs, partner=partner)
-    seconds = time.perf_counter() - t0
+    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     out = found.optimized.tessellation
     require_exact_dual(out)  # tiling exact: T2 is T1's edge swap on a parallelogram frame
     rep = out.metadata["report"]
@@ -56,8 +57,8 @@ def case(label: str, specs: list[str], partner: str = "auto") -> list[float]:
         sil.append(next(p.points for p in library() if p.label == partner_name))
     tiles = [out.t1.points, out.t2.points][: len(sil)]
     ious = [silhouette_iou(s, t) for s, t in zip(sil, tiles)]
-    print(f"{label:<13} {seconds:6.2f} s  E_sim {rep['e_sim']:.3f}  CDD {c:.0e}  FDD {max(rep['fdd_after']):.1e}  "
-          f"lambda {rep['lambda']:.2f}  IoU " + " ".join(f"{x:.3f}" for x in ious)
+    print(f"{label:<13} {seconds:6.2f} s (cpu {cpu:5.2f} s)  E_sim {rep['e_sim']:.3f}  CDD {c:.0e}  "
+          f"FDD {max(rep['fdd_after']):.1e}  lambda {rep['lambda']:.2f}  IoU " + " ".join(f"{x:.3f}" for x in ious)
           + (f"  partner {partner_name}" if partner_name else ""), flush=True)
     return ious
 

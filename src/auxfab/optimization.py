@@ -275,7 +275,8 @@ def _outward_radii(r: np.ndarray, angles: np.ndarray, margin: float) -> np.ndarr
     big_g = np.concatenate([[0.0], np.cumsum(g)])  # (m,) offsets of points 1..m
     tiny = 1e-300
     z0 = np.log(np.maximum(r[1:], tiny)) - big_g
-    iso = isotonic_regression(z0[:-1], weights=np.maximum(r[1:m], tiny) ** 2).x
+    # a point on the hinge itself has weight 0 (and tiny ** 2 underflows to 0): floor the squared radius
+    iso = isotonic_regression(z0[:-1], weights=np.maximum(r[1:m] ** 2, tiny)).x
     iso = np.minimum(iso, z0[-1])
     rho[1:m] = np.exp(iso + big_g[:-1])
     return rho
@@ -445,7 +446,7 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     from .deform import deform_to_template
     from .geometry import resample
     from .merge import contour_of, match_anchors, search_lambda
-    from .similarity import silhouette_iou
+    from .similarity import posed_iou
 
     t_start = time.perf_counter()
     if frame not in ("auto",) + FAMILIES:
@@ -493,8 +494,8 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     t2 = swap_edges(t1, name=s2.name)
     t_contour = time.perf_counter()
 
-    # the inputs and the tiles are posed alike (S2 aligned onto S1's frame): one starting rotation
-    iou = (silhouette_iou(s1.points, t1.points, starts=1), silhouette_iou(s2a.points, t2.points, starts=1))
+    # the merge can turn a tile away from its input's pose: the alignment starts from the best coarse rotation
+    iou = (posed_iou(s1.points, t1.points), posed_iou(s2a.points, t2.points))
     cdd_after = [cdd(t1, rotation), cdd(t2, opposite(rotation))]
     if max(cdd_after) != 0.0:  # pragma: no cover - enforce_deployable guarantees it
         raise OptimizationError(f"internal error: CDD after optimization is {cdd_after}, expected 0")

@@ -31,6 +31,7 @@ __all__ = [
     "elastic_path",
     "iou",
     "silhouette_iou",
+    "posed_iou",
     "valid_polygon",
     "anchored_iou",
     "insec",
@@ -227,6 +228,41 @@ def silhouette_iou(source: np.ndarray, target: np.ndarray, iterations: int = 200
                      options={"maxiter": iterations, "xatol": 1e-4, "fatol": 1e-6, "initial_simplex": simplex})
         best = max(best, -float(r.fun))
     return best
+
+
+def posed_iou(source: np.ndarray, target: np.ndarray, angles: int = 16) -> float:
+    """:func:`~auxfab.similarity.silhouette_iou` started from the best of ``angles`` coarse rotations.
+
+    The same measure (similarity-aligned, areas equal), found more
+    reliably than with one start and at a quarter of the cost of four: the
+    overlap is first evaluated at ``angles`` rotations of ``source`` (about
+    the centroids, areas equal, all at once), and the Nelder-Mead search of
+    ``silhouette_iou`` starts from the best.  A tile bent by the merge need
+    not face its silhouette's way, and one start then finds a poor optimum.
+
+    Parameters
+    ----------
+    source, target : (N, 2), (M, 2) float
+        The silhouette and the tile, closed outlines.
+
+    >>> sq = np.array([[0, 0], [4, 0], [4, 1], [0, 1]], float)
+    >>> round(posed_iou(sq, sq[:, ::-1]), 6)
+    1.0
+    """
+    import shapely
+
+    pa, pb = valid_polygon(source), valid_polygon(target)
+    if pa.area <= 0 or pb.area <= 0:
+        return 0.0
+    ca, cb = np.array(pa.centroid.coords[0]), np.array(pb.centroid.coords[0])
+    pts = (np.asarray(source, float) - ca) * np.sqrt(pb.area / pa.area)
+    phi = np.arange(angles) * (2 * np.pi / angles)
+    c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
+    turned = np.stack([c * pts[:, 0] - s * pts[:, 1], s * pts[:, 0] + c * pts[:, 1]], axis=-1) + cb
+    polys = shapely.make_valid(shapely.polygons(turned))
+    overlap = shapely.area(shapely.intersection(polys, pb)) / np.maximum(shapely.area(shapely.union(polys, pb)), 1e-300)
+    k = int(np.argmax(overlap))
+    return max(float(overlap[k]), silhouette_iou(turned[k], target, starts=1))
 
 
 def _best_similarity(ra: np.ndarray, rb: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:

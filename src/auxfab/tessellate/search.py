@@ -38,7 +38,7 @@ from .batch import (
     _template,
     _valid_grid,
 )
-from .shapes import Outline, _counts, _swap_points, _warp_shape, monotone_edges, open_corners, silhouette_iou
+from .shapes import Outline, _counts, _swap_points, _warp_shape, monotone_edges, open_corners, posed_iou
 
 if TYPE_CHECKING:  # optimize runs on the finalists, imported where it runs
     from ..optimization import OptimizationResult
@@ -54,6 +54,12 @@ PARTNERS = 3
 BUDGET = 6.0
 #: ``metadata`` key of a candidate whose S2 anchors are labelled to match S1 (optimize keeps the labelling).
 LABELLED = "labelled"
+#: Cheap score of a pair candidate whose cheap blend crosses itself at every lambda tried (kept, ranked last).
+FALLBACK = -1.0
+#: Finalists closer than this (largest anchor move, in perimeter fractions) count as one.
+SPREAD = 0.02
+#: B's rotations farther apart than this (degrees) are different poses of the figure.
+TURN_DEG = 30.0
 #: Points of the finalists' full optimize (optimize's default, which ``auxfab run`` uses too).
 OPTIMIZE_POINTS = 100
 
@@ -189,9 +195,9 @@ def _score_pair(A: Outline, B: Outline, cand: _Candidate, n: int, frame: str, tu
         i1, i2 = iou(a_contour, m1.points), iou(b_contour, m2.points + shift)
         if min(i1, i2) - penalty > best[0]:
             best = (min(i1, i2) - penalty, (i1, i2), (t1, t2))
-    if best[0] == -np.inf:
-        return
-    cand.proxy, cand.iou = best[0], best[1]
+    # no cheap blend is simple: the full pipeline (ARAP, boundary recovery, the exact contour step) may
+    # still build the pair, so the candidate is kept, ranked after every one whose cheap blend worked
+    cand.proxy, cand.iou = (FALLBACK, ()) if best[0] == -np.inf else (best[0], best[1])
     cand.raw, cand.raw2 = raw1, raw2
     # the inputs themselves, anchors labelled: optimize runs the paper's pipeline on them (bounding-box
     # ARAP with boundary recovery, the merge with lambda chosen by Sim); the cheap merge only ranked them
@@ -223,8 +229,7 @@ def tessellate_one(outline: Outline, *, frame: str = "auto", rotation: str = "cc
     cands = [_Candidate(np.sort(fine[i]) / GRID, None, None) for i in order[: max(12, 2 * keep)]]
     for c in cands:
         _score_single(outline, c, points, frame, rotation)
-    good = sorted([c for c in cands if c.tess is not None], key=lambda c: -c.proxy)
-    return good[:keep]
+    return _diverse([c for c in cands if c.tess is not None], keep)
 
 
 def tessellate_two(a: Outline, b: Outline, *, frame: str = "auto", rotation: str = "ccw",
@@ -274,8 +279,7 @@ def tessellate_two(a: Outline, b: Outline, *, frame: str = "auto", rotation: str
              for j, i in enumerate(order)]
     for c in cands:
         _score_pair(a, b, c, points, frame, rotation)
-    good = sorted([c for c in cands if c.tess is not None], key=lambda c: -c.proxy)
-    return good[:keep]
+    return _diverse([c for c in cands if c.tess is not None], keep)
 
 
 @dataclass(frozen=True, eq=False)
@@ -392,12 +396,52 @@ def _search(outlines: list[Outline], n: int, frame: str, rotation: str, keep: in
             cands += tessellate_one(outlines[0], frame=frame, rotation=turn, points=n, keep=keep)
         else:
             cands += tessellate_two(outlines[0], outlines[1], frame=frame, rotation=turn, points=n, keep=keep)
-    cands.sort(key=lambda c: -c.proxy)
     if not cands:
         names = " and ".join(repr(o.name) for o in outlines)
         raise OptimizationError(f"{names}: no anchor placement gives a valid tessellation (the dual tile always "
                                 f"crosses itself); try {_alternatives(frame, rotation)}")
-    return cands[:keep]
+    return _diverse(cands, keep)
+
+
+def _near(a: _Candidate, b: _Candidate, spread: float) -> bool:
+    """``a`` and ``b`` turn alike and no anchor of A (nor of B) lies more than ``spread`` of the perimeter apart."""
+    if a.built[0].rotation != b.built[0].rotation or (a.partner is not b.partner):
+        return False
+    pairs = [(a.sa, b.sa)] + ([(a.sb, b.sb)] if a.sb is not None and b.sb is not None else [])
+    for x, y in pairs:
+        d = np.abs(np.asarray(x) - np.asarray(y)) % 1.0
+        if np.minimum(d, 1.0 - d).max() > spread:
+            return False
+    return True
+
+
+def _turn_gap(a: _Candidate, b: _Candidate) -> float:
+    """Degrees between B's rotations in two pair candidates (0 for single shapes)."""
+    if a.sim is None or b.sim is None:
+        return 0.0
+    return float(np.degrees(abs(np.angle(a.sim[0] / b.sim[0]))))
+
+
+def _diverse(cands: list[_Candidate], keep: int, spread: float = SPREAD, turn_deg: float = TURN_DEG
+             ) -> list[_Candidate]:
+    """The ``keep`` finalists to optimize, in the order the time budget reaches them.
+
+    Near twins (:func:`_near`) give near twin tiles, so only the better of
+    them is kept.  B's rotation is searched: the best candidate of every
+    distinct rotation of B (farther than ``turn_deg`` from those before it)
+    comes first, so the full pipeline compares the poses of B before it
+    compares variants of one pose; the others follow by cheap score.
+    """
+    ranked = sorted(cands, key=lambda c: -c.proxy)
+    kept: list[_Candidate] = []
+    for c in ranked:
+        if not any(_near(c, k, spread) for k in kept):
+            kept.append(c)
+    heads: list[_Candidate] = []
+    for c in kept:
+        if c.sim is not None and c.proxy > FALLBACK and all(_turn_gap(c, h) > turn_deg for h in heads):
+            heads.append(c)
+    return (heads + [c for c in kept if all(c is not h for h in heads)])[:keep]
 
 
 def _partner_search(a: Outline, n: int, frame: str, rotation: str, keep: int,
@@ -432,8 +476,7 @@ def _partner_search(a: Outline, n: int, frame: str, rotation: str, keep: int,
             raise OptimizationError(f"{a.name!r}: no anchor placement gives a valid tessellation, alone or with "
                                     f"a partner from the library; try {_alternatives(frame, rotation)}")
         return singles
-    pairs.sort(key=lambda c: -c.proxy)
-    return pairs[:keep]
+    return _diverse(pairs, keep)
 
 
 def _alternatives(frame: str, rotation: str) -> str:
@@ -455,10 +498,10 @@ def _best_optimized(finalists: list[_Candidate], frame: str, outlines: list[Outl
     from ..optimization import optimize_stages
 
     errors = []
-    start = time.perf_counter()
+    start = time.process_time()  # CPU seconds: the same finalists on a busy machine
     for c in finalists:
         done = any(x.e_sim is not None for x in finalists)
-        if done and time.perf_counter() - start > budget:
+        if done and time.process_time() - start > budget:
             break
         tess, raw = c.built
         try:
@@ -475,9 +518,9 @@ def _best_optimized(finalists: list[_Candidate], frame: str, outlines: list[Outl
         c.e_sim = float(min(x.total for x in sims))
         rep["sim_inputs"] = [x.to_dict() for x in sims]
         tiles = (out.t1.points, out.t2.points)
-        # the silhouettes as the candidate placed them (B moved onto A's frame): posed like their tiles
+        # silhouette_iou from the best coarse rotation: the merge may turn a tile from its silhouette's pose
         inputs = [raw.points] + ([c.raw2.points] if c.raw2 is not None else [])
-        rep["iou_inputs"] = [silhouette_iou(sil, tile, starts=1) for sil, tile in zip(inputs, tiles)]
+        rep["iou_inputs"] = [posed_iou(sil, tile) for sil, tile in zip(inputs, tiles)]
         c.final_iou = tuple(rep["iou_inputs"])
         c.report = rep
     scored = [c for c in finalists if c.e_sim is not None and np.isfinite(c.e_sim)]

@@ -10,10 +10,10 @@ import numpy as np
 from ..errors import InvalidShape
 from ..geometry import allocate, is_simple, resample_polyline, signed_area
 from ..model import Shape
-from ..similarity import iou, silhouette_iou, valid_polygon
+from ..similarity import iou, posed_iou, silhouette_iou, valid_polygon
 from ..tiling import swap_edge_curves
 
-__all__ = ["Outline", "monotone_edges", "best_fit_iou", "silhouette_iou", "dual_wedges", "open_corners"]
+__all__ = ["Outline", "monotone_edges", "best_fit_iou", "silhouette_iou", "posed_iou", "dual_wedges", "open_corners"]
 
 
 @dataclass(frozen=True, eq=False)
