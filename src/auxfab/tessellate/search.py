@@ -88,16 +88,34 @@ class _Candidate:
 
 
 def _single_build(outline: Outline, sa, n: int, frame: str, name: str = "S1"):
-    """T1 (warped onto its template) and T2 = its swap, or None when T2 is not a simple polygon."""
+    """S1, T1 (on its template) and T2 = its swap (None when no simple T2 is found), and the family.
+
+    T1 is S1 with its anchors warped onto the template (cheap); where that
+    warp crosses itself or leaves a crossing dual, T1 is built as the
+    pipeline builds it, by the bounding-box ARAP with boundary recovery
+    (:func:`auxfab.deform.deform_to_template`), which bends the outline
+    less near the anchors.
+    """
+    from ..deform import deform_to_template
+
     lengths = np.array([(sa[(k + 1) % 4] - sa[k]) % 1.0 for k in range(4)])
     s1 = outline.shape(sa, _counts(lengths, n), name=outline.name)
     q, fams = _template(s1.anchor_points[None], frame)
-    t1 = open_corners(_warp_shape(s1, q[0]))
-    try:
-        t2 = swap_edges(t1, name=f"{outline.name}-dual")
-    except InvalidShape:
-        return s1, t1, None, fams[0]
-    return s1, t1, t2, fams[0]
+    first: Shape | None = None
+    for build in (lambda: _warp_shape(s1, q[0]),
+                  lambda: Shape(deform_to_template(s1.points, s1.anchors, q[0]).recovered, s1.anchors, s1.name)):
+        try:
+            t1 = open_corners(build())
+        except InvalidShape:
+            continue
+        first = first or t1
+        try:
+            return s1, t1, swap_edges(t1, name=f"{outline.name}-dual"), fams[0]
+        except InvalidShape:
+            continue
+    if first is None:
+        raise InvalidShape(f"{outline.name!r}: these anchors bend the outline across itself")
+    return s1, first, None, fams[0]
 
 
 def _monotone_pair(t1: Shape, t2: Shape, turn: str) -> tuple[Shape, Shape, float]:
