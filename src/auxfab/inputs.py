@@ -74,7 +74,7 @@ def read(spec: str | os.PathLike, points: int | None = None) -> Tessellation | S
 
 
 def tessellate(specs: Specs, *, points: int | None = None, frame: str = "auto", rotation: str | None = "ccw",
-               candidates: int = 8, optimize: bool = True, partner: str = "auto") -> Tessellated:
+               candidates: int = 24, optimize: bool = True, partner: str = "auto") -> Tessellated:
     """Read one or two shapes or silhouettes and run the anchor search on them.
 
     Parameters

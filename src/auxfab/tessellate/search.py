@@ -50,7 +50,10 @@ __all__ = ["tessellate_one", "tessellate_two", "from_outlines", "check_options",
 DEFAULT_POINTS = 160
 #: Library partners tried for a single shape (``partner="auto"``).
 PARTNERS = 3
-#: Seconds of full optimizes the search may spend on its finalists (at least one always runs).
+#: Finalists that go through the full optimize by default (as many as :data:`BUDGET` allows).
+CANDIDATES = 24
+#: CPU seconds of full optimizes the search may spend on its finalists (at least one always runs);
+#: with the cheap search, a pair takes 7-12 s on one core.
 BUDGET = 6.0
 #: ``metadata`` key of a candidate whose S2 anchors are labelled to match S1 (optimize keeps the labelling).
 LABELLED = "labelled"
@@ -225,7 +228,7 @@ def _score_pair(A: Outline, B: Outline, cand: _Candidate, n: int, frame: str, tu
 def tessellate_one(outline: Outline, *, frame: str = "auto", rotation: str = "ccw", points: int = DEFAULT_POINTS,
                    keep: int = 12, limits: FrameLimits = LIMITS) -> list[_Candidate]:
     """Ranked single-shape candidates (best first); each ``tess`` is an optimize input."""
-    ranked = _per_shape(outline, rotation, frame, limits, max(4 * keep, 48), limits.area_ratio, overlap=True)
+    ranked = _per_shape(outline, rotation, frame, limits, max(6 * keep, 48), limits.area_ratio, overlap=True)
 
     def cost(a):
         a = np.asarray(a)
@@ -241,10 +244,10 @@ def tessellate_one(outline: Outline, *, frame: str = "auto", rotation: str = "cc
             out[np.flatnonzero(ok)] = np.where(fok, sc, np.inf)
         return out
 
-    fine = _refine(cost, ranked.anchors[: max(24, 2 * keep)])
+    fine = _refine(cost, ranked.anchors[: max(24, 4 * keep)])
     fine = np.unique(fine % GRID, axis=0)
     order = np.argsort(cost(fine))
-    cands = [_Candidate(np.sort(fine[i]) / GRID, None, None) for i in order[: max(12, 2 * keep)]]
+    cands = [_Candidate(np.sort(fine[i]) / GRID, None, None) for i in order[: max(12, 4 * keep)]]
     for c in cands:
         _score_single(outline, c, points, frame, rotation)
     return _diverse([c for c in cands if c.tess is not None], keep)
@@ -328,7 +331,7 @@ class Tessellated:
 
 
 def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | None = None, frame: str = "auto",
-                  rotation: str | None = "ccw", candidates: int = 8, optimize: bool = True,
+                  rotation: str | None = "ccw", candidates: int = CANDIDATES, optimize: bool = True,
                   partner: str = "auto") -> Tessellated:
     """A tessellation from one or two silhouette outlines.
 
@@ -345,7 +348,11 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
         Direction in which T1 turns; ``auto`` tries both.
     candidates : int
         How many of the best candidates go through the full optimize (as
-        many as :data:`BUDGET` seconds allow, at least one).
+        many as :data:`BUDGET` CPU seconds allow, at least one; near twins
+        dropped, the best of each rotation of B first: :func:`_diverse`).
+        A single shape with ``partner="auto"`` keeps ``candidates // PARTNERS``
+        finalists out of its :data:`PARTNERS` pair searches, so that it costs
+        about what a pair does.
     optimize : bool
         Rank the finalists by what the user sees, the worst IoU of an input
         silhouette with its tile after the full optimize
@@ -377,7 +384,8 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
     if partner not in ("auto", "none"):
         raise InputFormatError(f"partner {partner!r} is unknown; use auto or none")
     if len(shapes) == 1 and partner == "auto":
-        finalists = _partner_search(shapes[0], n, frame, rotation or "ccw", max(candidates, 1))
+        # PARTNERS figures tried, each pair search a share of the finalists: a single shape costs what a pair does
+        finalists = _partner_search(shapes[0], n, frame, rotation or "ccw", max(candidates // PARTNERS, 1))
     else:
         finalists = _search(shapes, n, frame, rotation or "ccw", max(candidates, 1))
     t_search = time.perf_counter()
@@ -483,7 +491,7 @@ def _partner_search(a: Outline, n: int, frame: str, rotation: str, keep: int,
     for p in rank_partners(dual, partners, exclude=a.contour):
         b = Outline(p.label, p.points * np.sqrt(abs(a.area)))  # A's size: the anchor limits compare areas
         try:
-            found = _search([a, b], n, frame, rotation, max(2, keep // 2))
+            found = _search([a, b], n, frame, rotation, max(2, keep))
         except (InvalidShape, OptimizationError):
             continue
         for c in found:
