@@ -53,8 +53,8 @@ PARTNERS = 3
 #: Finalists that go through the full optimize by default (as many as :data:`BUDGET` allows).
 CANDIDATES = 24
 #: CPU seconds of full optimizes the search may spend on its finalists (at least one always runs);
-#: with the cheap search, a pair takes 7-12 s on one core.
-BUDGET = 6.0
+#: with the cheap search, a pair takes 8-12 s on one core.
+BUDGET = 8.0
 #: ``metadata`` key of a candidate whose S2 anchors are labelled to match S1 (optimize keeps the labelling).
 LABELLED = "labelled"
 #: Cheap score of a pair candidate whose cheap blend crosses itself at every lambda tried (kept, ranked last).
