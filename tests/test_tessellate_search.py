@@ -82,3 +82,23 @@ def test_pair_candidates_whose_cheap_blend_crosses_still_reach_the_full_pipeline
     out = best.result.tessellation
     assert cdd(out.t1, out.rotation) == 0.0 and cdd(out.t2, opposite(out.rotation)) == 0.0
     assert min(best.final_iou) > 0.5
+
+
+def test_placement_refinement_moves_one_anchor_and_never_loses_to_the_winner():
+    a, b = (Outline(*read_outline(f"glyph:{c}@DejaVu Sans")) for c in "♥★")
+    best = se._best_optimized(se.tessellate_two(a, b, keep=2), "auto", [a, b])
+    near = se._nudged(best, [a, b], 160, "auto")
+    assert len(near) >= 8
+    here = np.concatenate([best.sa, best.sb])
+    for c in near:
+        d = np.abs(np.concatenate([c.sa, c.sb]) - here) % 1.0
+        moved = np.minimum(d, 1.0 - d)
+        # exactly one anchor moved, by NUDGE grid steps; B's similarity fitted again
+        assert np.sum(moved > 1e-12) == 1 and np.isclose(moved.max(), se.NUDGE / se.GRID)
+        assert c.sim is not None and c.tess is not None
+    chosen, tried = se._refine_placement(best, [a, b], 160, "auto", budget=0.3)
+    assert tried and all(c.e_sim is not None or c.result is None for c in tried)
+    assert se._rank(chosen) >= se._rank(best)
+    assert se._rank(chosen) == max(se._rank(c) for c in [best] + tried if c.e_sim is not None)
+    none, nothing = se._refine_placement(best, [a, b], 160, "auto", budget=0.0)
+    assert none is best and nothing == []

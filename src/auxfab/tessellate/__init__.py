@@ -28,7 +28,11 @@ The package holds the batch scores (:mod:`.batch`), the shape helpers
 (:mod:`.shapes`) and the search itself (:mod:`.search`).
 
 The best ``candidates`` then go through the full :func:`auxfab.optimization.optimize`
-and the one with the highest E_sim is returned by :func:`from_outlines`, as
+(near twins dropped, the best candidate of each rotation of ``B`` first, within a
+budget of CPU time) and the one whose tiles look most like the silhouettes wins
+(the highest worst :func:`~auxfab.similarity.posed_iou`); its placement is then
+refined the same way (one anchor moved a few grid steps, each neighbour through the
+full optimize).  :func:`from_outlines` returns the winner as
 an *input* tessellation (S1, S2 with anchors) that ``auxfab optimize``
 accepts, with ``metadata["tessellate"]`` recording the choice, together with
 its optimize result (:class:`Tessellated`).  This package takes outlines as

@@ -3,8 +3,9 @@
 :func:`tessellate_one` and :func:`tessellate_two` rank candidates with the
 batch scores of :mod:`auxfab.tessellate.batch` and build the best few with
 the helpers of :mod:`auxfab.tessellate.shapes`; :func:`from_outlines` runs
-the search on outlines given as arrays and picks the finalist with the
-highest E_sim.
+the search on outlines given as arrays, optimizes the finalists and keeps
+the one whose tiles look most like the silhouettes, then refines its
+placement by the same measure.
 """
 
 from __future__ import annotations
@@ -52,9 +53,13 @@ DEFAULT_POINTS = 160
 PARTNERS = 3
 #: Finalists that go through the full optimize by default (as many as :data:`BUDGET` allows).
 CANDIDATES = 24
-#: CPU seconds of full optimizes the search may spend on its finalists (at least one always runs);
-#: with the cheap search, a pair takes 8-12 s on one core.
-BUDGET = 8.0
+#: CPU seconds of full optimizes the search may spend on its finalists (at least one always runs).
+BUDGET = 6.0
+#: CPU seconds of full optimizes on the winner's neighbours (its placement refined); with the cheap
+#: search, a pair takes 8-13 s on one core.
+REFINE = 2.5
+#: Grid steps (of :data:`~auxfab.tessellate.batch.GRID` per outline) an anchor moves in the refinement.
+NUDGE = 3
 #: ``metadata`` key of a candidate whose S2 anchors are labelled to match S1 (optimize keeps the labelling).
 LABELLED = "labelled"
 #: Cheap score of a pair candidate whose cheap blend crosses itself at every lambda tried (kept, ranked last).
@@ -356,8 +361,10 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
     optimize : bool
         Rank the finalists by what the user sees, the worst IoU of an input
         silhouette with its tile after the full optimize
-        (:func:`~auxfab.tessellate.silhouette_iou`); otherwise by the cheap
-        estimate.
+        (:func:`~auxfab.similarity.posed_iou`), then refine the winner's
+        placement the same way (:func:`_refine_placement`, :data:`REFINE`
+        CPU seconds, less for fewer ``candidates``; not with partners);
+        otherwise by the cheap estimate.
     partner : "auto" or "none"
         For one outline: ``auto`` pairs it with the best figures of the
         partner library (:mod:`auxfab.tessellate.partners`) and keeps the
@@ -383,13 +390,20 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
               for name, contour in outlines]
     if partner not in ("auto", "none"):
         raise InputFormatError(f"partner {partner!r} is unknown; use auto or none")
-    if len(shapes) == 1 and partner == "auto":
-        # PARTNERS figures tried, each pair search a share of the finalists: a single shape costs what a pair does
+    with_partners = len(shapes) == 1 and partner == "auto"
+    if with_partners:
+        # PARTNERS figures tried, each pair search a share of the finalists: a single shape costs what a pair
+        # does (and the winner's placement is not refined: its three searches took that time)
         finalists = _partner_search(shapes[0], n, frame, rotation or "ccw", max(candidates // PARTNERS, 1))
     else:
         finalists = _search(shapes, n, frame, rotation or "ccw", max(candidates, 1))
     t_search = time.perf_counter()
-    best = _best_optimized(finalists, frame, shapes) if optimize else finalists[0]
+    if optimize:
+        best, nudged = _refine_placement(_best_optimized(finalists, frame, shapes), shapes, n, frame,
+                                         budget=0.0 if with_partners else REFINE * min(1.0, candidates / CANDIDATES))
+        finalists = finalists + nudged
+    else:
+        best = finalists[0]
     t_end = time.perf_counter()
     t = best.built[0]
     info = _record(best, finalists, shapes, frame)
@@ -516,43 +530,105 @@ def _alternatives(frame: str, rotation: str) -> str:
 
 def _best_optimized(finalists: list[_Candidate], frame: str, outlines: list[Outline],
                     budget: float = BUDGET) -> _Candidate:
-    """Run the full optimize on the finalists (best cheap score first, within ``budget`` seconds) and keep
-    the one whose tiles look most like the input silhouettes: the highest worst silhouette IoU.
+    """Run the full optimize on the finalists (best cheap score first, within ``budget`` CPU seconds) and
+    keep the one whose tiles look most like the input silhouettes: the highest worst silhouette IoU.
 
     Each candidate's E_sim against the inputs (paper Eq. 8) and its silhouette IoUs go to its report.
     """
-    from ..optimization import optimize_stages
-
     errors = []
     start = time.process_time()  # CPU seconds: the same finalists on a busy machine
     for c in finalists:
         done = any(x.e_sim is not None for x in finalists)
         if done and time.process_time() - start > budget:
             break
-        tess, raw = c.built
-        try:
-            c.result = optimize_stages(tess, frame=frame, rotation=tess.rotation, points=OPTIMIZE_POINTS)
-        except Exception as exc:  # an AuxfabError or a numerical failure of one candidate  # noqa: BLE001
-            errors.append(f"{type(exc).__name__}: {exc}")
-            continue
-        out = c.result.tessellation
-        rep = dict(out.metadata.get("report", {}))
-        # E_sim against the inputs themselves (paper Eq. 8): Sim(A, T1) and, for two shapes, Sim(B, T2)
-        sims = [similarity(raw.points, out.t1.points, raw.anchors[0], out.t1.anchors[0])]
-        if c.raw2 is not None:
-            sims.append(similarity(c.raw2.points, out.t2.points, c.raw2.anchors[0], out.t2.anchors[0]))
-        c.e_sim = float(min(x.total for x in sims))
-        rep["sim_inputs"] = [x.to_dict() for x in sims]
-        tiles = (out.t1.points, out.t2.points)
-        # silhouette_iou from the best coarse rotation: the merge may turn a tile from its silhouette's pose
-        inputs = [raw.points] + ([c.raw2.points] if c.raw2 is not None else [])
-        rep["iou_inputs"] = [posed_iou(sil, tile) for sil, tile in zip(inputs, tiles)]
-        c.final_iou = tuple(rep["iou_inputs"])
-        c.report = rep
+        error = _optimize_one(c, frame)
+        if error:
+            errors.append(error)
     scored = [c for c in finalists if c.e_sim is not None and np.isfinite(c.e_sim)]
     if not scored:
         raise OptimizationError(f"optimize failed on every candidate ({'; '.join(errors[:2])})")
-    return max(scored, key=lambda c: (min(c.final_iou), c.e_sim))
+    return max(scored, key=_rank)
+
+
+def _rank(c: _Candidate) -> tuple[float, float]:
+    """What the finalists are ranked by: the worst silhouette IoU, then E_sim."""
+    return (min(c.final_iou), float(c.e_sim or 0.0))
+
+
+def _optimize_one(c: _Candidate, frame: str) -> str | None:
+    """The full optimize of ``c``, its E_sim and silhouette IoUs against the inputs recorded on it; the error."""
+    from ..optimization import optimize_stages
+
+    tess, raw = c.built
+    try:
+        c.result = optimize_stages(tess, frame=frame, rotation=tess.rotation, points=OPTIMIZE_POINTS)
+    except Exception as exc:  # an AuxfabError or a numerical failure of one candidate  # noqa: BLE001
+        return f"{type(exc).__name__}: {exc}"
+    out = c.result.tessellation
+    rep = dict(out.metadata.get("report", {}))
+    # E_sim against the inputs themselves (paper Eq. 8): Sim(A, T1) and, for two shapes, Sim(B, T2)
+    sims = [similarity(raw.points, out.t1.points, raw.anchors[0], out.t1.anchors[0])]
+    if c.raw2 is not None:
+        sims.append(similarity(c.raw2.points, out.t2.points, c.raw2.anchors[0], out.t2.anchors[0]))
+    c.e_sim = float(min(x.total for x in sims))
+    rep["sim_inputs"] = [x.to_dict() for x in sims]
+    tiles = (out.t1.points, out.t2.points)
+    # silhouette_iou from the best coarse rotation: the merge may turn a tile from its silhouette's pose
+    inputs = [raw.points] + ([c.raw2.points] if c.raw2 is not None else [])
+    rep["iou_inputs"] = [posed_iou(sil, tile) for sil, tile in zip(inputs, tiles)]
+    c.final_iou = tuple(rep["iou_inputs"])
+    c.report = rep
+    return None
+
+
+def _nudged(best: _Candidate, outlines: list[Outline], n: int, frame: str,
+            limits: FrameLimits = LIMITS) -> list[_Candidate]:
+    """The winner's neighbours, one anchor moved by :data:`NUDGE` grid steps either way, best cheap score first.
+
+    B's similarity is fitted again to the moved anchors, as the pair search fits it.
+    """
+    a = outlines[0]
+    b = best.partner if best.partner is not None else (outlines[1] if len(outlines) == 2 else None)
+    turn = best.built[0].rotation
+    moves = []
+    for col in range(4 if best.sb is None else 8):
+        for step in (-NUDGE, NUDGE):
+            x = np.concatenate([best.sa, best.sb if best.sb is not None else []])
+            x[col] = (x[col] + step / GRID) % 1.0
+            groups = [x[4 * g: 4 * g + 4] for g in range(len(x) // 4)]
+            gaps = [np.diff(np.concatenate([g, g[:1] + 1.0])) % 1.0 for g in groups]
+            if all((gp >= limits.min_edge_fraction).all() for gp in gaps):
+                moves.append(groups)
+    out = []
+    for groups in moves:
+        c = _Candidate(groups[0], groups[1] if b is not None else None, None, partner=best.partner)
+        if b is None:
+            _score_single(a, c, n, frame, turn)
+        else:
+            _, (za, zo), _ = _pair_cost(_edge_samples(a, groups[0][None]), _edge_samples(b, groups[1][None]),
+                                        turn, frame)
+            c.sim = (complex(za[0]), complex(zo[0]))
+            _score_pair(a, b, c, n, frame, turn)
+        if c.tess is not None:
+            out.append(c)
+    return sorted(out, key=lambda c: -c.proxy)
+
+
+def _refine_placement(best: _Candidate, outlines: list[Outline], n: int, frame: str,
+                      budget: float = REFINE) -> tuple[_Candidate, list[_Candidate]]:
+    """Search the winner's placement by what the user sees: its neighbours (:func:`_nudged`) through the
+    full optimize, best cheap score first, within ``budget`` CPU seconds; the best of them and the winner,
+    and the neighbours optimized."""
+    near = _nudged(best, outlines, n, frame) if budget > 0 else []
+    start = time.process_time()  # the budget is for the full optimizes
+    tried: list[_Candidate] = []
+    for c in near:
+        if time.process_time() - start > budget:
+            break
+        _optimize_one(c, frame)
+        tried.append(c)
+    scored = [c for c in [best] + tried if c.e_sim is not None and np.isfinite(c.e_sim)]
+    return max(scored, key=_rank), tried
 
 
 def _record(best: _Candidate, finalists: list[_Candidate], outlines: list[Outline], frame: str) -> dict:
