@@ -20,7 +20,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="direction in which T1 turns (auto tries both; default ccw)")
     p.add_argument("--candidates", type=bounded_int(100), default=24, metavar="K",
                    help="how many of the best anchor placements go through the full optimize, ranked by the "
-                        "silhouettes' IoU with their tiles (default 24, within 6 s of CPU time)")
+                        "silhouettes' IoU with their tiles (default 24, within 5.5 s of CPU time)")
     p.add_argument("--partner", choices=("auto", "none"), default="auto",
                    help="for one shape: auto pairs it with the best figures of the partner library (see "
                         "auxfab library), none keeps T2 whatever the edge swap leaves (default auto)")

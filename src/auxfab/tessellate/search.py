@@ -54,9 +54,9 @@ PARTNERS = 3
 #: Finalists that go through the full optimize by default (as many as :data:`BUDGET` allows).
 CANDIDATES = 24
 #: CPU seconds of full optimizes the search may spend on its finalists (at least one always runs).
-BUDGET = 6.0
-#: CPU seconds of full optimizes on the winner's neighbours (its placement refined); with the cheap
-#: search, a pair takes 8-13 s on one core.
+BUDGET = 5.5
+#: CPU seconds of full optimizes on the winner's neighbours (its placement refined), with what the
+#: finalists left of :data:`BUDGET`; with the cheap search, a pair takes 9-12 s on one core.
 REFINE = 2.5
 #: Grid steps (of :data:`~auxfab.tessellate.batch.GRID` per outline) an anchor moves in the refinement.
 NUDGE = 3
@@ -362,9 +362,10 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
         Rank the finalists by what the user sees, the worst IoU of an input
         silhouette with its tile after the full optimize
         (:func:`~auxfab.similarity.posed_iou`), then refine the winner's
-        placement the same way (:func:`_refine_placement`, :data:`REFINE`
-        CPU seconds, less for fewer ``candidates``; not with partners);
-        otherwise by the cheap estimate.
+        placement the same way (:func:`_refine_placement`, with what the
+        finalists left of :data:`BUDGET` + :data:`REFINE` CPU seconds, a share
+        of it for fewer ``candidates``; not with partners); otherwise by the
+        cheap estimate.
     partner : "auto" or "none"
         For one outline: ``auto`` pairs it with the best figures of the
         partner library (:mod:`auxfab.tessellate.partners`) and keeps the
@@ -399,9 +400,9 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
         finalists = _search(shapes, n, frame, rotation or "ccw", max(candidates, 1))
     t_search = time.perf_counter()
     if optimize:
-        best, nudged = _refine_placement(_best_optimized(finalists, frame, shapes), shapes, n, frame,
-                                         budget=0.0 if with_partners else REFINE * min(1.0, candidates / CANDIDATES))
-        finalists = finalists + nudged
+        # with partners, the three pair searches took the refinement's time
+        share = 0.0 if with_partners else min(1.0, candidates / CANDIDATES)
+        best, finalists = _choose(finalists, shapes, n, frame, share)
     else:
         best = finalists[0]
     t_end = time.perf_counter()
@@ -526,6 +527,17 @@ def _alternatives(frame: str, rotation: str) -> str:
     if rotation in ROTATIONS:
         tries.append(f"--rotation {'cw' if rotation == 'ccw' else 'ccw'}")
     return ", ".join(tries) + (" or " if tries else "") + "a simpler drawing"
+
+
+def _choose(finalists: list[_Candidate], outlines: list[Outline], n: int, frame: str,
+            share: float) -> tuple[_Candidate, list[_Candidate]]:
+    """The winner of the finalists (:func:`_best_optimized`), its placement refined with what they left of
+    ``share`` of :data:`BUDGET` + :data:`REFINE` CPU seconds; and every candidate optimized."""
+    c0 = time.process_time()
+    best = _best_optimized(finalists, frame, outlines)
+    left = share * (BUDGET + REFINE) - (time.process_time() - c0)
+    best, nudged = _refine_placement(best, outlines, n, frame, budget=left)
+    return best, finalists + nudged
 
 
 def _best_optimized(finalists: list[_Candidate], frame: str, outlines: list[Outline],
