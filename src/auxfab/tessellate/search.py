@@ -3,8 +3,9 @@
 :func:`tessellate_one` and :func:`tessellate_two` rank candidates with the
 batch scores of :mod:`auxfab.tessellate.batch` and build the best few with
 the helpers of :mod:`auxfab.tessellate.shapes`; :func:`from_outlines` runs
-the search on outlines given as arrays and picks the finalist with the
-highest E_sim.
+the search on outlines given as arrays, optimizes the finalists and keeps
+the one whose tiles look most like the silhouettes, then refines its
+placement by the same measure.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from .batch import (
     _template,
     _valid_grid,
 )
-from .shapes import Outline, _counts, _swap_points, _warp_shape, monotone_edges, open_corners, silhouette_iou
+from .shapes import Outline, _counts, _swap_points, _warp_shape, monotone_edges, open_corners, posed_iou
 
 if TYPE_CHECKING:  # optimize runs on the finalists, imported where it runs
     from ..optimization import OptimizationResult
@@ -50,10 +51,23 @@ __all__ = ["tessellate_one", "tessellate_two", "from_outlines", "check_options",
 DEFAULT_POINTS = 160
 #: Library partners tried for a single shape (``partner="auto"``).
 PARTNERS = 3
-#: Seconds of full optimizes the search may spend on its finalists (at least one always runs).
-BUDGET = 6.0
+#: Finalists that go through the full optimize by default (as many as :data:`BUDGET` allows).
+CANDIDATES = 24
+#: CPU seconds of full optimizes the search may spend on its finalists (at least one always runs).
+BUDGET = 5.5
+#: CPU seconds of full optimizes on the winner's neighbours (its placement refined), with what the
+#: finalists left of :data:`BUDGET`; with the cheap search, a pair takes 9-12 s on one core.
+REFINE = 2.5
+#: Grid steps (of :data:`~auxfab.tessellate.batch.GRID` per outline) an anchor moves in the refinement.
+NUDGE = 3
 #: ``metadata`` key of a candidate whose S2 anchors are labelled to match S1 (optimize keeps the labelling).
 LABELLED = "labelled"
+#: Cheap score of a pair candidate whose cheap blend crosses itself at every lambda tried (kept, ranked last).
+FALLBACK = -1.0
+#: Finalists closer than this (largest anchor move, in perimeter fractions) count as one.
+SPREAD = 0.02
+#: B's rotations farther apart than this (degrees) are different poses of the figure.
+TURN_DEG = 30.0
 #: Points of the finalists' full optimize (optimize's default, which ``auxfab run`` uses too).
 OPTIMIZE_POINTS = 100
 
@@ -82,16 +96,34 @@ class _Candidate:
 
 
 def _single_build(outline: Outline, sa, n: int, frame: str, name: str = "S1"):
-    """T1 (warped onto its template) and T2 = its swap, or None when T2 is not a simple polygon."""
+    """S1, T1 (on its template) and T2 = its swap (None when no simple T2 is found), and the family.
+
+    T1 is S1 with its anchors warped onto the template (cheap); where that
+    warp crosses itself or leaves a crossing dual, T1 is built as the
+    pipeline builds it, by the bounding-box ARAP with boundary recovery
+    (:func:`auxfab.deform.deform_to_template`), which bends the outline
+    less near the anchors.
+    """
+    from ..deform import deform_to_template
+
     lengths = np.array([(sa[(k + 1) % 4] - sa[k]) % 1.0 for k in range(4)])
     s1 = outline.shape(sa, _counts(lengths, n), name=outline.name)
     q, fams = _template(s1.anchor_points[None], frame)
-    t1 = open_corners(_warp_shape(s1, q[0]))
-    try:
-        t2 = swap_edges(t1, name=f"{outline.name}-dual")
-    except InvalidShape:
-        return s1, t1, None, fams[0]
-    return s1, t1, t2, fams[0]
+    first: Shape | None = None
+    for build in (lambda: _warp_shape(s1, q[0]),
+                  lambda: Shape(deform_to_template(s1.points, s1.anchors, q[0]).recovered, s1.anchors, s1.name)):
+        try:
+            t1 = open_corners(build())
+        except InvalidShape:
+            continue
+        first = first or t1
+        try:
+            return s1, t1, swap_edges(t1, name=f"{outline.name}-dual"), fams[0]
+        except InvalidShape:
+            continue
+    if first is None:
+        raise InvalidShape(f"{outline.name!r}: these anchors bend the outline across itself")
+    return s1, first, None, fams[0]
 
 
 def _monotone_pair(t1: Shape, t2: Shape, turn: str) -> tuple[Shape, Shape, float]:
@@ -189,9 +221,9 @@ def _score_pair(A: Outline, B: Outline, cand: _Candidate, n: int, frame: str, tu
         i1, i2 = iou(a_contour, m1.points), iou(b_contour, m2.points + shift)
         if min(i1, i2) - penalty > best[0]:
             best = (min(i1, i2) - penalty, (i1, i2), (t1, t2))
-    if best[0] == -np.inf:
-        return
-    cand.proxy, cand.iou = best[0], best[1]
+    # no cheap blend is simple: the full pipeline (ARAP, boundary recovery, the exact contour step) may
+    # still build the pair, so the candidate is kept, ranked after every one whose cheap blend worked
+    cand.proxy, cand.iou = (FALLBACK, ()) if best[0] == -np.inf else (best[0], best[1])
     cand.raw, cand.raw2 = raw1, raw2
     # the inputs themselves, anchors labelled: optimize runs the paper's pipeline on them (bounding-box
     # ARAP with boundary recovery, the merge with lambda chosen by Sim); the cheap merge only ranked them
@@ -201,7 +233,7 @@ def _score_pair(A: Outline, B: Outline, cand: _Candidate, n: int, frame: str, tu
 def tessellate_one(outline: Outline, *, frame: str = "auto", rotation: str = "ccw", points: int = DEFAULT_POINTS,
                    keep: int = 12, limits: FrameLimits = LIMITS) -> list[_Candidate]:
     """Ranked single-shape candidates (best first); each ``tess`` is an optimize input."""
-    ranked = _per_shape(outline, rotation, frame, limits, max(4 * keep, 48), limits.area_ratio, overlap=True)
+    ranked = _per_shape(outline, rotation, frame, limits, max(6 * keep, 48), limits.area_ratio, overlap=True)
 
     def cost(a):
         a = np.asarray(a)
@@ -217,14 +249,13 @@ def tessellate_one(outline: Outline, *, frame: str = "auto", rotation: str = "cc
             out[np.flatnonzero(ok)] = np.where(fok, sc, np.inf)
         return out
 
-    fine = _refine(cost, ranked.anchors[: max(24, 2 * keep)])
+    fine = _refine(cost, ranked.anchors[: max(24, 4 * keep)])
     fine = np.unique(fine % GRID, axis=0)
     order = np.argsort(cost(fine))
-    cands = [_Candidate(np.sort(fine[i]) / GRID, None, None) for i in order[: max(12, 2 * keep)]]
+    cands = [_Candidate(np.sort(fine[i]) / GRID, None, None) for i in order[: max(12, 4 * keep)]]
     for c in cands:
         _score_single(outline, c, points, frame, rotation)
-    good = sorted([c for c in cands if c.tess is not None], key=lambda c: -c.proxy)
-    return good[:keep]
+    return _diverse([c for c in cands if c.tess is not None], keep)
 
 
 def tessellate_two(a: Outline, b: Outline, *, frame: str = "auto", rotation: str = "ccw",
@@ -274,8 +305,7 @@ def tessellate_two(a: Outline, b: Outline, *, frame: str = "auto", rotation: str
              for j, i in enumerate(order)]
     for c in cands:
         _score_pair(a, b, c, points, frame, rotation)
-    good = sorted([c for c in cands if c.tess is not None], key=lambda c: -c.proxy)
-    return good[:keep]
+    return _diverse([c for c in cands if c.tess is not None], keep)
 
 
 @dataclass(frozen=True, eq=False)
@@ -306,7 +336,7 @@ class Tessellated:
 
 
 def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | None = None, frame: str = "auto",
-                  rotation: str | None = "ccw", candidates: int = 8, optimize: bool = True,
+                  rotation: str | None = "ccw", candidates: int = CANDIDATES, optimize: bool = True,
                   partner: str = "auto") -> Tessellated:
     """A tessellation from one or two silhouette outlines.
 
@@ -323,12 +353,19 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
         Direction in which T1 turns; ``auto`` tries both.
     candidates : int
         How many of the best candidates go through the full optimize (as
-        many as :data:`BUDGET` seconds allow, at least one).
+        many as :data:`BUDGET` CPU seconds allow, at least one; near twins
+        dropped, the best of each rotation of B first: :func:`_diverse`).
+        A single shape with ``partner="auto"`` keeps ``candidates // PARTNERS``
+        finalists out of its :data:`PARTNERS` pair searches, so that it costs
+        about what a pair does.
     optimize : bool
         Rank the finalists by what the user sees, the worst IoU of an input
         silhouette with its tile after the full optimize
-        (:func:`~auxfab.tessellate.silhouette_iou`); otherwise by the cheap
-        estimate.
+        (:func:`~auxfab.similarity.posed_iou`), then refine the winner's
+        placement the same way (:func:`_refine_placement`, with what the
+        finalists left of :data:`BUDGET` + :data:`REFINE` CPU seconds, a share
+        of it for fewer ``candidates``; not with partners); otherwise by the
+        cheap estimate.
     partner : "auto" or "none"
         For one outline: ``auto`` pairs it with the best figures of the
         partner library (:mod:`auxfab.tessellate.partners`) and keeps the
@@ -354,12 +391,20 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
               for name, contour in outlines]
     if partner not in ("auto", "none"):
         raise InputFormatError(f"partner {partner!r} is unknown; use auto or none")
-    if len(shapes) == 1 and partner == "auto":
-        finalists = _partner_search(shapes[0], n, frame, rotation or "ccw", max(candidates, 1))
+    with_partners = len(shapes) == 1 and partner == "auto"
+    if with_partners:
+        # PARTNERS figures tried, each pair search a share of the finalists: a single shape costs what a pair
+        # does (and the winner's placement is not refined: its three searches took that time)
+        finalists = _partner_search(shapes[0], n, frame, rotation or "ccw", max(candidates // PARTNERS, 1))
     else:
         finalists = _search(shapes, n, frame, rotation or "ccw", max(candidates, 1))
     t_search = time.perf_counter()
-    best = _best_optimized(finalists, frame, shapes) if optimize else finalists[0]
+    if optimize:
+        # with partners, the three pair searches took the refinement's time
+        share = 0.0 if with_partners else min(1.0, candidates / CANDIDATES)
+        best, finalists = _choose(finalists, shapes, n, frame, share)
+    else:
+        best = finalists[0]
     t_end = time.perf_counter()
     t = best.built[0]
     info = _record(best, finalists, shapes, frame)
@@ -392,12 +437,52 @@ def _search(outlines: list[Outline], n: int, frame: str, rotation: str, keep: in
             cands += tessellate_one(outlines[0], frame=frame, rotation=turn, points=n, keep=keep)
         else:
             cands += tessellate_two(outlines[0], outlines[1], frame=frame, rotation=turn, points=n, keep=keep)
-    cands.sort(key=lambda c: -c.proxy)
     if not cands:
         names = " and ".join(repr(o.name) for o in outlines)
         raise OptimizationError(f"{names}: no anchor placement gives a valid tessellation (the dual tile always "
                                 f"crosses itself); try {_alternatives(frame, rotation)}")
-    return cands[:keep]
+    return _diverse(cands, keep)
+
+
+def _near(a: _Candidate, b: _Candidate, spread: float) -> bool:
+    """``a`` and ``b`` turn alike and no anchor of A (nor of B) lies more than ``spread`` of the perimeter apart."""
+    if a.built[0].rotation != b.built[0].rotation or (a.partner is not b.partner):
+        return False
+    pairs = [(a.sa, b.sa)] + ([(a.sb, b.sb)] if a.sb is not None and b.sb is not None else [])
+    for x, y in pairs:
+        d = np.abs(np.asarray(x) - np.asarray(y)) % 1.0
+        if np.minimum(d, 1.0 - d).max() > spread:
+            return False
+    return True
+
+
+def _turn_gap(a: _Candidate, b: _Candidate) -> float:
+    """Degrees between B's rotations in two pair candidates (0 for single shapes)."""
+    if a.sim is None or b.sim is None:
+        return 0.0
+    return float(np.degrees(abs(np.angle(a.sim[0] / b.sim[0]))))
+
+
+def _diverse(cands: list[_Candidate], keep: int, spread: float = SPREAD, turn_deg: float = TURN_DEG
+             ) -> list[_Candidate]:
+    """The ``keep`` finalists to optimize, in the order the time budget reaches them.
+
+    Near twins (:func:`_near`) give near twin tiles, so only the better of
+    them is kept.  B's rotation is searched: the best candidate of every
+    distinct rotation of B (farther than ``turn_deg`` from those before it)
+    comes first, so the full pipeline compares the poses of B before it
+    compares variants of one pose; the others follow by cheap score.
+    """
+    ranked = sorted(cands, key=lambda c: -c.proxy)
+    kept: list[_Candidate] = []
+    for c in ranked:
+        if not any(_near(c, k, spread) for k in kept):
+            kept.append(c)
+    heads: list[_Candidate] = []
+    for c in kept:
+        if c.sim is not None and c.proxy > FALLBACK and all(_turn_gap(c, h) > turn_deg for h in heads):
+            heads.append(c)
+    return (heads + [c for c in kept if all(c is not h for h in heads)])[:keep]
 
 
 def _partner_search(a: Outline, n: int, frame: str, rotation: str, keep: int,
@@ -421,7 +506,7 @@ def _partner_search(a: Outline, n: int, frame: str, rotation: str, keep: int,
     for p in rank_partners(dual, partners, exclude=a.contour):
         b = Outline(p.label, p.points * np.sqrt(abs(a.area)))  # A's size: the anchor limits compare areas
         try:
-            found = _search([a, b], n, frame, rotation, max(2, keep // 2))
+            found = _search([a, b], n, frame, rotation, max(2, keep))
         except (InvalidShape, OptimizationError):
             continue
         for c in found:
@@ -432,8 +517,7 @@ def _partner_search(a: Outline, n: int, frame: str, rotation: str, keep: int,
             raise OptimizationError(f"{a.name!r}: no anchor placement gives a valid tessellation, alone or with "
                                     f"a partner from the library; try {_alternatives(frame, rotation)}")
         return singles
-    pairs.sort(key=lambda c: -c.proxy)
-    return pairs[:keep]
+    return _diverse(pairs, keep)
 
 
 def _alternatives(frame: str, rotation: str) -> str:
@@ -445,45 +529,118 @@ def _alternatives(frame: str, rotation: str) -> str:
     return ", ".join(tries) + (" or " if tries else "") + "a simpler drawing"
 
 
+def _choose(finalists: list[_Candidate], outlines: list[Outline], n: int, frame: str,
+            share: float) -> tuple[_Candidate, list[_Candidate]]:
+    """The winner of the finalists (:func:`_best_optimized`), its placement refined with what they left of
+    ``share`` of :data:`BUDGET` + :data:`REFINE` CPU seconds; and every candidate optimized."""
+    c0 = time.process_time()
+    best = _best_optimized(finalists, frame, outlines)
+    left = share * (BUDGET + REFINE) - (time.process_time() - c0)
+    best, nudged = _refine_placement(best, outlines, n, frame, budget=left)
+    return best, finalists + nudged
+
+
 def _best_optimized(finalists: list[_Candidate], frame: str, outlines: list[Outline],
                     budget: float = BUDGET) -> _Candidate:
-    """Run the full optimize on the finalists (best cheap score first, within ``budget`` seconds) and keep
-    the one whose tiles look most like the input silhouettes: the highest worst silhouette IoU.
+    """Run the full optimize on the finalists (best cheap score first, within ``budget`` CPU seconds) and
+    keep the one whose tiles look most like the input silhouettes: the highest worst silhouette IoU.
 
     Each candidate's E_sim against the inputs (paper Eq. 8) and its silhouette IoUs go to its report.
     """
-    from ..optimization import optimize_stages
-
     errors = []
-    start = time.perf_counter()
+    start = time.process_time()  # CPU seconds: the same finalists on a busy machine
     for c in finalists:
         done = any(x.e_sim is not None for x in finalists)
-        if done and time.perf_counter() - start > budget:
+        if done and time.process_time() - start > budget:
             break
-        tess, raw = c.built
-        try:
-            c.result = optimize_stages(tess, frame=frame, rotation=tess.rotation, points=OPTIMIZE_POINTS)
-        except Exception as exc:  # an AuxfabError or a numerical failure of one candidate  # noqa: BLE001
-            errors.append(f"{type(exc).__name__}: {exc}")
-            continue
-        out = c.result.tessellation
-        rep = dict(out.metadata.get("report", {}))
-        # E_sim against the inputs themselves (paper Eq. 8): Sim(A, T1) and, for two shapes, Sim(B, T2)
-        sims = [similarity(raw.points, out.t1.points, raw.anchors[0], out.t1.anchors[0])]
-        if c.raw2 is not None:
-            sims.append(similarity(c.raw2.points, out.t2.points, c.raw2.anchors[0], out.t2.anchors[0]))
-        c.e_sim = float(min(x.total for x in sims))
-        rep["sim_inputs"] = [x.to_dict() for x in sims]
-        tiles = (out.t1.points, out.t2.points)
-        # the silhouettes as the candidate placed them (B moved onto A's frame): posed like their tiles
-        inputs = [raw.points] + ([c.raw2.points] if c.raw2 is not None else [])
-        rep["iou_inputs"] = [silhouette_iou(sil, tile, starts=1) for sil, tile in zip(inputs, tiles)]
-        c.final_iou = tuple(rep["iou_inputs"])
-        c.report = rep
+        error = _optimize_one(c, frame)
+        if error:
+            errors.append(error)
     scored = [c for c in finalists if c.e_sim is not None and np.isfinite(c.e_sim)]
     if not scored:
         raise OptimizationError(f"optimize failed on every candidate ({'; '.join(errors[:2])})")
-    return max(scored, key=lambda c: (min(c.final_iou), c.e_sim))
+    return max(scored, key=_rank)
+
+
+def _rank(c: _Candidate) -> tuple[float, float]:
+    """What the finalists are ranked by: the worst silhouette IoU, then E_sim."""
+    return (min(c.final_iou), float(c.e_sim or 0.0))
+
+
+def _optimize_one(c: _Candidate, frame: str) -> str | None:
+    """The full optimize of ``c``, its E_sim and silhouette IoUs against the inputs recorded on it; the error."""
+    from ..optimization import optimize_stages
+
+    tess, raw = c.built
+    try:
+        c.result = optimize_stages(tess, frame=frame, rotation=tess.rotation, points=OPTIMIZE_POINTS)
+    except Exception as exc:  # an AuxfabError or a numerical failure of one candidate  # noqa: BLE001
+        return f"{type(exc).__name__}: {exc}"
+    out = c.result.tessellation
+    rep = dict(out.metadata.get("report", {}))
+    # E_sim against the inputs themselves (paper Eq. 8): Sim(A, T1) and, for two shapes, Sim(B, T2)
+    sims = [similarity(raw.points, out.t1.points, raw.anchors[0], out.t1.anchors[0])]
+    if c.raw2 is not None:
+        sims.append(similarity(c.raw2.points, out.t2.points, c.raw2.anchors[0], out.t2.anchors[0]))
+    c.e_sim = float(min(x.total for x in sims))
+    rep["sim_inputs"] = [x.to_dict() for x in sims]
+    tiles = (out.t1.points, out.t2.points)
+    # silhouette_iou from the best coarse rotation: the merge may turn a tile from its silhouette's pose
+    inputs = [raw.points] + ([c.raw2.points] if c.raw2 is not None else [])
+    rep["iou_inputs"] = [posed_iou(sil, tile) for sil, tile in zip(inputs, tiles)]
+    c.final_iou = tuple(rep["iou_inputs"])
+    c.report = rep
+    return None
+
+
+def _nudged(best: _Candidate, outlines: list[Outline], n: int, frame: str,
+            limits: FrameLimits = LIMITS) -> list[_Candidate]:
+    """The winner's neighbours, one anchor moved by :data:`NUDGE` grid steps either way, best cheap score first.
+
+    B's similarity is fitted again to the moved anchors, as the pair search fits it.
+    """
+    a = outlines[0]
+    b = best.partner if best.partner is not None else (outlines[1] if len(outlines) == 2 else None)
+    turn = best.built[0].rotation
+    moves = []
+    for col in range(4 if best.sb is None else 8):
+        for step in (-NUDGE, NUDGE):
+            x = np.concatenate([best.sa, best.sb if best.sb is not None else []])
+            x[col] = (x[col] + step / GRID) % 1.0
+            groups = [x[4 * g: 4 * g + 4] for g in range(len(x) // 4)]
+            gaps = [np.diff(np.concatenate([g, g[:1] + 1.0])) % 1.0 for g in groups]
+            if all((gp >= limits.min_edge_fraction).all() for gp in gaps):
+                moves.append(groups)
+    out = []
+    for groups in moves:
+        c = _Candidate(groups[0], groups[1] if b is not None else None, None, partner=best.partner)
+        if b is None:
+            _score_single(a, c, n, frame, turn)
+        else:
+            _, (za, zo), _ = _pair_cost(_edge_samples(a, groups[0][None]), _edge_samples(b, groups[1][None]),
+                                        turn, frame)
+            c.sim = (complex(za[0]), complex(zo[0]))
+            _score_pair(a, b, c, n, frame, turn)
+        if c.tess is not None:
+            out.append(c)
+    return sorted(out, key=lambda c: -c.proxy)
+
+
+def _refine_placement(best: _Candidate, outlines: list[Outline], n: int, frame: str,
+                      budget: float = REFINE) -> tuple[_Candidate, list[_Candidate]]:
+    """Search the winner's placement by what the user sees: its neighbours (:func:`_nudged`) through the
+    full optimize, best cheap score first, within ``budget`` CPU seconds; the best of them and the winner,
+    and the neighbours optimized."""
+    near = _nudged(best, outlines, n, frame) if budget > 0 else []
+    start = time.process_time()  # the budget is for the full optimizes
+    tried: list[_Candidate] = []
+    for c in near:
+        if time.process_time() - start > budget:
+            break
+        _optimize_one(c, frame)
+        tried.append(c)
+    scored = [c for c in [best] + tried if c.e_sim is not None and np.isfinite(c.e_sim)]
+    return max(scored, key=_rank), tried
 
 
 def _record(best: _Candidate, finalists: list[_Candidate], outlines: list[Outline], frame: str) -> dict:
