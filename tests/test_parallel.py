@@ -42,9 +42,13 @@ def test_resolve_jobs_refuses_what_is_not_a_count(bad):
         resolve_jobs(bad)
 
 
-def test_resolve_jobs_auto_is_the_cpus_this_process_may_use():
-    assert resolve_jobs("auto") == cpus() >= 1
-    assert resolve_jobs(3) == 3
+def test_resolve_jobs_auto_is_the_cpus_this_process_may_use_where_a_pool_pays(monkeypatch):
+    import auxfab.parallel as parallel
+
+    for n, want in ((1, 1), (2, 1), (3, 1), (4, 4), (16, 16)):
+        monkeypatch.setattr(parallel, "cpus", lambda n=n: n)
+        assert resolve_jobs("auto") == want, n
+    assert resolve_jobs(3) == 3 and cpus() >= 1
 
 
 def test_a_tessellation_pickles_with_its_metadata():

@@ -1,14 +1,14 @@
 """Process pools where they pay: how many jobs a build may use, and a map over worker processes.
 
 A build asks for ``jobs`` (an int, or ``"auto"``: the CPUs this process may
-run on).  :func:`map_jobs` runs in this process when one job is asked for,
-when there is one task, or when this process may not have children (a
-sweep's worker processes are daemons); otherwise in a pool of worker
-processes started by a fork server.  The fork server is a fresh interpreter
-that imports the modules the tasks need once and forks each worker from
-itself: workers start in milliseconds, and never inherit this process's
-threads (a plain ``fork`` of a process whose geometry kernel has started its
-thread pool can deadlock).
+run on, from four of them on; one below that, where a pool does not pay).
+:func:`map_jobs` runs in this process when one job is asked for, when there
+is one task, or when this process may not have children (a sweep's worker
+processes are daemons); otherwise in a pool of worker processes started by a
+fork server. The fork server is a fresh interpreter that imports the modules
+the tasks need once and forks each worker from itself: workers start in
+milliseconds, and never inherit this process's threads (a plain ``fork`` of
+a process whose geometry kernel has started its thread pool can deadlock).
 
 >>> resolve_jobs(1), resolve_jobs("auto") >= 1
 (1, True)
@@ -35,10 +35,19 @@ def cpus() -> int:
         return os.cpu_count() or 1
 
 
+#: ``"auto"`` starts a pool from this many CPUs on.  Below it the pool does not pay: on 2 CPUs a 4x4
+#: snap-ring panel's 14 distinct parts took 1.35-2.06 s in two processes against 1.50-1.65 s in one
+#: (manifold3d's own threads already keep a second CPU partly busy, and the fork server starts first).
+AUTO_FROM = 4
+
+
 def resolve_jobs(jobs: int | str) -> int:
-    """``jobs`` as a number of processes: ``"auto"`` is :func:`cpus`; refuses anything below 1."""
+    """``jobs`` as a number of processes; refuses anything below 1.
+
+    ``"auto"`` is :func:`cpus` from :data:`AUTO_FROM` CPUs on, else 1.
+    """
     if jobs == "auto":
-        return cpus()
+        return cpus() if cpus() >= AUTO_FROM else 1
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise FabricationError(f"jobs {jobs!r} must be a whole number of at least 1, or \"auto\"")
     return jobs

@@ -68,7 +68,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.add_argument("--jobs", type=_jobs, default="auto", metavar="N|auto",
                    help="processes that build the distinct snap-ring parts (default auto: the CPUs auxfab may "
-                        "use; the files are the same for any number)")
+                        "use from 4 on, else 1; the files are the same for any number)")
     add_frame_options(p)
     p.add_argument("--prefer", choices=("regular", "auxetic"), default="regular",
                    help="with --frame auto: the most regular frame family (default), or the one whose lattice "
