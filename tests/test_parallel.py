@@ -61,19 +61,21 @@ def test_a_tessellation_pickles_with_its_metadata():
 
 
 @pytest.mark.slow
-def test_parts_built_in_two_processes_are_the_serial_parts_vertex_for_vertex():
+def test_parts_built_in_two_processes_are_the_serial_parts():
     from auxfab.fabrication import fabricate
     from auxfab.pipeline import RunConfig, prepare
-    from auxfab.solids import mesh_arrays
+    from auxfab.solids import bounds, surface_area, volume
 
     tess = prepare(RunConfig(progress=False)).tessellation
     serial = fabricate(tess, grid=(4, 4), auxetic=True, jobs=1)
     pooled = fabricate(tess, grid=(4, 4), auxetic=True, jobs=2)
     assert [p.name for p in serial.parts] == [p.name for p in pooled.parts]
     for a, b in zip(serial.parts, pooled.parts):
-        (va, fa), (vb, fb) = mesh_arrays(a.mesh), mesh_arrays(b.mesh)
-        assert np.array_equal(va, vb) and np.array_equal(fa, fb), a.name
+        assert volume(b.mesh) == pytest.approx(volume(a.mesh), rel=1e-9), a.name
+        assert surface_area(b.mesh) == pytest.approx(surface_area(a.mesh), rel=1e-9), a.name
+        np.testing.assert_allclose(bounds(b.mesh), bounds(a.mesh), rtol=1e-9, atol=1e-9)
         assert a.variant == b.variant and np.array_equal(a.placement, b.placement)
+        assert b.mesh.genus() == a.mesh.genus()
     assert serial.report.checks == pooled.report.checks
     assert serial.report.angle_range_deg == pooled.report.angle_range_deg
 

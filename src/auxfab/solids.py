@@ -57,7 +57,8 @@ __all__ = [
     "vertical_wall",
     "section_polygons",
     "mesh_arrays",
-    "from_arrays",
+    "to_record",
+    "from_record",
     "to_trimesh",
     "SolidCheck",
     "check_solid",
@@ -228,18 +229,30 @@ def subtract_all(solid, cutters: Iterable):
     return Manifold.batch_boolean([solid, *items], OpType.Subtract)
 
 
-def from_arrays(vertices: np.ndarray, faces: np.ndarray):
-    """The solid of a closed triangle mesh: :func:`mesh_arrays` undone (e.g. after a trip between processes).
+#: The fields of a manifold3d mesh that a solid's trip between processes keeps: beside the vertices and
+#: triangles, the runs and face IDs that tell later booleans which triangles came from one face
+#: (manifold3d 3.x cuts a rebuilt solid without them differently).
+_MESH_FIELDS = ("vert_properties", "tri_verts", "merge_from_vert", "merge_to_vert", "run_index",
+                "run_original_id", "run_transform", "face_id")
+
+
+def to_record(solid) -> dict[str, np.ndarray]:
+    """A solid as plain arrays (they pickle; manifold3d solids do not): :func:`from_record` undoes it.
 
     >>> b = box((0, 0, 0), (1, 2, 3))
-    >>> round(volume(from_arrays(*mesh_arrays(b))), 9)
+    >>> round(volume(from_record(to_record(b))), 9)
     6.0
     """
+    mesh = solid.to_mesh64()
+    return {f: np.array(getattr(mesh, f)) for f in _MESH_FIELDS}
+
+
+def from_record(record: dict[str, np.ndarray]):
+    """The solid of :func:`to_record`'s arrays."""
     from manifold3d import Manifold, Mesh64
 
-    # writable copies: manifold3d 3.x refuses the read-only views that its own meshes hand out
-    return Manifold(Mesh64(vert_properties=np.array(vertices, dtype=np.float64, order="C"),
-                           tri_verts=np.array(faces, dtype=np.uint64, order="C")))
+    # writable C-ordered copies (manifold3d 3.x refuses read-only views); empty optional fields left out
+    return Manifold(Mesh64(**{f: np.array(v, order="C") for f, v in record.items() if np.size(v)}))
 
 
 def compose(solids: Sequence):

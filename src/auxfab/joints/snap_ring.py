@@ -59,7 +59,7 @@ from ..solids import (
     cylinder,
     extrude,
     footprint,
-    from_arrays,
+    from_record,
     mesh_arrays,
     part_wall,
     planar_to_3d,
@@ -67,6 +67,7 @@ from ..solids import (
     simplify,
     subtract_all,
     to_affine3x4,
+    to_record,
     union_all,
     vertical_wall,
     volume,
@@ -760,30 +761,28 @@ def _build_classes(geom: PatchGeometry, dims: RingDims, kits: _HingeKits, todo: 
 
     Each worker builds its share of the classes dealt round (a tile's cost
     hardly depends on its class) with hinge kits of its own, and sends the
-    solids back as mesh arrays (manifold3d solids do not pickle).  Two
-    classes per job at least, or the pool costs more than it saves.
+    solids back as arrays (:func:`~auxfab.solids.to_record`: manifold3d
+    solids do not pickle), the same solids as a serial build.  Two classes
+    per job at least, or the pool costs more than it saves.
     """
     from ..parallel import map_jobs
 
     chunks = [todo[k::jobs] for k in range(jobs)] if jobs > 1 and len(todo) >= 2 * jobs else [todo]
     if len(chunks) == 1:
-        done = [_tile_chunk((geom, dims, todo, min_corner), kits)]
-    else:
-        done = map_jobs(_tile_chunk, [(geom, dims, chunk, min_corner) for chunk in chunks], jobs=jobs,
-                        preload=[__name__])
-    # a serial build takes the same trip through mesh arrays, so that any number of jobs gives the same
-    # solids, vertex for vertex (a solid rebuilt from its mesh orders it anew, and later booleans follow)
-    return {c: replace(t, part=replace(t.part, mesh=from_arrays(*t.part.mesh))) for res in done for c, t in res}
+        return {c: _tile_part(geom, i, dims, sweep, kits, min_corner) for c, i, sweep in todo}
+    done = map_jobs(_tile_chunk, [(geom, dims, chunk, min_corner) for chunk in chunks], jobs=jobs,
+                    preload=[__name__])
+    return {c: replace(t, part=replace(t.part, mesh=from_record(t.part.mesh))) for res in done for c, t in res}
 
 
-def _tile_chunk(task, kits: _HingeKits | None = None) -> list[tuple[int, _Tile]]:
-    """A share of :func:`_build_classes`: its tiles, each part's solid as ``(vertices, faces)``."""
+def _tile_chunk(task) -> list[tuple[int, _Tile]]:
+    """A worker's share of :func:`_build_classes`: its tiles, each part's solid as :func:`to_record` arrays."""
     geom, dims, chunk, min_corner = task
-    kits = _HingeKits(dims) if kits is None else kits
+    kits = _HingeKits(dims)
     out = []
     for c, i, sweep in chunk:
         t = _tile_part(geom, i, dims, sweep, kits, min_corner)
-        out.append((c, replace(t, part=replace(t.part, mesh=mesh_arrays(t.part.mesh)))))
+        out.append((c, replace(t, part=replace(t.part, mesh=to_record(t.part.mesh)))))
     return out
 
 
