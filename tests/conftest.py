@@ -82,6 +82,24 @@ def run_process(*argv, cwd=None, env=None, timeout: float = 600, **kwargs) -> su
                           text=True, env=env, timeout=timeout, **kwargs)
 
 
+def prusa_slice(model, tmp_path, *, bed: str = "0x0,256x0,256x256,0x256", layer: float = 0.3,
+                timeout: float = 600) -> tuple[subprocess.CompletedProcess, str]:
+    """Slice ``model`` with PrusaSlicer's CLI on a plain 0.4 mm printer: ``(process, G-code text)``.
+
+    ``bed`` is PrusaSlicer's ``bed_shape`` (corners in mm); the G-code is
+    empty when slicing failed.
+    """
+    from pathlib import Path
+
+    ini = tmp_path / "printer.ini"
+    ini.write_text(f"bed_shape = {bed}\nmax_print_height = 200\nlayer_height = {layer}\n"
+                   f"first_layer_height = {layer}\nnozzle_diameter = 0.4\nfill_density = 15%\n")
+    gcode = tmp_path / (Path(model).stem + ".gcode")
+    proc = subprocess.run(["prusa-slicer", "--export-gcode", "--load", str(ini), "--dont-arrange", "--output",
+                           str(gcode), str(model)], capture_output=True, text=True, timeout=timeout)
+    return proc, gcode.read_text() if proc.returncode == 0 and gcode.exists() else ""
+
+
 def mesh_section(mesh, z: float):
     """A trimesh's horizontal section at ``z`` as a shapely geometry, measured as a caliper would.
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import shutil
-import subprocess
 
 import numpy as np
 import pytest
@@ -16,7 +15,7 @@ from auxfab.fabrication import fabricate
 from auxfab.joints import load_preset
 from auxfab.joints.pin_styles import DOWEL_LENGTHS_MM, M3, M3_LENGTHS_MM
 from auxfab.solids import bounds, check_solid
-from conftest import mesh_section
+from conftest import mesh_section, prusa_slice
 
 STYLES = [("dowel", 4.0), ("dowel", 6.0), ("screw", 10.0), ("loose", 12.0)]
 
@@ -145,14 +144,9 @@ def test_a_style_that_does_not_fit_the_height_is_refused(square_tessellation, st
 @pytest.mark.parametrize("key", STYLES)
 def test_prusaslicer_slices_each_style(built, key, tmp_path):
     _, _, folder = built[key]
-    ini = tmp_path / "printer.ini"
-    ini.write_text("bed_shape = 0x0,256x0,256x256,0x256\nmax_print_height = 200\nlayer_height = 0.2\n"
-                   "first_layer_height = 0.2\nnozzle_diameter = 0.4\nfill_density = 15%\n")
-    gcode = tmp_path / "plate1.gcode"
-    proc = subprocess.run(["prusa-slicer", "--export-gcode", "--load", str(ini), "--dont-arrange", "--output",
-                           str(gcode), str(folder / "plate1.stl")], capture_output=True, text=True, timeout=300)
+    proc, text = prusa_slice(folder / "plate1.stl", tmp_path, layer=0.2, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert gcode.read_text().count(";LAYER_CHANGE") == pytest.approx(key[1] / 0.2, abs=1)
+    assert text.count(";LAYER_CHANGE") == pytest.approx(key[1] / 0.2, abs=1)
 
 
 def test_loose_pins_snap_into_both_sockets_and_print_flat(built):

@@ -19,7 +19,7 @@ import pytest
 
 from auxfab.cli import main
 from auxfab.io import write
-from conftest import run_process
+from conftest import prusa_slice, run_process
 
 MANIFEST_KEYS = {"input", "joint", "units", "grid", "cell_mm", "height_mm", "assembly_angle_deg", "angle_range_deg",
                  "report", "deploy", "files", "checks"}
@@ -286,15 +286,9 @@ def test_manifest_is_plain_json_with_finite_numbers(tmp_path):
 def test_prusaslicer_slices_the_run_plate_and_3mf(tmp_path):
     out = tmp_path / "out"
     assert _run(out, "--grid", "2x3") == 0
-    ini = tmp_path / "printer.ini"
-    ini.write_text("bed_shape = -200x-200,400x-200,400x400,-200x400\nmax_print_height = 200\n"
-                   "layer_height = 0.3\nfirst_layer_height = 0.3\nnozzle_diameter = 0.4\nfill_density = 15%\n")
     for rel in ("plate1.stl", "plate1.3mf", "assembly.3mf"):
-        gcode = tmp_path / (Path(rel).stem + ".gcode")
-        proc = subprocess.run(["prusa-slicer", "--export-gcode", "--load", str(ini), "--dont-arrange",
-                               "--output", str(gcode), str(out / rel)], capture_output=True, text=True, timeout=300)
+        proc, text = prusa_slice(out / rel, tmp_path, bed="-200x-200,400x-200,400x400,-200x400", timeout=300)
         assert proc.returncode == 0, (rel, proc.stderr[-2000:])
-        text = gcode.read_text()
         assert text.count(";LAYER_CHANGE") == pytest.approx(6.0 / 0.3, abs=1), rel
         used = [float(line.split("=")[1]) for line in text.splitlines() if line.startswith("; filament used [cm3]")]
         assert used and used[0] > 0
@@ -308,14 +302,9 @@ def test_prusaslicer_slices_a_30x30_panels_first_plate_and_reads_its_assembly(tm
 
     out = tmp_path / "out"
     assert _run(out, "--grid", "30x30") == 0
-    ini = tmp_path / "printer.ini"
-    ini.write_text("bed_shape = 0x0,256x0,256x256,0x256\nmax_print_height = 200\n"
-                   "layer_height = 0.3\nfirst_layer_height = 0.3\nnozzle_diameter = 0.4\nfill_density = 15%\n")
-    gcode = tmp_path / "plate1.gcode"
-    proc = subprocess.run(["prusa-slicer", "--export-gcode", "--load", str(ini), "--dont-arrange", "--output",
-                           str(gcode), str(out / "plate1.stl")], capture_output=True, text=True, timeout=600)
+    proc, text = prusa_slice(out / "plate1.stl", tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert gcode.read_text().count(";LAYER_CHANGE") == pytest.approx(6.0 / 0.3, abs=1)
+    assert text.count(";LAYER_CHANGE") == pytest.approx(6.0 / 0.3, abs=1)
     info = subprocess.run(["prusa-slicer", "--info", str(out / "assembly.3mf")], capture_output=True, text=True,
                           timeout=600)
     assert info.returncode == 0, info.stderr[-2000:]

@@ -74,7 +74,7 @@ def _extents(d, texts, bbox) -> tuple[np.ndarray, np.ndarray]:
     from its font, slowly, so only the texts whose generous box (a full em
     per character, 1.5 em high) reaches outside the rest are measured.
     """
-    pts = [r for r in (*d.inner, *d.outer)]
+    pts = [*d.inner, *d.outer]
     pts += [np.array([[x - r, y - r], [x + r, y + r]]) for x, y, r in d.holes]
     pts += [np.array([[x - MARK_SIZE, y - MARK_SIZE], [x + MARK_SIZE, y + MARK_SIZE]]) for x, y in d.crosses]
     xy = np.concatenate(pts) if pts else np.zeros((0, 2))

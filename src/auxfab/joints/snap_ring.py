@@ -439,7 +439,7 @@ class _HingePieces:
     def __init__(self, radius: float, segments: int = 64):
         self.radius, self.segments = float(radius), int(segments)
         self._cut: dict[int, list | None] = {}
-        self._body: dict[tuple, object] = {}  # each solid's shadow less its discs (part coordinates)
+        self._body: dict[int, object] = {}  # each solid's shadow less its discs (part coordinates)
         self._pairs: dict[tuple, float] = {}
         self._keys: dict[int, int] = {}
         self._ids: dict[bytes, int] = {}
@@ -471,7 +471,7 @@ class _HingePieces:
         pieces = self.pieces(part)
         if pieces is None:
             return _placed(shadow, m), None, None
-        key = ("body", id(part.mesh))
+        key = id(part.mesh)
         if key not in self._body:
             self._body[key] = shadow.difference(shapely.union_all([d for d, _ in pieces]))
         return _placed(shadow, m), _placed(self._body[key], m), [_placed(d, m) for d, _ in pieces]
