@@ -195,3 +195,30 @@ def test_points_that_prepare_differently_get_entries_of_their_own(tmp_path):
     assert rows[0]["geometry_sha1"] != rows[1]["geometry_sha1"]  # 80 points per tile: another tessellation
     keys = [json.loads((Path(r["folder"]) / "manifest.json").read_text())["cache"]["key"] for r in rows]
     assert keys[0] != keys[1] == keys[2]
+
+
+def test_entries_of_other_releases_are_pruned_and_nothing_else(tmp_path):
+    out = tmp_path / "sweep"
+    rows = sweep(["example:"], "snap-ring", [("clearance_mm", [0.3])], out, grid_size=(1, 2), workers=1,
+                 progress=False)
+    assert rows[0]["cache"] == "miss"
+    (current,) = (out / FOLDER).iterdir()
+    doc = json.loads(current.read_text())
+    old = {**doc, "versions": {**doc["versions"], "manifold3d": "0.0.1"}, "key": "0" * 32}  # an older release
+    old_bytes = json.dumps(old).encode()
+    write_files(out, {entry_name("0" * 32): old_bytes, entry_name("1" * 32): b"{not json"}, kind="sweep")
+    write_files(out, {entry_name("2" * 32): old_bytes}, kind="sweep")
+    (out / entry_name("2" * 32)).write_bytes(old_bytes + b" ")  # changed since auxfab wrote it: the user's now
+    (out / entry_name("3" * 32)).write_bytes(old_bytes)  # never auxfab's
+    write_files(out, {entry_name("4" * 32): old_bytes}, kind="sweep")
+    os.remove(out / entry_name("4" * 32))  # listed, but gone
+
+    again = sweep(["example:"], "snap-ring", [("clearance_mm", [0.3])], out, grid_size=(1, 2), workers=1,
+                  progress=False)  # the point is done: the rerun only tidies
+    assert again == rows
+    left = sorted(p.name for p in (out / FOLDER).iterdir())
+    assert left == sorted([current.name, f"{'2' * 32}.json", f"{'3' * 32}.json"])
+    listed = read_marker(out)["files"]
+    assert entry_name(current.stem) in listed and entry_name("2" * 32) in listed  # the changed file stays listed
+    assert not {entry_name(k * 32) for k in "014"} & set(listed)
+    assert read_entry(out, current.stem) is not None  # this release's entry is still read

@@ -38,7 +38,7 @@ from .atomic import FORMAT, MARKER, mark_temporary
 
 __all__ = ["MARKER", "FORMAT", "STALE_SECONDS", "file_record", "read_marker", "write_marker", "survey",
            "conflicts", "name_list", "locked", "signals_deferred", "mark_temporary", "is_temporary", "clean_stale",
-           "write_files"]
+           "write_files", "remove_files"]
 
 #: Temporaries older than this (seconds) are removed by :func:`clean_stale`.
 STALE_SECONDS = 24 * 3600
@@ -267,3 +267,33 @@ def write_files(folder: str | os.PathLike, files: Mapping[str, bytes], kind: str
             with atomic_path(root / n) as tmp:
                 tmp.write_bytes(data)
         write_marker(root, doc.get("kind", kind), {**listed, **{n: [r] for n, r in records.items()}}, **extra)
+
+
+def remove_files(folder: str | os.PathLike, names: Iterable[str]) -> list[str]:
+    """Delete those of ``names`` that are auxfab's in ``folder`` and drop them from its marker.
+
+    A name whose file is listed but gone is dropped from the marker too; a
+    file auxfab did not write, or that changed since, is kept (and stays
+    listed, so that it is still never taken for auxfab's).  Returns the
+    names deleted or dropped.
+    """
+    root = Path(folder)
+    with locked(root):
+        doc = read_marker(root)
+        if doc is None:
+            return []
+        listed = {k: list(v) for k, v in doc["files"].items()}
+        gone = []
+        for n in names:
+            path = root / n
+            if n not in listed:
+                continue
+            if not os.path.lexists(path):
+                gone.append(n)
+            elif path.is_file() and not path.is_symlink() and file_record(path) in listed[n]:
+                path.unlink()
+                gone.append(n)
+        if gone:
+            extra = {k: v for k, v in doc.items() if k not in ("format", "kind", "note", "files")}
+            write_marker(root, doc.get("kind", "run"), {k: v for k, v in listed.items() if k not in gone}, **extra)
+    return gone

@@ -36,7 +36,7 @@ from typing import Any
 
 from ..errors import SweepError
 from .cache import FOLDER as CACHE
-from .cache import input_hash
+from .cache import input_hash, prune
 from .executors import connect, dask_executor, interrupts_recorded, local_executor, run_point
 from .grid import (
     MAX_POINTS,
@@ -118,6 +118,7 @@ def sweep(inputs: Sequence[str], joint: str, varies: Sequence[tuple[str, list]],
         clean_stale(out)
         if (out / CACHE).is_dir() and not (out / CACHE).is_symlink():
             clean_stale(out / CACHE)  # entries half written by a killed worker
+            prune(out)  # entries of other releases, which no key reaches any more
         return _run_points(points, rows, keys, out, client, workers, progress, on_row)
     finally:
         if own and client is not None:

@@ -31,6 +31,11 @@ Workers of the local pool or of Dask that want an entry at the same time
 take an exclusive lock on ``DIR/.cache`` while they look it up and, on a
 miss, compute and store it: the entry is computed once and the others read
 it.  (Points whose entries differ therefore prepare one at a time.)
+
+Entries written by another release of auxfab or of its geometry libraries
+can never be read again (the versions are part of the key), so a sweep
+deletes them before its points run (:func:`prune`); entries of the same
+versions, for other options, are kept for a rerun that wants them.
 """
 
 from __future__ import annotations
@@ -48,7 +53,8 @@ from ..errors import AuxfabError
 if TYPE_CHECKING:
     from ..pipeline import Prepared, RunConfig
 
-__all__ = ["FORMAT", "FOLDER", "input_hash", "stage_key", "entry_name", "read_entry", "write_entry", "prepared"]
+__all__ = ["FORMAT", "FOLDER", "input_hash", "stage_key", "entry_name", "read_entry", "write_entry", "prepared",
+           "prune"]
 
 #: ``format`` of a cache entry; part of the key, so entries of another layout are never read.
 FORMAT = "auxfab.sweep-cache/1"
@@ -183,6 +189,52 @@ def prepared(out: Path, input_sha: str, config: RunConfig) -> Prepared:
         except (AuxfabError, OSError) as exc:
             _warn(_unusable(out / entry_name(key), exc))
     return dataclasses.replace(fresh, cache="miss", key=key)
+
+
+def prune(out: Path) -> list[str]:
+    """Delete the entries of sweep folder ``out`` that no key of this installation can reach.
+
+    An entry is deleted when it is auxfab's (listed in the marker, unchanged)
+    and its ``format`` or ``versions`` differ from this installation's, or
+    it does not parse; a listed entry that is gone leaves the marker; a
+    file auxfab did not write, or changed since, is kept.  Returns the
+    names deleted, relative to ``out``.
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     prune(Path(d))
+    []
+    """
+    from ..io.ownership import locked, read_marker, remove_files
+    from ..provenance import library_versions
+
+    folder = out / FOLDER
+    if not folder.is_dir() or folder.is_symlink():
+        return []
+    with locked(folder):  # not while a worker stores an entry
+        listed = (read_marker(out) or {}).get("files", {})
+        now = library_versions()
+        stale = []
+        for name, records in listed.items():
+            path = out / name
+            if not name.startswith(FOLDER + "/"):
+                continue
+            if not os.path.lexists(path):
+                stale.append(name)  # listed but gone: only the marker's line goes
+                continue
+            if not path.is_file() or path.is_symlink():
+                continue
+            data = path.read_bytes()
+            if [len(data), hashlib.sha256(data).hexdigest()] not in records:
+                continue  # changed since auxfab wrote it: not auxfab's to delete
+            try:
+                doc = json.loads(data)
+                current = doc.get("format") == FORMAT and doc.get("versions") == now
+            except (ValueError, AttributeError):
+                current = False
+            if not current:
+                stale.append(name)
+        return remove_files(out, stale) if stale else []
 
 
 def _unusable(path: Path, exc: Exception) -> str:
