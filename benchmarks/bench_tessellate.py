@@ -5,7 +5,10 @@ silhouettes), the exactness checks (CDD, FDD, dual error) and the similarity-ali
 IoU of each input silhouette with its tile (:func:`auxfab.tessellate.silhouette_iou`), then the
 medians and the worst.  Run it on one core:
 
-    .venv/bin/python benchmarks/bench_tessellate.py [--pairs-only | --singles-only]
+    .venv/bin/python benchmarks/bench_tessellate.py [--pairs-only | --singles-only] [--merge edge|scalar]
+
+``lambda`` is the merge's λ of each edge of T1 (edges 0 to 3; all four equal with ``--merge scalar``,
+the paper's single λ).
 
 Singles run twice: ``--partner none`` (T2 what the edge swap leaves; the IoU of T1) and the default
 ``--partner auto`` (paired with a library figure; the IoU of T1 and of T2 with that figure).
@@ -41,9 +44,9 @@ SINGLES = [(label, [spec]) for label, spec in [
     ("plane", f"glyph:✈@{DJ}"), ("boat", f"glyph:⛵@{SYM}")]]
 
 
-def case(label: str, specs: list[str], partner: str = "auto") -> list[float]:
+def case(label: str, specs: list[str], partner: str = "auto", merge: str = "scalar") -> list[float]:
     t0, c0 = time.perf_counter(), time.process_time()
-    found = tessellate(specs, partner=partner)
+    found = tessellate(specs, partner=partner, merge=merge)
     seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     out = found.optimized.tessellation
     require_exact_dual(out)  # tiling exact: T2 is T1's edge swap on a parallelogram frame
@@ -57,8 +60,9 @@ def case(label: str, specs: list[str], partner: str = "auto") -> list[float]:
         sil.append(next(p.points for p in library() if p.label == partner_name))
     tiles = [out.t1.points, out.t2.points][: len(sil)]
     ious = [silhouette_iou(s, t) for s, t in zip(sil, tiles)]
+    lams = "/".join(f"{x:.2f}" for x in rep.get("lambda_edges", [rep["lambda"]]))  # T1 edges 0-3
     print(f"{label:<13} {seconds:6.2f} s (cpu {cpu:5.2f} s)  E_sim {rep['e_sim']:.3f}  CDD {c:.0e}  "
-          f"FDD {max(rep['fdd_after']):.1e}  lambda {rep['lambda']:.2f}  IoU " + " ".join(f"{x:.3f}" for x in ious)
+          f"FDD {max(rep['fdd_after']):.1e}  lambda {lams}  IoU " + " ".join(f"{x:.3f}" for x in ious)
           + (f"  partner {partner_name}" if partner_name else ""), flush=True)
     return ious
 
@@ -70,10 +74,11 @@ def main(argv: list[str]) -> None:
         groups = groups[:1]
     if "--singles-only" in argv:
         groups = groups[1:]
+    merge = argv[argv.index("--merge") + 1] if "--merge" in argv else "scalar"
     for name, cases, partner in groups:
         ious: list[float] = []
         for label, specs in cases:
-            ious += case(label, specs, partner)
+            ious += case(label, specs, partner, merge)
         print(f"{name}: IoU median {statistics.median(ious):.3f} worst {min(ious):.3f}", flush=True)
 
 

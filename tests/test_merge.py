@@ -118,3 +118,66 @@ def test_elastic_correspondence_makes_features_meet():
     for src, out in ((a[0], ea[0]), (b[0], eb[0])):
         assert len(out) == len(src) and np.array_equal(out[[0, -1]], src[[0, -1]])
         assert np.allclose(np.interp(out[:, 0], src[:, 0], src[:, 1]), out[:, 1], atol=2e-3)
+
+
+def _bumped_square(bumps: dict[int, float], per_edge: int = 25) -> Shape:
+    """The unit square with a Gaussian bump of height ``bumps[k]`` (outwards) in the middle of edge ``k``."""
+    c = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    t = np.linspace(0.0, 1.0, per_edge)[:-1]
+    edges = []
+    for k in range(4):
+        d = c[(k + 1) % 4] - c[k]
+        h = bumps.get(k, 0.0) * np.exp(-(((t - 0.5) / 0.15) ** 2))
+        edges.append(c[k] + t[:, None] * d + h[:, None] * np.array([d[1], -d[0]]))
+    m = per_edge - 1
+    return Shape(np.vstack(edges), (0, m, 2 * m, 3 * m))
+
+
+def test_edge_merge_leans_each_edge_towards_its_figure():
+    # S1's feature lies on T1 edge 0, S2's on the curve that is T1 edge 1: one λ must trade them off,
+    # a λ per edge keeps more of each
+    s1 = _bumped_square({0: 0.25})
+    s2 = swap_edges(_bumped_square({1: 0.25}))
+    corners = s1.anchor_points
+    scalar = search_lambda(s1, s2, s1, s2, corners, s1.n, merge="scalar")
+    edge = search_lambda(s1, s2, s1, s2, corners, s1.n, merge="edge")
+    assert np.all(scalar.lams == scalar.lam)
+    assert edge.e_sim > scalar.e_sim + 1e-3
+    assert edge.lams[0] > scalar.lam + 0.05 and edge.lams[1] < scalar.lam - 0.05
+    assert edge.lam == pytest.approx(edge.lams.mean())
+    assert edge.evaluations > scalar.evaluations
+    # the reported terms are those of the chosen λ per edge
+    merged = Shape(*contour_of(edge.edges))
+    assert similarity(s1.points, merged.points).total == pytest.approx(edge.sim1.total, abs=1e-9)
+
+
+def test_edge_merge_keeps_the_dual_exact_and_is_never_below_scalar(example_tessellation):
+    from auxfab.kinematics import require_exact_dual
+    from auxfab.metric import cdd, fdd, opposite
+    from auxfab.optimization import optimize_stages
+
+    r = optimize_stages(example_tessellation, merge="edge")
+    s1p = Shape(r.deformed[0], r.s1.anchors, "S1'")
+    s2p = Shape(r.deformed[1], r.s2.anchors, "S2'")
+    scalar = search_lambda(r.s1, r.s2, s1p, s2p, r.corners, r.s1.n, merge="scalar")
+    edge = search_lambda(r.s1, r.s2, s1p, s2p, r.corners, r.s1.n, merge="edge")
+    # it starts from the scalar best, so it cannot be worse; on the example the edges part ways
+    assert edge.e_sim >= scalar.e_sim
+    assert np.ptp(edge.lams) > 0.05
+    assert scalar.curve.shape == edge.curve.shape and np.array_equal(scalar.curve, edge.curve)
+    # the merged edges end on the frame's corners whatever their λ
+    for k, e in enumerate(edge.edges):
+        assert np.array_equal(e[0], r.corners[k]) and np.array_equal(e[-1], r.corners[(k + 1) % 4])
+    out = r.tessellation
+    require_exact_dual(out)
+    assert out.t2.isclose(swap_edges(out.t1, name=out.t2.name))
+    assert cdd(out.t1, out.rotation) == 0.0 and cdd(out.t2, opposite(out.rotation)) == 0.0
+    assert max(fdd(out.t1, r.report.frame), fdd(out.t2, r.report.frame)) <= 1e-9
+    assert r.report.lam_edges == tuple(edge.lams) and r.report.merge == "edge"
+
+
+def test_unknown_merge_is_rejected(example_tessellation):
+    from auxfab.optimization import optimize_stages
+
+    with pytest.raises(InvalidTessellation, match="merge 'blend' is unknown; use scalar or edge"):
+        optimize_stages(example_tessellation, merge="blend")

@@ -23,8 +23,8 @@ from auxfab.optimization import (
 from auxfab.similarity import anchored_iou
 from auxfab.tiling import dual_error, patch_polygons, swap_edges
 
-REPORT_KEYS = {"frame", "fdd_before", "fdd_after", "lambda", "e_sim", "sim", "cdd_before", "cdd_after",
-               "iterations", "seconds", "iou", "rotation"}
+REPORT_KEYS = {"frame", "fdd_before", "fdd_after", "lambda", "lambda_edges", "merge", "e_sim", "sim", "cdd_before",
+               "cdd_after", "iterations", "seconds", "iou", "rotation"}
 POINTS = 80
 
 
@@ -157,6 +157,8 @@ def test_report(results, label):
     rot = res.tessellation.rotation
     assert rep["cdd_before"] == pytest.approx([cdd(tess.t1, rot), cdd(tess.t2, opposite(rot))])
     assert 0.0 <= rep["lambda"] <= 1.0
+    # the paper's single λ (the default merge) is reported for each edge of T1 too
+    assert rep["merge"] == "scalar" and rep["lambda_edges"] == [rep["lambda"]] * 4
     for key in ("S1", "S2"):
         sim = rep["sim"][key]
         assert set(sim) == {"tar", "iou", "insec"}
@@ -358,6 +360,23 @@ def test_cli_summary_line(capsys):
     line = lines[0]
     for word in ("example:", "frame", "FDD", "lambda", "E_sim", "CDD", "time"):
         assert word in line
+
+
+
+def test_cli_merge_edge_reports_a_lambda_per_edge(tmp_path, capsys):
+    import re
+
+    from auxfab.cli import main
+    from auxfab.io import read
+
+    out = tmp_path / "t.json"
+    assert main(["optimize", "example:", "--merge", "edge", "-o", str(out)]) == 0
+    rep = read(str(out)).metadata["report"]
+    assert rep["merge"] == "edge" and np.ptp(rep["lambda_edges"]) > 0.05
+    assert main(["optimize", "example:", "--merge", "edge"]) == 0
+    shown = re.search(r"lambda (\S+) \(([\d./]+)\)", capsys.readouterr().out)
+    assert shown and [float(x) for x in shown.group(2).split("/")] == pytest.approx(rep["lambda_edges"], abs=5e-3)
+    assert float(shown.group(1)) == pytest.approx(rep["lambda"], abs=5e-3)
 
 
 def test_cli_bad_input_exits_2_without_output(tmp_path, capsys):

@@ -115,6 +115,9 @@ def test_records_are_frozen_and_serialize():
            "sim": {"S1": {}, "S2": {}}, "cdd_before": [0.4, 0.1], "cdd_after": [0.0, 0.0], "iterations": [1, 2],
            "seconds": {"total": 1.0}}
     assert OptimizeReport.from_dict(opt).to_dict() == opt
+    per_edge = {**opt, "lambda_edges": [0.2, 0.7, 0.5, 0.6], "merge": "edge"}
+    assert OptimizeReport.from_dict(per_edge).to_dict() == per_edge
+    assert OptimizeReport.from_dict(per_edge).lam_edges == (0.2, 0.7, 0.5, 0.6)
     dep = {"grid": [4, 4], "rotation": "ccw", "max_free_angle_deg": 20.0,
            "auxetic_range_deg": {"start_deg": 0.0, "end_deg": 14.3}, "limit": None, "poisson": [], "area_ratio": []}
     assert DeploySummary.from_dict(dep).to_dict() == dep

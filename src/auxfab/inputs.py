@@ -74,16 +74,18 @@ def read(spec: str | os.PathLike, points: int | None = None) -> Tessellation | S
 
 
 def tessellate(specs: Specs, *, points: int | None = None, frame: str = "auto", rotation: str | None = "ccw",
-               candidates: int = 24, optimize: bool = True, partner: str = "auto") -> Tessellated:
+               candidates: int = 24, optimize: bool = True, partner: str = "auto",
+               merge: str = "scalar") -> Tessellated:
     """Read one or two shapes or silhouettes and run the anchor search on them.
 
     Parameters
     ----------
     specs : one or two str
         SVG, PNG/JPG, ``glyph:CHAR@FONT``, or a one-shape JSON/TXT file.
-    points, frame, rotation, candidates, optimize, partner
+    points, frame, rotation, candidates, optimize, partner, merge
         Options of :func:`auxfab.tessellate.from_outlines` (``partner``:
-        ``auto`` pairs a single shape with figures of the partner library).
+        ``auto`` pairs a single shape with figures of the partner library;
+        ``merge``: ``scalar``, the paper's single λ, or ``edge``, a λ per edge).
 
     Returns
     -------
@@ -101,12 +103,12 @@ def tessellate(specs: Specs, *, points: int | None = None, frame: str = "auto", 
     from .tessellate import check_options, from_outlines
 
     names = _spec_list(specs)
-    check_options(len(names), points, frame, rotation or "ccw")
+    check_options(len(names), points, frame, rotation or "ccw", merge)
     t0 = time.perf_counter()
     outlines = [read_outline(s) for s in names]
     t_read = time.perf_counter() - t0
     found = from_outlines(outlines, points=points, frame=frame, rotation=rotation, candidates=candidates,
-                          optimize=optimize, partner=partner)
+                          optimize=optimize, partner=partner, merge=merge)
     info = found.tessellation.metadata["tessellate"]
     seconds = info["seconds"]
     info = {"inputs": names, **info,
@@ -148,11 +150,11 @@ def load(specs: Specs, points: int | None = None) -> Tessellation:
 
 def optimized(source: Resolved, *, frame: str = "auto", rotation: str | None = None, points: int | None = 100,
               s2_anchor_shift: int | None = None, target_angle: float | None = None,
-              prefer: str = "regular") -> OptimizationResult:
+              prefer: str = "regular", merge: str = "scalar") -> OptimizationResult:
     """``optimize_stages(source.tessellation, ...)``, computed once.
 
     When the anchor search already optimized the winner with these options
-    (its frame and point count, the winner's rotation, no anchor shift and no
+    (its frame, point count and merge, the winner's rotation, no anchor shift and no
     target angle), its
     result is returned with the input's metadata (``"tessellate"``) carried,
     as :func:`auxfab.optimization.optimize` carries it.
@@ -161,7 +163,7 @@ def optimized(source: Resolved, *, frame: str = "auto", rotation: str | None = N
     ----------
     source : Resolved
         From :func:`resolve`.
-    frame, rotation, points, s2_anchor_shift, target_angle, prefer
+    frame, rotation, points, s2_anchor_shift, target_angle, prefer, merge
         Options of :func:`auxfab.optimization.optimize_stages`.
     """
     from .optimization import optimize_stages
@@ -170,13 +172,14 @@ def optimized(source: Resolved, *, frame: str = "auto", rotation: str | None = N
     found = source.tessellated
     if (found is not None and found.optimized is not None and frame == found.frame
             and (rotation or tess.rotation) == tess.rotation and points == found.points
-            and s2_anchor_shift is None and target_angle is None and prefer == "regular"):
+            and s2_anchor_shift is None and target_angle is None and prefer == "regular"
+            and merge == found.merge):
         result = found.optimized
         out = result.tessellation
         meta = {**tess.metadata, "report": out.metadata["report"]}
         return dataclasses.replace(result, tessellation=out.replace(metadata=meta))
     return optimize_stages(tess, frame=frame, rotation=rotation, points=points, s2_anchor_shift=s2_anchor_shift,
-                           target_angle=target_angle, prefer=prefer)
+                           target_angle=target_angle, prefer=prefer, merge=merge)
 
 
 def optimize(source: Resolved, *, frame: str = "auto", rotation: str | None = None,

@@ -7,11 +7,15 @@
   edge by edge after an elastic correspondence (:func:`align_edges`, the
   dynamic-programming alignment of TAR matching), ``S2'' = swap(S1'')``; λ
   maximizes ``E_sim = min(Sim(S1, S1''), Sim(S2, S2''))`` (the similarity of
-  :mod:`auxfab.similarity`) by a coarse then fine search.
+  :mod:`auxfab.similarity`) by a coarse then fine search.  With
+  ``merge="edge"``, each edge of T1 gets its own λ (T2 edge ``k`` is T1 edge
+  ``k + 2`` reversed, so the pair stays dual), searched edge by edge from the
+  scalar best by the same E_sim.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +37,7 @@ __all__ = [
     "contour_of",
     "MergeResult",
     "search_lambda",
+    "MERGES",
     "MATCH_LIMIT",
 ]
 
@@ -218,11 +223,25 @@ def align_edges(ea: list[np.ndarray], eb: list[np.ndarray], *, shape_weight: flo
     return out_a, out_b
 
 
-def merge_edges(ea: list[np.ndarray], eb: list[np.ndarray], lam: float, corners: np.ndarray) -> list[np.ndarray]:
-    """``λ ea + (1 - λ) eb`` per edge, ends exactly on ``corners (4, 2)``."""
+def merge_edges(ea: list[np.ndarray], eb: list[np.ndarray], lam: float | Sequence[float] | np.ndarray,
+                corners: np.ndarray) -> list[np.ndarray]:
+    """``λ_k ea[k] + (1 - λ_k) eb[k]`` per edge, ends exactly on ``corners (4, 2)``.
+
+    ``lam`` is one λ for every edge or ``(4,)``, one per edge of T1.  Each
+    edge of T1 is also an edge of T2 (its swap), so any λ per edge keeps the
+    pair dual; the corners are the frame's whatever the λ.
+
+    >>> import numpy as np
+    >>> c = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    >>> ea = [np.array([c[k], 0.5 * (c[k] + c[(k + 1) % 4]) + 0.1, c[(k + 1) % 4]]) for k in range(4)]
+    >>> eb = [np.array([c[k], 0.5 * (c[k] + c[(k + 1) % 4]), c[(k + 1) % 4]]) for k in range(4)]
+    >>> [float(e[1, 0]) for e in merge_edges(ea, eb, [1.0, 0.0, 0.5, 0.5], c)]
+    [0.6, 1.0, 0.55, 0.05]
+    """
+    lams = np.broadcast_to(np.asarray(lam, float), (4,))
     out = []
     for k in range(4):
-        e = lam * ea[k] + (1.0 - lam) * eb[k]
+        e = lams[k] * ea[k] + (1.0 - lams[k]) * eb[k]
         e[0], e[-1] = corners[k], corners[(k + 1) % 4]
         out.append(e)
     return out
@@ -236,6 +255,14 @@ def contour_of(edges: list[np.ndarray]) -> tuple[np.ndarray, tuple[int, int, int
     return np.vstack([e[:-1] for e in edges]), (0, a1, a2, a2 + lengths[2])
 
 
+#: The λ merges: one λ for every edge (the paper's, the default), or one per edge of T1.  On the 8 pairs
+#: of ``benchmarks/bench_tessellate.py`` the per-edge merge raises E_sim but not the silhouette IoU
+#: (median 0.752 against 0.751, worst 0.686 against 0.705): Sim ranks per-edge merges poorly by IoU.
+MERGES = ("scalar", "edge")
+#: How far (in λ) the per-edge search moves each edge's λ from the scalar best.
+EDGE_SPAN = 0.2
+
+
 @dataclass(frozen=True, eq=False)
 class MergeResult:
     """The chosen merge.
@@ -243,26 +270,94 @@ class MergeResult:
     Attributes
     ----------
     lam : float
+        The mean of ``lams`` (the paper's single λ with ``merge="scalar"``).
+    lams : (4,) float
+        λ of each edge of T1 (all equal with ``merge="scalar"``).
     e_sim : float
         ``min(Sim(S1, S1''), Sim(S2, S2''))``.
     sim1, sim2 : Similarity
     edges : list of 4 (M_k, 2) float
         Edges of S1'' (T1 before the contour step).
     curve : (L, 2) float
-        ``(λ, E_sim)`` of every evaluated λ, sorted by λ.
+        ``(λ, E_sim)`` of every λ of the scalar search (the same λ on every edge), sorted by λ.
+    evaluations : int
+        How many merges were scored (each a Sim of S1'' and of S2'').
     """
 
     lam: float
+    lams: np.ndarray
     e_sim: float
     sim1: Similarity
     sim2: Similarity
     edges: list
     curve: np.ndarray
+    evaluations: int
+
+
+class _Scores:
+    """E_sim of the merge for a λ per edge, each λ vector scored once."""
+
+    def __init__(self, s1: Shape, s2: Shape, ea: list, eb: list, corners: np.ndarray):
+        self.ref1, self.ref2 = Reference.of(s1.points, s1.anchors[0]), Reference.of(s2.points, s2.anchors[0])
+        self.ea, self.eb, self.corners = ea, eb, corners
+        self.cache: dict[tuple[float, ...], tuple[float, Similarity, Similarity]] = {}
+
+    def __call__(self, lams: Sequence[float]) -> float:
+        key = tuple(round(float(x), 10) for x in lams)
+        if key not in self.cache:
+            e1 = merge_edges(self.ea, self.eb, key, self.corners)
+            p1, _ = contour_of(e1)
+            p2, _ = contour_of(swap_edge_arrays(e1, self.corners))
+            m1, m2 = self.ref1.compare(p1, 0), self.ref2.compare(p2, 0)
+            self.cache[key] = (min(m1.total, m2.total), m1, m2)
+        return self.cache[key][0]
+
+    def best(self, candidates: Sequence[Sequence[float]], prefer: Sequence[float]) -> tuple[float, ...]:
+        """The best λ vector of ``candidates``; ties go to the one closest to ``prefer``."""
+        def key(x):
+            return round(self(x), 12), -float(np.abs(np.subtract(x, prefer)).sum())
+
+        return tuple(round(float(v), 10) for v in max(candidates, key=key))
+
+
+def _scalar_search(score: _Scores, coarse: int, fine_step: float) -> float:
+    """The best single λ: ``coarse`` equal steps on [0, 1], then ``fine_step`` steps within one coarse step."""
+    grid = np.linspace(0.0, 1.0, coarse)
+    lam0 = score.best([[x] * 4 for x in grid], [0.5] * 4)[0]
+    h = 1.0 / (coarse - 1)
+    fine = np.concatenate([np.arange(max(0.0, lam0 - h), min(1.0, lam0 + h) + 1e-12, fine_step), [lam0]])
+    return score.best([[x] * 4 for x in fine], [0.5] * 4)[0]
+
+
+def _edge_search(score: _Scores, start: Sequence[float], span: float, coarse: int,
+                 fine_step: float) -> tuple[float, ...]:
+    """Coordinate search of a λ per edge from ``start (4,)``: each edge in turn, the others fixed, over
+    ``coarse`` equal steps within ``span`` of its start (clipped to [0, 1]), then ``fine_step`` steps
+    within one coarse step of its best.
+
+    The current λ is always a candidate and ties keep it, so E_sim never drops below the start's.
+    """
+    lams = tuple(start)
+    h = 2.0 * span / (coarse - 1)
+    for k in range(4):
+        c = lams[k]
+        grid = np.clip(np.linspace(c - span, c + span, coarse), 0.0, 1.0)
+        lams = score.best(_with(lams, k, np.append(grid, c)), lams)
+        c = lams[k]
+        fine = np.arange(max(0.0, c - h), min(1.0, c + h) + 1e-12, fine_step)
+        lams = score.best(_with(lams, k, np.append(fine, c)), lams)
+    return lams
+
+
+def _with(lams: tuple[float, ...], k: int, values: np.ndarray) -> list[tuple[float, ...]]:
+    """``lams`` with its ``k``-th λ replaced by each of ``values``."""
+    return [lams[:k] + (round(float(v), 10),) + lams[k + 1:] for v in values]
 
 
 def search_lambda(s1: Shape, s2: Shape, s1p: Shape, s2p: Shape, corners: np.ndarray, total: int,
-                  coarse: int = 11, fine_step: float = 0.01, elastic: bool = True) -> MergeResult:
-    """Find λ in [0, 1] maximizing ``E_sim`` (paper Eq. 8).
+                  coarse: int = 11, fine_step: float = 0.01, elastic: bool = True, merge: str = "scalar",
+                  edge_span: float = EDGE_SPAN, edge_coarse: int = 5, edge_fine_step: float = 0.025) -> MergeResult:
+    """Find the λ in [0, 1] (one, or one per edge) maximizing ``E_sim`` (paper Eq. 8).
 
     Parameters
     ----------
@@ -273,37 +368,29 @@ def search_lambda(s1: Shape, s2: Shape, s1p: Shape, s2p: Shape, corners: np.ndar
         ``corners (4, 2)`` (S2 already relabelled and aligned).
     total : int
         Point count of the merged contour.
+    merge : {"scalar", "edge"}
+        ``scalar``: one λ for the whole contour (the paper's).  ``edge``: a
+        λ per edge of T1, so that each shared curve leans towards the figure
+        whose feature lies on it; it starts from the scalar search's best
+        and searches each edge in turn (:func:`_edge_search`, ``edge_coarse``
+        values on [0, 1], then ``edge_fine_step`` steps), so its E_sim is never
+        below the scalar one.
 
-    The coarse pass evaluates ``coarse`` equally spaced values; the fine pass
+    The scalar pass evaluates ``coarse`` equally spaced values; the fine pass
     steps by ``fine_step`` within one coarse step of the best.  Ties go to
-    the λ closest to 0.5.  ``elastic``: the edges correspond by
+    the λ closest to 0.5 (per edge: to the λ before the step).  ``elastic``: the edges correspond by
     :func:`align_edges` (features meet features), not by equal arc lengths.
     """
+    if merge not in MERGES:
+        raise InvalidTessellation(f"merge {merge!r} is unknown; use {' or '.join(MERGES)}")
     c = np.asarray(corners, float)
     ea, eb = correspond_edges(s1p, swap_edge_arrays(s2p.edges(), c), total)
     if elastic:
         ea, eb = align_edges(ea, eb)
-    ref1, ref2 = Reference.of(s1.points, s1.anchors[0]), Reference.of(s2.points, s2.anchors[0])
-    cache: dict[float, tuple[float, Similarity, Similarity]] = {}
-
-    def score(lam: float) -> float:
-        lam = round(float(lam), 10)
-        if lam not in cache:
-            e1 = merge_edges(ea, eb, lam, c)
-            p1, _ = contour_of(e1)
-            p2, _ = contour_of(swap_edge_arrays(e1, c))
-            m1, m2 = ref1.compare(p1, 0), ref2.compare(p2, 0)
-            cache[lam] = (min(m1.total, m2.total), m1, m2)
-        return cache[lam][0]
-
-    def best_of(values) -> float:
-        return max(values, key=lambda x: (round(score(x), 12), -abs(x - 0.5)))
-
-    grid = np.linspace(0.0, 1.0, coarse)
-    lam0 = best_of(grid)
-    h = 1.0 / (coarse - 1)
-    fine = np.arange(max(0.0, lam0 - h), min(1.0, lam0 + h) + 1e-12, fine_step)
-    lam = float(round(best_of(np.concatenate([fine, [lam0]])), 10))
-    e, m1, m2 = cache[lam]
-    curve = np.array(sorted((k, v[0]) for k, v in cache.items()))
-    return MergeResult(lam, e, m1, m2, merge_edges(ea, eb, lam, c), curve)
+    score = _Scores(s1, s2, ea, eb, c)
+    lam = _scalar_search(score, coarse, fine_step)
+    curve = np.array(sorted((k[0], v[0]) for k, v in score.cache.items() if len(set(k)) == 1))
+    lams = _edge_search(score, [lam] * 4, edge_span, edge_coarse, edge_fine_step) if merge == "edge" else (lam,) * 4
+    e, m1, m2 = score.cache[lams]
+    return MergeResult(float(np.mean(lams)), np.array(lams), e, m1, m2, merge_edges(ea, eb, lams, c), curve,
+                       len(score.cache))

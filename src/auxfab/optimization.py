@@ -441,16 +441,19 @@ class OptimizationResult:
 def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | None = None,
                     points: int | None = 100, s2_anchor_shift: int | None = None, w_margin: float = 0.15,
                     alpha0: float = 0.5, max_iterations: int = 30, tolerance: float = 0.01,
-                    target_angle: float | None = None, prefer: str = "regular") -> OptimizationResult:
+                    target_angle: float | None = None, prefer: str = "regular",
+                    merge: str = "scalar") -> OptimizationResult:
     """Run the optimization and keep the intermediate stages.  See :func:`optimize`."""
     from .deform import deform_to_template
     from .geometry import resample
-    from .merge import contour_of, match_anchors, search_lambda
+    from .merge import MERGES, contour_of, match_anchors, search_lambda
     from .similarity import posed_iou
 
     t_start = time.perf_counter()
     if frame not in ("auto",) + FAMILIES:
         raise InvalidTessellation(f"frame {frame!r} is unknown; use auto or one of {', '.join(FAMILIES)}")
+    if merge not in MERGES:
+        raise InvalidTessellation(f"merge {merge!r} is unknown; use {' or '.join(MERGES)}")
     rotation, depdis_by_rotation = _resolve_rotation(tess, rotation, frame, tolerance)
     s1, s2 = tess.t1, tess.t2
     if points is not None:
@@ -482,8 +485,8 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     t_frame = time.perf_counter()
 
     # 4. merge
-    merge = search_lambda(s1, s2a, s1p, s2p, corners, total)
-    merged, anchors = contour_of(merge.edges)
+    blended = search_lambda(s1, s2a, s1p, s2p, corners, total, merge=merge)
+    merged, anchors = contour_of(blended.edges)
     t_merge = time.perf_counter()
 
     # 5. contour deployability: the paper's heuristic, then exact enforcement
@@ -501,13 +504,13 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
         raise OptimizationError(f"internal error: CDD after optimization is {cdd_after}, expected 0")
     report = OptimizeReport(
         frame=family, fdd_before=(f1[family], f2[family]), fdd_after=(fdd(t1, family), fdd(t2, family)),
-        lam=merge.lam, e_sim=merge.e_sim, sim={"S1": merge.sim1.to_dict(), "S2": merge.sim2.to_dict()},
+        lam=blended.lam, e_sim=blended.e_sim, sim={"S1": blended.sim1.to_dict(), "S2": blended.sim2.to_dict()},
         # measured on the input as given (CDD is similarity- and labelling-invariant; resampling is not)
         cdd_before=(cdd(tess.t1, rotation), cdd(tess.t2, opposite(rotation))),
         cdd_after=(cdd_after[0], cdd_after[1]), iterations=iterations,
         seconds={"frame": t_frame - t_start, "merge": t_merge - t_frame, "contour": t_contour - t_merge,
                  "total": time.perf_counter() - t_start}, iou=iou, rotation=rotation,
-        depdis_by_rotation=depdis_by_rotation)
+        depdis_by_rotation=depdis_by_rotation, lam_edges=tuple(float(x) for x in blended.lams), merge=merge)
     ap = t1.anchor_points
     out = Tessellation(t1, t2, rotation=rotation, frame=Frame(family, ap[1] - ap[0], ap[3] - ap[0]),
                        metadata={**_provenance(tess.metadata), "report": report.to_dict()}, units=tess.units)
@@ -624,7 +627,9 @@ def optimize(tess: Tessellation, *, frame: str = "auto", rotation: str | None = 
         ``w_margin`` (ARAP box margin, 0.15), ``alpha0`` (0.5),
         ``max_iterations`` (30), ``tolerance`` (0.01), ``prefer``
         (``"regular"``, or ``"auxetic"``: with ``frame="auto"``, the family
-        within the tolerance whose lattice stays auxetic longest), and ``target_angle``
+        within the tolerance whose lattice stays auxetic longest), ``merge``
+        (``"scalar"``: the paper's single λ, or ``"edge"``: a λ per edge of
+        T1; :func:`auxfab.merge.search_lambda`), and ``target_angle``
         (degrees, default None): when given, the non-adjacent edge repair
         of :func:`auxfab.repair.repair` runs last so the closed patch
         deploys freely up to that per-tile angle; its report goes to
@@ -636,8 +641,8 @@ def optimize(tess: Tessellation, *, frame: str = "auto", rotation: str | None = 
         ``t1`` on an exact frame of the family, ``t2 == swap_edges(t1)``,
         ``frame = Frame(family, u, v)``, CDD exactly 0 for both shapes (T1
         turning ``rotation``, T2 the other way), and ``metadata["report"]``
-        with ``frame, fdd_before, fdd_after, lambda, e_sim, sim, cdd_before,
-        cdd_after, iterations, seconds, iou`` (``e_sim`` and ``iou`` measured
+        with ``frame, fdd_before, fdd_after, lambda, lambda_edges, merge, e_sim,
+        sim, cdd_before, cdd_after, iterations, seconds, iou`` (``e_sim`` and ``iou`` measured
         against the inputs as given, the silhouettes when they come from
         ``tessellate``).
 

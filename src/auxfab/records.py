@@ -247,7 +247,7 @@ class OptimizeReport:
     fdd_before, fdd_after : (float, float)
         FDD of S1 and S2 in that family, before and after.
     lam : float
-        The merge weight λ.
+        The merge weight λ (``"lambda"``): with a λ per edge, their mean.
     e_sim : float
         The similarity energy of the chosen λ.
     sim : mapping
@@ -268,6 +268,10 @@ class OptimizeReport:
     depdis_by_rotation : mapping or None
         ``{"ccw": ..., "cw": ...}``, the input's DepDis each way, when
         ``--rotation auto`` chose the direction (``rotation_auto``).
+    lam_edges : (float, float, float, float) or None
+        λ of each edge of T1 (``lambda_edges``; all equal with the scalar merge).
+    merge : str or None
+        The merge: ``"edge"`` (a λ per edge) or ``"scalar"`` (the paper's single λ).
     """
 
     frame: str
@@ -283,6 +287,8 @@ class OptimizeReport:
     iou: tuple[float, float] | None = None
     rotation: str | None = None
     depdis_by_rotation: Mapping[str, float] | None = None
+    lam_edges: tuple[float, ...] | None = None
+    merge: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The ``report`` of ``manifest.json`` and of ``metadata["report"]``."""
@@ -296,6 +302,10 @@ class OptimizeReport:
             doc["rotation"] = self.rotation
         if self.depdis_by_rotation is not None:
             doc["rotation_auto"] = dict(self.depdis_by_rotation)
+        if self.lam_edges is not None:
+            doc["lambda_edges"] = list(self.lam_edges)
+        if self.merge is not None:
+            doc["merge"] = self.merge
         return doc
 
     @classmethod
@@ -307,7 +317,8 @@ class OptimizeReport:
 
         return cls(doc["frame"], pair("fdd_before"), pair("fdd_after"), doc["lambda"], doc["e_sim"], doc["sim"],
                    pair("cdd_before"), pair("cdd_after"), doc["iterations"], doc["seconds"],
-                   pair("iou") if "iou" in doc else None, doc.get("rotation"), doc.get("rotation_auto"))
+                   pair("iou") if "iou" in doc else None, doc.get("rotation"), doc.get("rotation_auto"),
+                   tuple(doc["lambda_edges"]) if "lambda_edges" in doc else None, doc.get("merge"))
 
 
 @dataclass(frozen=True)

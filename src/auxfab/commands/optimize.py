@@ -29,6 +29,9 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--prefer", choices=("regular", "auxetic"), default="regular",
                    help="with --frame auto: the most regular frame family (default), or the one whose lattice "
                         "stays auxetic longest")
+    p.add_argument("--merge", choices=("scalar", "edge"), default="scalar",
+                   help="the lambda merge of S1' and S2': the paper's single lambda (default), or edge, a lambda "
+                        "per edge of T1, each chosen by E_sim")
     p.add_argument("--plot", metavar="OUT.png", default=None, type=output_path,
                    help="draw the stages side by side: input, after ARAP, merged, final, closed patch")
     p.add_argument("--s2-anchor-shift", type=int, default=None, metavar="K",
@@ -36,6 +39,14 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--target-angle", type=finite_float, default=None, metavar="DEG",
                    help="after the contour step, repair collisions between non-adjacent edges until the "
                         "4x4 patch deploys freely to DEG degrees per tile (auxfab deploy checks it)")
+
+
+def lambda_text(report: dict) -> str:
+    """The report's λ: ``0.42``, or with a λ per edge that differ, ``0.42 (0.30/0.50/0.40/0.48)``."""
+    edges = report.get("lambda_edges")
+    if not edges or max(edges) - min(edges) < 5e-3:
+        return f"{report['lambda']:.2f}"
+    return f"{report['lambda']:.2f} (" + "/".join(f"{x:.2f}" for x in edges) + ")"
 
 
 def summary_line(label: str, report: dict) -> str:
@@ -47,7 +58,7 @@ def summary_line(label: str, report: dict) -> str:
     fdd_b, cdd_b = max(report["fdd_before"]), max(report["cdd_before"])
     fdd_a, cdd_a = max(report["fdd_after"]), max(report["cdd_after"])
     iou = f"  IoU {report['iou'][0]:.3f} {report['iou'][1]:.3f}" if report.get("iou") else ""
-    return (f"{label}  frame {report['frame']}  FDD {fdd_b:.3f} -> {fdd_a:.0e}  lambda {report['lambda']:.2f}  "
+    return (f"{label}  frame {report['frame']}  FDD {fdd_b:.3f} -> {fdd_a:.0e}  lambda {lambda_text(report)}  "
             f"E_sim {report['e_sim']:.3f}{iou}  CDD {cdd_b:.3f} -> {cdd_a:g}  time {report['seconds']['total']:.2f}s"
             + (f"  rotation auto -> {report['rotation']}" if report.get("rotation_auto") else ""))
 
@@ -74,7 +85,7 @@ def plot_stages(result, path) -> None:
         ("input (S2 aligned)", [result.s1.points, result.s2.points],
          [result.s1.anchor_points, result.s2.anchor_points]),
         ("after ARAP + recovery", list(result.deformed), [corners, corners]),
-        (f"merged (lambda = {result.report.lam:.2f})", [result.merged, t2_of(result.merged)], [corners]),
+        (f"merged (lambda = {lambda_text(result.report.to_dict())})", [result.merged, t2_of(result.merged)], [corners]),
         ("final T1 / T2", [tess.t1.points, tess.t2.points], [corners]),
     ]
     fig, axes = plt.subplots(1, 5, figsize=(20, 4.4))
@@ -116,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
     source = resolve(args.inputs)  # optimize resamples once, to --points
     result = optimized(source, frame=args.frame, rotation=args.rotation, points=args.points,
                              s2_anchor_shift=args.s2_anchor_shift, target_angle=args.target_angle,
-                             prefer=args.prefer)
+                             prefer=args.prefer, merge=args.merge)
     if args.target_angle is not None:
         rep = result.tessellation.metadata.get("repair", {})
         print(f"repair: {rep.get('status', '?')}, free angle {rep.get('free_angle_before_deg', float('nan')):.2f} -> "

@@ -26,6 +26,9 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                         "auxfab library), none keeps T2 whatever the edge swap leaves (default auto)")
     p.add_argument("--points", type=point_count, default=None, metavar="N",
                    help="points per output shape (default 160)")
+    p.add_argument("--merge", choices=("scalar", "edge"), default="scalar",
+                   help="the lambda merge of the full optimize: the paper's single lambda (default), or edge, a "
+                        "lambda per edge of T1")
 
 
 def _check_output_folder(output: str) -> None:
@@ -54,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputFormatError(f"give one or two shapes to tessellate, not {len(args.inputs)}")
     _check_output_folder(args.output)  # before the search, which takes seconds
     tess = tessellate(args.inputs, points=args.points, frame=args.frame, rotation=args.rotation,
-                      candidates=args.candidates, partner=args.partner).tessellation
+                      candidates=args.candidates, partner=args.partner, merge=args.merge).tessellation
     info = dict(tess.metadata["tessellate"])
     write(tess, args.output, report={"tessellate": info})
     anchors = "  ".join(f"{n}: {a}" for n, a in zip(("S1", "S2"), info["anchors"]))

@@ -320,24 +320,27 @@ class Tessellated:
         the choice (see :func:`from_outlines`).
     optimized : OptimizationResult or None
         The full optimize of the winner, ``optimize_stages(tessellation,
-        frame=frame, rotation=tessellation.rotation, points=points)``,
+        frame=frame, rotation=tessellation.rotation, points=points, merge=merge)``,
         which ranked it; None when the finalists were ranked by the cheap
         similarity.
     frame : str
         The frame option of the search (and of ``optimized``).
     points : int
         The ``points`` option of ``optimized`` (:data:`OPTIMIZE_POINTS`).
+    merge : str
+        The ``merge`` option of ``optimized`` (``"scalar"`` or ``"edge"``).
     """
 
     tessellation: Tessellation
     optimized: OptimizationResult | None
     frame: str
     points: int = OPTIMIZE_POINTS
+    merge: str = "scalar"
 
 
 def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | None = None, frame: str = "auto",
                   rotation: str | None = "ccw", candidates: int = CANDIDATES, optimize: bool = True,
-                  partner: str = "auto") -> Tessellated:
+                  partner: str = "auto", merge: str = "scalar") -> Tessellated:
     """A tessellation from one or two silhouette outlines.
 
     Parameters
@@ -371,6 +374,9 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
         partner library (:mod:`auxfab.tessellate.partners`) and keeps the
         pair whose two tiles look most like the two figures; ``none`` keeps
         T2 whatever the edge swap leaves over.
+    merge : "scalar" or "edge"
+        The λ merge of the full optimize (:func:`auxfab.merge.search_lambda`):
+        the paper's single λ, or a λ per edge of T1.
 
     Returns
     -------
@@ -386,7 +392,7 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
         candidate survives.
     """
     t0 = time.perf_counter()
-    n = check_options(len(outlines), points, frame, rotation or "ccw")
+    n = check_options(len(outlines), points, frame, rotation or "ccw", merge)
     shapes = [Outline(name, contour if len(contour) >= 8 else closed_resample(contour, 0, 64))
               for name, contour in outlines]
     if partner not in ("auto", "none"):
@@ -402,7 +408,7 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
     if optimize:
         # with partners, the three pair searches took the refinement's time
         share = 0.0 if with_partners else min(1.0, candidates / CANDIDATES)
-        best, finalists = _choose(finalists, shapes, n, frame, share)
+        best, finalists = _choose(finalists, shapes, n, frame, share, merge)
     else:
         best = finalists[0]
     t_end = time.perf_counter()
@@ -411,17 +417,21 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
     info["seconds"] = {"search": t_search - t0, "optimize": t_end - t_search, "total": t_end - t0}
     meta = dict(t.metadata)
     meta["tessellate"] = info
-    return Tessellated(t.replace(metadata=meta), best.result, frame)
+    return Tessellated(t.replace(metadata=meta), best.result, frame, merge=merge)
 
 
-def check_options(count: int, points: int | None, frame: str, rotation: str) -> int:
+def check_options(count: int, points: int | None, frame: str, rotation: str, merge: str = "scalar") -> int:
     """Validate the options of :func:`from_outlines` for ``count`` outlines; the point count per shape."""
+    from ..merge import MERGES
+
     if not 1 <= count <= 2:
         raise InputFormatError(f"give one or two shapes to tessellate, not {count}")
     if rotation not in ("ccw", "cw", "auto"):
         raise InvalidTessellation(f"rotation {rotation!r} is unknown; use ccw, cw or auto")
     if frame != "auto" and frame not in FAMILIES:
         raise InvalidTessellation(f"frame family {frame!r} is unknown; use auto or one of {', '.join(FAMILIES)}")
+    if merge not in MERGES:
+        raise InvalidTessellation(f"merge {merge!r} is unknown; use {' or '.join(MERGES)}")
     n = int(points or DEFAULT_POINTS)
     if n < 16:
         raise InvalidShape(f"{n} points per shape is too few to tessellate a silhouette; use at least 16")
@@ -530,18 +540,18 @@ def _alternatives(frame: str, rotation: str) -> str:
 
 
 def _choose(finalists: list[_Candidate], outlines: list[Outline], n: int, frame: str,
-            share: float) -> tuple[_Candidate, list[_Candidate]]:
+            share: float, merge: str = "scalar") -> tuple[_Candidate, list[_Candidate]]:
     """The winner of the finalists (:func:`_best_optimized`), its placement refined with what they left of
     ``share`` of :data:`BUDGET` + :data:`REFINE` CPU seconds; and every candidate optimized."""
     c0 = time.process_time()
-    best = _best_optimized(finalists, frame, outlines)
+    best = _best_optimized(finalists, frame, outlines, merge=merge)
     left = share * (BUDGET + REFINE) - (time.process_time() - c0)
-    best, nudged = _refine_placement(best, outlines, n, frame, budget=left)
+    best, nudged = _refine_placement(best, outlines, n, frame, budget=left, merge=merge)
     return best, finalists + nudged
 
 
 def _best_optimized(finalists: list[_Candidate], frame: str, outlines: list[Outline],
-                    budget: float = BUDGET) -> _Candidate:
+                    budget: float = BUDGET, merge: str = "scalar") -> _Candidate:
     """Run the full optimize on the finalists (best cheap score first, within ``budget`` CPU seconds) and
     keep the one whose tiles look most like the input silhouettes: the highest worst silhouette IoU.
 
@@ -553,7 +563,7 @@ def _best_optimized(finalists: list[_Candidate], frame: str, outlines: list[Outl
         done = any(x.e_sim is not None for x in finalists)
         if done and time.process_time() - start > budget:
             break
-        error = _optimize_one(c, frame)
+        error = _optimize_one(c, frame, merge)
         if error:
             errors.append(error)
     scored = [c for c in finalists if c.e_sim is not None and np.isfinite(c.e_sim)]
@@ -567,13 +577,13 @@ def _rank(c: _Candidate) -> tuple[float, float]:
     return (min(c.final_iou), float(c.e_sim or 0.0))
 
 
-def _optimize_one(c: _Candidate, frame: str) -> str | None:
+def _optimize_one(c: _Candidate, frame: str, merge: str = "scalar") -> str | None:
     """The full optimize of ``c``, its E_sim and silhouette IoUs against the inputs recorded on it; the error."""
     from ..optimization import optimize_stages
 
     tess, raw = c.built
     try:
-        c.result = optimize_stages(tess, frame=frame, rotation=tess.rotation, points=OPTIMIZE_POINTS)
+        c.result = optimize_stages(tess, frame=frame, rotation=tess.rotation, points=OPTIMIZE_POINTS, merge=merge)
     except Exception as exc:  # an AuxfabError or a numerical failure of one candidate  # noqa: BLE001
         return f"{type(exc).__name__}: {exc}"
     out = c.result.tessellation
@@ -627,7 +637,7 @@ def _nudged(best: _Candidate, outlines: list[Outline], n: int, frame: str,
 
 
 def _refine_placement(best: _Candidate, outlines: list[Outline], n: int, frame: str,
-                      budget: float = REFINE) -> tuple[_Candidate, list[_Candidate]]:
+                      budget: float = REFINE, merge: str = "scalar") -> tuple[_Candidate, list[_Candidate]]:
     """Search the winner's placement by what the user sees: its neighbours (:func:`_nudged`) through the
     full optimize, best cheap score first, within ``budget`` CPU seconds; the best of them and the winner,
     and the neighbours optimized."""
@@ -637,7 +647,7 @@ def _refine_placement(best: _Candidate, outlines: list[Outline], n: int, frame: 
     for c in near:
         if time.process_time() - start > budget:
             break
-        _optimize_one(c, frame)
+        _optimize_one(c, frame, merge)
         tried.append(c)
     scored = [c for c in [best] + tried if c.e_sim is not None and np.isfinite(c.e_sim)]
     return max(scored, key=_rank), tried
