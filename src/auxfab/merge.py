@@ -38,6 +38,7 @@ __all__ = [
     "MergeResult",
     "search_lambda",
     "MERGES",
+    "check_merge",
     "MATCH_LIMIT",
 ]
 
@@ -259,6 +260,17 @@ def contour_of(edges: list[np.ndarray]) -> tuple[np.ndarray, tuple[int, int, int
 #: of ``benchmarks/bench_tessellate.py`` the per-edge merge raises E_sim but not the silhouette IoU
 #: (median 0.752 against 0.751, worst 0.686 against 0.705): Sim ranks per-edge merges poorly by IoU.
 MERGES = ("scalar", "edge")
+
+
+def check_merge(merge: str) -> None:
+    """Refuse a merge name that is not one of :data:`MERGES`.
+
+    >>> check_merge("edge")
+    """
+    if merge not in MERGES:
+        raise InvalidTessellation(f"merge {merge!r} is unknown; use {' or '.join(MERGES)}")
+
+
 #: How far (in λ) the per-edge search moves each edge's λ from the scalar best.
 EDGE_SPAN = 0.2
 
@@ -269,8 +281,6 @@ class MergeResult:
 
     Attributes
     ----------
-    lam : float
-        The mean of ``lams`` (the paper's single λ with ``merge="scalar"``).
     lams : (4,) float
         λ of each edge of T1 (all equal with ``merge="scalar"``).
     e_sim : float
@@ -284,7 +294,6 @@ class MergeResult:
         How many merges were scored (each a Sim of S1'' and of S2'').
     """
 
-    lam: float
     lams: np.ndarray
     e_sim: float
     sim1: Similarity
@@ -292,6 +301,12 @@ class MergeResult:
     edges: list
     curve: np.ndarray
     evaluations: int
+
+    @property
+    def lam(self) -> float:
+        """The mean of ``lams``: exactly the paper's single λ with ``merge="scalar"``."""
+        first = float(self.lams[0])
+        return first if np.all(self.lams == first) else float(np.mean(self.lams))
 
 
 class _Scores:
@@ -381,8 +396,7 @@ def search_lambda(s1: Shape, s2: Shape, s1p: Shape, s2p: Shape, corners: np.ndar
     the λ closest to 0.5 (per edge: to the λ before the step).  ``elastic``: the edges correspond by
     :func:`align_edges` (features meet features), not by equal arc lengths.
     """
-    if merge not in MERGES:
-        raise InvalidTessellation(f"merge {merge!r} is unknown; use {' or '.join(MERGES)}")
+    check_merge(merge)
     c = np.asarray(corners, float)
     ea, eb = correspond_edges(s1p, swap_edge_arrays(s2p.edges(), c), total)
     if elastic:
@@ -392,5 +406,5 @@ def search_lambda(s1: Shape, s2: Shape, s1p: Shape, s2p: Shape, corners: np.ndar
     curve = np.array(sorted((k[0], v[0]) for k, v in score.cache.items() if len(set(k)) == 1))
     lams = _edge_search(score, [lam] * 4, edge_span, edge_coarse, edge_fine_step) if merge == "edge" else (lam,) * 4
     e, m1, m2 = score.cache[lams]
-    return MergeResult(float(np.mean(lams)), np.array(lams), e, m1, m2, merge_edges(ea, eb, lams, c), curve,
+    return MergeResult(np.array(lams), e, m1, m2, merge_edges(ea, eb, lams, c), curve,
                        len(score.cache))

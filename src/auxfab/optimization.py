@@ -446,14 +446,13 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     """Run the optimization and keep the intermediate stages.  See :func:`optimize`."""
     from .deform import deform_to_template
     from .geometry import resample
-    from .merge import MERGES, contour_of, match_anchors, search_lambda
+    from .merge import check_merge, contour_of, match_anchors, search_lambda
     from .similarity import posed_iou
 
     t_start = time.perf_counter()
     if frame not in ("auto",) + FAMILIES:
         raise InvalidTessellation(f"frame {frame!r} is unknown; use auto or one of {', '.join(FAMILIES)}")
-    if merge not in MERGES:
-        raise InvalidTessellation(f"merge {merge!r} is unknown; use {' or '.join(MERGES)}")
+    check_merge(merge)
     rotation, depdis_by_rotation = _resolve_rotation(tess, rotation, frame, tolerance)
     s1, s2 = tess.t1, tess.t2
     if points is not None:

@@ -422,7 +422,7 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
 
 def check_options(count: int, points: int | None, frame: str, rotation: str, merge: str = "scalar") -> int:
     """Validate the options of :func:`from_outlines` for ``count`` outlines; the point count per shape."""
-    from ..merge import MERGES
+    from ..merge import check_merge
 
     if not 1 <= count <= 2:
         raise InputFormatError(f"give one or two shapes to tessellate, not {count}")
@@ -430,8 +430,7 @@ def check_options(count: int, points: int | None, frame: str, rotation: str, mer
         raise InvalidTessellation(f"rotation {rotation!r} is unknown; use ccw, cw or auto")
     if frame != "auto" and frame not in FAMILIES:
         raise InvalidTessellation(f"frame family {frame!r} is unknown; use auto or one of {', '.join(FAMILIES)}")
-    if merge not in MERGES:
-        raise InvalidTessellation(f"merge {merge!r} is unknown; use {' or '.join(MERGES)}")
+    check_merge(merge)
     n = int(points or DEFAULT_POINTS)
     if n < 16:
         raise InvalidShape(f"{n} points per shape is too few to tessellate a silhouette; use at least 16")
