@@ -138,12 +138,17 @@ def read_entry(out: Path, key: str) -> Prepared | None:
         data = path.read_bytes()
     except OSError:
         return None
-    if [len(data), hashlib.sha256(data).hexdigest()] not in marker["files"].get(name, []):
+    if not _as_written(data, marker["files"].get(name, [])):
         return None  # not the file auxfab wrote there: never trusted
     try:
         return _from_document(json.loads(data), key, name)
     except (AuxfabError, KeyError, TypeError, ValueError, AttributeError):
         return None
+
+
+def _as_written(data: bytes, records: list) -> bool:
+    """``data`` is one of the versions the marker lists (``[size, sha256]`` records)."""
+    return [len(data), hashlib.sha256(data).hexdigest()] in records
 
 
 def _from_document(doc: Any, key: str, source: str) -> Prepared | None:
@@ -225,7 +230,7 @@ def prune(out: Path) -> list[str]:
             if not path.is_file() or path.is_symlink():
                 continue
             data = path.read_bytes()
-            if [len(data), hashlib.sha256(data).hexdigest()] not in records:
+            if not _as_written(data, records):
                 continue  # changed since auxfab wrote it: not auxfab's to delete
             try:
                 doc = json.loads(data)
