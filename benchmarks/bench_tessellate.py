@@ -2,7 +2,8 @@
 
 Prints per case the wall time and the CPU time (the same on an idle core), E_sim (against the input
 silhouettes), the exactness checks (CDD, FDD, dual error) and the similarity-aligned, area-equalized
-IoU of each input silhouette with its tile (:func:`auxfab.tessellate.silhouette_iou`), then the
+IoU of each input silhouette with its tile (:func:`auxfab.tessellate.silhouette_iou`, or
+:func:`auxfab.similarity.posed_iou` where its search finds the better pose), then the
 medians and the worst.  Run it on one core:
 
     .venv/bin/python benchmarks/bench_tessellate.py [--pairs-only | --singles-only] [--merge edge|scalar]
@@ -24,6 +25,7 @@ from auxfab.inputs import tessellate
 from auxfab.io import read_outline
 from auxfab.kinematics import require_exact_dual
 from auxfab.metric import cdd, opposite
+from auxfab.similarity import posed_iou
 from auxfab.tessellate import silhouette_iou
 
 SYM2, SYM, DJ = "Noto Sans Symbols2", "Noto Sans Symbols", "DejaVu Sans"
@@ -59,7 +61,9 @@ def case(label: str, specs: list[str], partner: str = "auto", merge: str = "scal
 
         sil.append(next(p.points for p in library() if p.label == partner_name))
     tiles = [out.t1.points, out.t2.points][: len(sil)]
-    ious = [silhouette_iou(s, t) for s, t in zip(sil, tiles)]
+    # the same similarity-aligned IoU found by two searches (4 starts; the best of 16 coarse turns), the
+    # better kept: a fitted tile may face away from its silhouette, where 4 starts can miss the best pose
+    ious = [max(silhouette_iou(s, t), posed_iou(s, t)) for s, t in zip(sil, tiles)]
     lams = "/".join(f"{x:.2f}" for x in rep.get("lambda_edges", [rep["lambda"]]))  # T1 edges 0-3
     print(f"{label:<13} {seconds:6.2f} s (cpu {cpu:5.2f} s)  E_sim {rep['e_sim']:.3f}  CDD {c:.0e}  "
           f"FDD {max(rep['fdd_after']):.1e}  lambda {lams}  IoU " + " ".join(f"{x:.3f}" for x in ious)

@@ -23,8 +23,8 @@ from auxfab.optimization import (
 from auxfab.similarity import anchored_iou
 from auxfab.tiling import dual_error, patch_polygons, swap_edges
 
-REPORT_KEYS = {"frame", "fdd_before", "fdd_after", "lambda", "lambda_edges", "merge", "e_sim", "sim", "cdd_before",
-               "cdd_after", "iterations", "seconds", "iou", "rotation"}
+REPORT_KEYS = {"frame", "fdd_before", "fdd_after", "lambda", "lambda_edges", "merge", "fit", "e_sim", "sim",
+               "cdd_before", "cdd_after", "iterations", "seconds", "iou", "rotation"}
 POINTS = 80
 
 
@@ -165,7 +165,7 @@ def test_report(results, label):
         assert all(0.0 <= sim[t] <= 1.0 for t in sim)
     assert rep["e_sim"] == pytest.approx(min(sum(rep["sim"]["S1"].values()), sum(rep["sim"]["S2"].values())))
     s = rep["seconds"]
-    assert set(s) == {"frame", "merge", "contour", "total"}
+    assert set(s) == {"frame", "merge", "contour", "fit", "total"}
     assert s["total"] >= s["frame"] + s["merge"] + s["contour"] - 1e-9
     assert isinstance(rep["iterations"], int) and rep["iterations"] >= 0
     # the tiles' IoU with the inputs, aligned with the areas equal: the tiles are edited copies of them

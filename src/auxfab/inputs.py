@@ -150,7 +150,7 @@ def load(specs: Specs, points: int | None = None) -> Tessellation:
 
 def optimized(source: Resolved, *, frame: str = "auto", rotation: str | None = None, points: int | None = 100,
               s2_anchor_shift: int | None = None, target_angle: float | None = None,
-              prefer: str = "regular", merge: str = "scalar") -> OptimizationResult:
+              prefer: str = "regular", merge: str = "scalar", fit: str = "auto") -> OptimizationResult:
     """``optimize_stages(source.tessellation, ...)``, computed once.
 
     When the anchor search already optimized the winner with these options
@@ -163,8 +163,9 @@ def optimized(source: Resolved, *, frame: str = "auto", rotation: str | None = N
     ----------
     source : Resolved
         From :func:`resolve`.
-    frame, rotation, points, s2_anchor_shift, target_angle, prefer, merge
-        Options of :func:`auxfab.optimization.optimize_stages`.
+    frame, rotation, points, s2_anchor_shift, target_angle, prefer, merge, fit
+        Options of :func:`auxfab.optimization.optimize_stages` (the search
+        fitted its winner as ``fit="auto"`` does).
     """
     from .optimization import optimize_stages
 
@@ -173,13 +174,13 @@ def optimized(source: Resolved, *, frame: str = "auto", rotation: str | None = N
     if (found is not None and found.optimized is not None and frame == found.frame
             and (rotation or tess.rotation) == tess.rotation and points == found.points
             and s2_anchor_shift is None and target_angle is None and prefer == "regular"
-            and merge == found.merge):
+            and merge == found.merge and fit == "auto"):
         result = found.optimized
         out = result.tessellation
         meta = {**tess.metadata, "report": out.metadata["report"]}
         return dataclasses.replace(result, tessellation=out.replace(metadata=meta))
     return optimize_stages(tess, frame=frame, rotation=rotation, points=points, s2_anchor_shift=s2_anchor_shift,
-                           target_angle=target_angle, prefer=prefer, merge=merge)
+                           target_angle=target_angle, prefer=prefer, merge=merge, fit=fit)
 
 
 def optimize(source: Resolved, *, frame: str = "auto", rotation: str | None = None,

@@ -12,7 +12,12 @@ Steps, each a pure function:
    (:func:`contour_heuristic`), then an exact enforcement
    (:func:`enforce_deployable`) that makes the distance to the hinge strictly
    increasing along every edge with the least radial change, keeping T1 and
-   T2 simple and the closed tiling free of overlaps.
+   T2 simple and the closed tiling free of overlaps;
+6. fit (:func:`auxfab.fit.fit_to_inputs`, ``fit="auto"`` for ``tessellate``'s
+   pairs of figures): T1's contour moved up the gradient of the two tiles'
+   silhouette IoUs with their inputs, where the merge cut into both figures;
+   then step 5 again.  Not in the paper: its λ blend leaves the pairs of
+   ``benchmarks/bench_tessellate.py`` at a median IoU of 0.751, the fit at 0.80.
 
 Only T1's curves are edited; T2 is always ``swap_edges(T1)``, so the two
 stay exact duals.  T1 edge ``k`` is hinged at one end; seen from T2 (which
@@ -33,7 +38,7 @@ from .geometry import is_simple, perimeter, signed_area
 from .metric import cdd, choose_family, choose_rotation, fdd, nearest_frame, opposite
 from .model import FAMILIES, Frame, Shape, Tessellation
 from .records import OptimizeReport
-from .tiling import hinge_corner, swap_edges
+from .tiling import hinge_corner, swap_edges, t2_contour, tiling_is_valid
 
 __all__ = [
     "optimize",
@@ -119,48 +124,6 @@ def _sign(rotation: str) -> int:
     return 1 if hinge_corner(0, 0, rotation) == 0 else -1
 
 
-def _t2_points(points: np.ndarray, anchors, corners: np.ndarray) -> np.ndarray:
-    from .merge import contour_of
-    from .tiling import swap_edge_arrays
-
-    n = len(points)
-    edges = [points[_walk(anchors, n, k, 1)] for k in range(4)]
-    return contour_of(swap_edge_arrays(edges, corners))[0]
-
-
-def tiling_is_valid(points: np.ndarray, anchors, corners: np.ndarray, rtol: float = 1e-9) -> bool:
-    """T1 and its swap T2 are simple and their closed checkerboard has no overlaps.
-
-    Checks T1 against its four T2 neighbours and both tiles against their
-    diagonal copies (the other neighbours follow by translation).
-
-    Parameters
-    ----------
-    points : (N, 2) float
-        T1 contour on the frame ``corners (4, 2)``.
-    """
-    import shapely
-
-    p1 = np.asarray(points, float)
-    if not is_simple(p1):
-        return False
-    p2 = _t2_points(p1, anchors, corners)
-    if not is_simple(p2):
-        return False
-    u, v = corners[1] - corners[0], corners[3] - corners[0]
-    a1, a2 = shapely.Polygon(p1), shapely.Polygon(p2)
-    tol = rtol * (a1.area + a2.area)
-    shapely.prepare(a1)
-    shapely.prepare(a2)
-    pairs = [(a1, p2 + d) for d in (u, -u, v, -v)] + [(a1, p1 + d) for d in (u + v, u - v)] \
-        + [(a2, p2 + d) for d in (u + v, u - v)]
-    for poly, other in pairs:
-        o = shapely.Polygon(other)
-        if poly.intersects(o) and poly.intersection(o).area > tol:
-            return False
-    return True
-
-
 # -- contour heuristic (paper Fig. 8) ------------------------------------------
 
 def _rotate_about(p: np.ndarray, centre: np.ndarray, angle: float) -> np.ndarray:
@@ -239,7 +202,7 @@ def contour_heuristic(points: np.ndarray, anchors, rotation: str, corners: np.nd
             p[idx[1:-1]] = w[1:-1]
         if not found:
             break
-        if not (is_simple(p) and is_simple(_t2_points(p, anchors, corners))):
+        if not (is_simple(p) and is_simple(t2_contour(p, anchors, corners))):
             p = prev
             break
         done += 1
@@ -415,7 +378,9 @@ class OptimizationResult:
     deformed : tuple of 2 (N, 2) float
         ``S1'`` and ``S2'`` (ARAP and boundary recovery).
     merged : (N, 2) float
-        ``S1''``.
+        ``S1''`` (T1 after the merge).
+    merged_anchors : (4,) int
+        Its anchors (T1's differ after a fit, which resamples the contour).
     heuristic : (N, 2) float
         T1 after the paper's iterative contour step.
     blend : (4,) float
@@ -432,6 +397,7 @@ class OptimizationResult:
     arap: tuple
     deformed: tuple
     merged: np.ndarray
+    merged_anchors: tuple[int, int, int, int]
     heuristic: np.ndarray
     blend: np.ndarray
     s2_anchor_shift: int
@@ -442,9 +408,10 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
                     points: int | None = 100, s2_anchor_shift: int | None = None, w_margin: float = 0.15,
                     alpha0: float = 0.5, max_iterations: int = 30, tolerance: float = 0.01,
                     target_angle: float | None = None, prefer: str = "regular",
-                    merge: str = "scalar") -> OptimizationResult:
+                    merge: str = "scalar", fit: str = "auto") -> OptimizationResult:
     """Run the optimization and keep the intermediate stages.  See :func:`optimize`."""
     from .deform import deform_to_template
+    from .fit import fit_to_inputs
     from .geometry import resample
     from .merge import check_merge, contour_of, match_anchors, search_lambda
     from .similarity import posed_iou
@@ -453,6 +420,7 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     if frame not in ("auto",) + FAMILIES:
         raise InvalidTessellation(f"frame {frame!r} is unknown; use auto or one of {', '.join(FAMILIES)}")
     check_merge(merge)
+    fitted = _fits(fit, tess.metadata)
     rotation, depdis_by_rotation = _resolve_rotation(tess, rotation, frame, tolerance)
     s1, s2 = tess.t1, tess.t2
     if points is not None:
@@ -486,15 +454,24 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     # 4. merge
     blended = search_lambda(s1, s2a, s1p, s2p, corners, total, merge=merge)
     merged, anchors = contour_of(blended.edges)
+    merged_anchors = anchors
     t_merge = time.perf_counter()
 
     # 5. contour deployability: the paper's heuristic, then exact enforcement
-    heur, iterations = contour_heuristic(merged, anchors, rotation, corners, alpha0=alpha0,
-                                         max_iterations=max_iterations)
-    final, blend = enforce_deployable(heur, anchors, rotation, corners)
+    contour = (rotation, corners, alpha0, max_iterations)
+    heur, iterations, final, blend = _deployable(merged, anchors, *contour)
+    t_contour = time.perf_counter()
+
+    # 6. fit: where the merge cut into both figures, T1's contour moves towards the inputs (from a valid
+    # tiling, which the merged contour need not be), then step 5 again for the edges it moved
+    if fitted:
+        moved = fit_to_inputs(final, anchors, corners, s1.points, s2a.points, count=FIT_POINTS_FACTOR * total)
+        anchors = moved.anchors
+        blended = _rescored(blended, s1, s2a, moved.points, anchors, corners)
+        heur, iterations, final, blend = _deployable(moved.points, anchors, *contour)
+    t_fit = time.perf_counter()
     t1 = Shape(final, anchors, s1.name)
     t2 = swap_edges(t1, name=s2.name)
-    t_contour = time.perf_counter()
 
     # the merge can turn a tile away from its input's pose: the alignment starts from the best coarse rotation
     iou = (posed_iou(s1.points, t1.points), posed_iou(s2a.points, t2.points))
@@ -508,15 +485,16 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
         cdd_before=(cdd(tess.t1, rotation), cdd(tess.t2, opposite(rotation))),
         cdd_after=(cdd_after[0], cdd_after[1]), iterations=iterations,
         seconds={"frame": t_frame - t_start, "merge": t_merge - t_frame, "contour": t_contour - t_merge,
-                 "total": time.perf_counter() - t_start}, iou=iou, rotation=rotation,
-        depdis_by_rotation=depdis_by_rotation, lam_edges=tuple(float(x) for x in blended.lams), merge=merge)
+                 "fit": t_fit - t_contour, "total": time.perf_counter() - t_start}, iou=iou, rotation=rotation,
+        depdis_by_rotation=depdis_by_rotation, lam_edges=tuple(float(x) for x in blended.lams), merge=merge,
+        fit="inputs" if fitted else "none")
     ap = t1.anchor_points
     out = Tessellation(t1, t2, rotation=rotation, frame=Frame(family, ap[1] - ap[0], ap[3] - ap[0]),
                        metadata={**_provenance(tess.metadata), "report": report.to_dict()}, units=tess.units)
     if target_angle is not None:
         out = _repair(out, float(target_angle), (s1, s2a))
     return OptimizationResult(out, s1, s2a, corners, (d1.arap, d2.arap), (d1.recovered, d2.recovered),
-                              merged, heur, blend, match.shift, report)
+                              merged, merged_anchors, heur, blend, match.shift, report)
 
 
 def _auxetic_end(corners: np.ndarray, rotation: str) -> float:
@@ -558,6 +536,43 @@ def _resolve_rotation(tess: Tessellation, rotation: str | None, frame: str,
     if rotation not in ("ccw", "cw"):
         raise InvalidTessellation(f"rotation {rotation!r} is unknown; use ccw, cw or auto")
     return rotation, None
+
+
+def _deployable(points: np.ndarray, anchors, rotation: str, corners: np.ndarray, alpha0: float,
+                max_iterations: int) -> tuple[np.ndarray, Any, np.ndarray, np.ndarray]:
+    """Step 5: ``(heuristic, its iterations, final, blend)`` of the contour ``points (N, 2)``."""
+    heur, iterations = contour_heuristic(points, anchors, rotation, corners, alpha0=alpha0,
+                                         max_iterations=max_iterations)
+    final, blend = enforce_deployable(heur, anchors, rotation, corners)
+    return heur, iterations, final, blend
+
+
+#: The fit works on this many times the merge's points: an input's features need finer points than the
+#: merge's comparison of edges (with 1, the bench's pair median is 0.787 rather than 0.80).
+FIT_POINTS_FACTOR = 2
+
+
+def _fits(fit: str, metadata) -> bool:
+    """Whether optimize fits T1 to the inputs (:mod:`auxfab.fit`): ``auto`` does for ``tessellate``'s pairs."""
+    from .fit import FITS
+
+    if fit not in FITS:
+        raise InvalidTessellation(f"fit {fit!r} is unknown; use one of {', '.join(FITS)}")
+    # a single shape's S2 is only its own swap, not a figure to read as: auto fits pairs of figures
+    figures = metadata.get("source")
+    return fit == "inputs" or (fit == "auto" and _labelled(metadata) and isinstance(figures, list)
+                               and len(figures) == 2)
+
+
+def _rescored(blended, s1: Shape, s2: Shape, points: np.ndarray, anchors, corners: np.ndarray):
+    """``blended`` with E_sim and its terms measured on the fitted contour ``points`` (anchor 0 at index 0)."""
+    import dataclasses
+
+    from .similarity import Reference
+
+    m1 = Reference.of(s1.points, s1.anchors[0]).compare(points, 0)
+    m2 = Reference.of(s2.points, s2.anchors[0]).compare(t2_contour(points, anchors, corners), 0)
+    return dataclasses.replace(blended, e_sim=min(m1.total, m2.total), sim1=m1, sim2=m2)
 
 
 def _labelled(metadata) -> bool:
@@ -628,7 +643,11 @@ def optimize(tess: Tessellation, *, frame: str = "auto", rotation: str | None = 
         (``"regular"``, or ``"auxetic"``: with ``frame="auto"``, the family
         within the tolerance whose lattice stays auxetic longest), ``merge``
         (``"scalar"``: the paper's single λ, or ``"edge"``: a λ per edge of
-        T1; :func:`auxfab.merge.search_lambda`), and ``target_angle``
+        T1; :func:`auxfab.merge.search_lambda`), ``fit`` (``"auto"``: fit
+        T1 to the inputs after the merge, :mod:`auxfab.fit`, when they are
+        ``tessellate``'s silhouettes, and leave a drawn tessellation as the
+        merge made it; ``"inputs"``: always; ``"none"``: never, the paper's
+        pipeline), and ``target_angle``
         (degrees, default None): when given, the non-adjacent edge repair
         of :func:`auxfab.repair.repair` runs last so the closed patch
         deploys freely up to that per-tile angle; its report goes to
@@ -640,7 +659,7 @@ def optimize(tess: Tessellation, *, frame: str = "auto", rotation: str | None = 
         ``t1`` on an exact frame of the family, ``t2 == swap_edges(t1)``,
         ``frame = Frame(family, u, v)``, CDD exactly 0 for both shapes (T1
         turning ``rotation``, T2 the other way), and ``metadata["report"]``
-        with ``frame, fdd_before, fdd_after, lambda, lambda_edges, merge, e_sim,
+        with ``frame, fdd_before, fdd_after, lambda, lambda_edges, merge, fit, e_sim,
         sim, cdd_before, cdd_after, iterations, seconds, iou`` (``e_sim`` and ``iou`` measured
         against the inputs as given, the silhouettes when they come from
         ``tessellate``).

@@ -272,6 +272,10 @@ class OptimizeReport:
         λ of each edge of T1 (``lambda_edges``; all equal with the scalar merge).
     merge : str or None
         The merge: ``"edge"`` (a λ per edge) or ``"scalar"`` (the paper's single λ).
+    fit : str or None
+        ``"inputs"`` when T1 was fitted to the inputs after the merge
+        (:mod:`auxfab.fit`; ``e_sim`` and ``sim`` are then the fitted
+        contour's), ``"none"`` when not.
     """
 
     frame: str
@@ -289,6 +293,7 @@ class OptimizeReport:
     depdis_by_rotation: Mapping[str, float] | None = None
     lam_edges: tuple[float, ...] | None = None
     merge: str | None = None
+    fit: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The ``report`` of ``manifest.json`` and of ``metadata["report"]``."""
@@ -306,6 +311,8 @@ class OptimizeReport:
             doc["lambda_edges"] = list(self.lam_edges)
         if self.merge is not None:
             doc["merge"] = self.merge
+        if self.fit is not None:
+            doc["fit"] = self.fit
         return doc
 
     @classmethod
@@ -318,7 +325,8 @@ class OptimizeReport:
         return cls(doc["frame"], pair("fdd_before"), pair("fdd_after"), doc["lambda"], doc["e_sim"], doc["sim"],
                    pair("cdd_before"), pair("cdd_after"), doc["iterations"], doc["seconds"],
                    pair("iou") if "iou" in doc else None, doc.get("rotation"), doc.get("rotation_auto"),
-                   tuple(doc["lambda_edges"]) if "lambda_edges" in doc else None, doc.get("merge"))
+                   tuple(doc["lambda_edges"]) if "lambda_edges" in doc else None, doc.get("merge"),
+                   doc.get("fit"))
 
 
 @dataclass(frozen=True)

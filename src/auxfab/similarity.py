@@ -32,6 +32,7 @@ __all__ = [
     "iou",
     "silhouette_iou",
     "posed_iou",
+    "align",
     "valid_polygon",
     "anchored_iou",
     "insec",
@@ -263,6 +264,60 @@ def posed_iou(source: np.ndarray, target: np.ndarray, angles: int = 16) -> float
     overlap = shapely.area(shapely.intersection(polys, pb)) / np.maximum(shapely.area(shapely.union(polys, pb)), 1e-300)
     k = int(np.argmax(overlap))
     return max(float(overlap[k]), silhouette_iou(turned[k], target, starts=1))
+
+
+
+def align(source: np.ndarray, target: np.ndarray, start: np.ndarray | None = None,
+          iterations: int = 150) -> tuple[np.ndarray, np.ndarray, float]:
+    """``source`` posed on ``target`` as :func:`silhouette_iou` poses it: ``(placed, pose, iou)``.
+
+    ``source`` is scaled to ``target``'s area and centred on its centroid,
+    then turned and shifted to the best overlap (Nelder-Mead), from
+    ``start`` or else from the best of 16 rotations.
+
+    Parameters
+    ----------
+    source, target : (N, 2), (M, 2) float
+        Closed outlines.
+    start : (3,) float, optional
+        A pose of an earlier call (turn in radians, then the shift in
+        units of the square root of ``target``'s area): a search that
+        follows a slowly changing target starts where the last one ended.
+
+    Returns
+    -------
+    placed : (N, 2) float
+        ``source`` in that pose.
+    pose : (3,) float
+    iou : float
+
+    >>> sq = np.array([[0, 0], [4, 0], [4, 1], [0, 1]], float)
+    >>> round(align(sq, 2 * sq[:, ::-1])[2], 6)
+    1.0
+    """
+    from scipy.optimize import minimize
+
+    pa, pb = valid_polygon(source), valid_polygon(target)
+    ca, cb = np.array(pa.centroid.coords[0]), np.array(pb.centroid.coords[0])
+    pts = (np.asarray(source, float) - ca) * np.sqrt(pb.area / pa.area)
+    size = np.sqrt(pb.area)
+
+    def place(x):
+        c, s = np.cos(x[0]), np.sin(x[0])
+        return pts @ np.array([[c, s], [-s, c]]) + cb + size * np.asarray(x[1:3])
+
+    def neg(x):
+        g = valid_polygon(place(x))
+        return -g.intersection(pb).area / g.union(pb).area
+
+    if start is None:
+        turns = np.arange(16) * (np.pi / 8)
+        start = np.array([turns[int(np.argmin([neg([a, 0.0, 0.0]) for a in turns]))], 0.0, 0.0])
+    x0 = np.asarray(start, float)
+    simplex = np.vstack([x0, x0 + np.diag([0.1, 0.03, 0.03])])
+    r = minimize(neg, x0, method="Nelder-Mead",
+                 options={"maxiter": iterations, "xatol": 1e-4, "fatol": 1e-6, "initial_simplex": simplex})
+    return place(r.x), np.asarray(r.x, float), -float(r.fun)
 
 
 def _best_similarity(ra: np.ndarray, rb: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:

@@ -15,13 +15,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InvalidTessellation
-from .geometry import rotation_matrix
+from .geometry import is_simple, rotation_matrix
 from .model import Shape, Tessellation
 
 __all__ = [
     "swap_edge_curves",
     "swap_edges",
     "swap_edge_arrays",
+    "t2_contour",
+    "tiling_is_valid",
     "dual_error",
     "dual_tessellation",
     "Placement",
@@ -103,6 +105,54 @@ def swap_edge_arrays(edges: list[np.ndarray], corners: np.ndarray) -> list[np.nd
     for k in range(4):
         res[k][0], res[k][-1] = c[k], c[(k + 1) % 4]
     return res
+
+
+def t2_contour(points: np.ndarray, anchors, corners: np.ndarray) -> np.ndarray:
+    """T2's closed contour ``(M, 2)``, from corner ``P0``, on the frame ``corners (4, 2)``.
+
+    ``points (N, 2)`` is T1's contour with ``anchors`` (4 indices, in
+    order); T2 is its edge swap (:func:`swap_edge_arrays`) on the same
+    frame.
+    """
+    n = len(points)
+    edges = []
+    for k in range(4):
+        a, b = anchors[k], anchors[(k + 1) % 4]
+        edges.append(np.asarray(points, float)[np.arange(a, a + (b - a) % n + 1) % n])
+    return np.vstack([e[:-1] for e in swap_edge_arrays(edges, corners)])
+
+
+def tiling_is_valid(points: np.ndarray, anchors, corners: np.ndarray, rtol: float = 1e-9) -> bool:
+    """T1 and its swap T2 are simple and their closed checkerboard has no overlaps.
+
+    Checks T1 against its four T2 neighbours and both tiles against their
+    diagonal copies (the other neighbours follow by translation).
+
+    Parameters
+    ----------
+    points : (N, 2) float
+        T1 contour on the frame ``corners (4, 2)``.
+    """
+    import shapely
+
+    p1 = np.asarray(points, float)
+    if not is_simple(p1):
+        return False
+    p2 = t2_contour(p1, anchors, corners)
+    if not is_simple(p2):
+        return False
+    u, v = corners[1] - corners[0], corners[3] - corners[0]
+    a1, a2 = shapely.Polygon(p1), shapely.Polygon(p2)
+    tol = rtol * (a1.area + a2.area)
+    shapely.prepare(a1)
+    shapely.prepare(a2)
+    pairs = [(a1, p2 + d) for d in (u, -u, v, -v)] + [(a1, p1 + d) for d in (u + v, u - v)] \
+        + [(a2, p2 + d) for d in (u + v, u - v)]
+    for poly, other in pairs:
+        o = shapely.Polygon(other)
+        if poly.intersects(o) and poly.intersection(o).area > tol:
+            return False
+    return True
 
 
 def dual_error(t1: Shape, t2: Shape) -> float:

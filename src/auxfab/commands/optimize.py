@@ -32,6 +32,10 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--merge", choices=("scalar", "edge"), default="scalar",
                    help="the lambda merge of S1' and S2': the paper's single lambda (default), or edge, a lambda "
                         "per edge of T1, each chosen by E_sim")
+    p.add_argument("--fit", choices=("auto", "inputs", "none"), default="auto",
+                   help="after the merge, move T1's contour towards the inputs by their silhouette IoU: auto "
+                        "(default) for pairs of figures that tessellate built, inputs always, none never "
+                        "(the paper's pipeline)")
     p.add_argument("--plot", metavar="OUT.png", default=None, type=output_path,
                    help="draw the stages side by side: input, after ARAP, merged, final, closed patch")
     p.add_argument("--s2-anchor-shift", type=int, default=None, metavar="K",
@@ -72,20 +76,20 @@ def plot_stages(result, path) -> None:
     import numpy as np
 
     from ..io import atomic_path
-    from ..optimization import _t2_points
-    from ..tiling import patch_polygons
+    from ..tiling import patch_polygons, t2_contour
 
     corners = np.asarray(result.corners)
     tess = result.tessellation
 
-    def t2_of(points):
-        return _t2_points(points, tess.t1.anchors, corners)
+    def t2_of(points, anchors=tess.t1.anchors):
+        return t2_contour(points, anchors, corners)
 
     panels = [
         ("input (S2 aligned)", [result.s1.points, result.s2.points],
          [result.s1.anchor_points, result.s2.anchor_points]),
         ("after ARAP + recovery", list(result.deformed), [corners, corners]),
-        (f"merged (lambda = {lambda_text(result.report.to_dict())})", [result.merged, t2_of(result.merged)], [corners]),
+        (f"merged (lambda = {lambda_text(result.report.to_dict())})",
+         [result.merged, t2_of(result.merged, result.merged_anchors)], [corners]),
         ("final T1 / T2", [tess.t1.points, tess.t2.points], [corners]),
     ]
     fig, axes = plt.subplots(1, 5, figsize=(20, 4.4))
@@ -127,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
     source = resolve(args.inputs)  # optimize resamples once, to --points
     result = optimized(source, frame=args.frame, rotation=args.rotation, points=args.points,
                              s2_anchor_shift=args.s2_anchor_shift, target_angle=args.target_angle,
-                             prefer=args.prefer, merge=args.merge)
+                             prefer=args.prefer, merge=args.merge, fit=args.fit)
     if args.target_angle is not None:
         rep = result.tessellation.metadata.get("repair", {})
         print(f"repair: {rep.get('status', '?')}, free angle {rep.get('free_angle_before_deg', float('nan')):.2f} -> "

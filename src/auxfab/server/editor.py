@@ -167,11 +167,11 @@ def stages_view(result: Any) -> list[dict[str, Any]]:
         (lists of 4 corners) per panel: the input, after ARAP and boundary
         recovery, the merge, the final T1/T2.
     """
-    from ..optimization import _t2_points
+    from ..tiling import t2_contour
 
     corners = np.asarray(result.corners)
     tess = result.tessellation
-    merged_t2 = _t2_points(result.merged, tess.t1.anchors, corners)
+    merged_t2 = t2_contour(result.merged, result.merged_anchors, corners)
     panels = [
         ("input (S2 aligned)", [result.s1.points, result.s2.points], [result.s1.anchor_points,
                                                                        result.s2.anchor_points]),

@@ -54,7 +54,7 @@ PARTNERS = 3
 #: Finalists that go through the full optimize by default (as many as :data:`BUDGET` allows).
 CANDIDATES = 24
 #: CPU seconds of full optimizes the search may spend on its finalists (at least one always runs).
-BUDGET = 5.5
+BUDGET = 4.5
 #: CPU seconds of full optimizes on the winner's neighbours (its placement refined), with what the
 #: finalists left of :data:`BUDGET`; with the cheap search, a pair takes 9-12 s on one core.
 REFINE = 2.5
@@ -546,6 +546,10 @@ def _choose(finalists: list[_Candidate], outlines: list[Outline], n: int, frame:
     best = _best_optimized(finalists, frame, outlines, merge=merge)
     left = share * (BUDGET + REFINE) - (time.process_time() - c0)
     best, nudged = _refine_placement(best, outlines, n, frame, budget=left, merge=merge)
+    # ranked as the merge leaves them (a fit for every finalist would cost their budget twice over), the
+    # winner is fitted to its inputs (auxfab.fit), as optimize with its default fit="auto" fits it
+    if _optimize_one(best, frame, merge, fit="auto") is not None:
+        _optimize_one(best, frame, merge)  # pragma: no cover - the fit keeps a valid tiling; the unfitted stands
     return best, finalists + nudged
 
 
@@ -576,13 +580,17 @@ def _rank(c: _Candidate) -> tuple[float, float]:
     return (min(c.final_iou), float(c.e_sim or 0.0))
 
 
-def _optimize_one(c: _Candidate, frame: str, merge: str = "scalar") -> str | None:
-    """The full optimize of ``c``, its E_sim and silhouette IoUs against the inputs recorded on it; the error."""
+def _optimize_one(c: _Candidate, frame: str, merge: str = "scalar", fit: str = "none") -> str | None:
+    """The full optimize of ``c``, its E_sim and silhouette IoUs against the inputs recorded on it; the error.
+
+    ``fit="none"`` ranks the candidates as the merge leaves them; the winner is fitted (``"auto"``).
+    """
     from ..optimization import optimize_stages
 
     tess, raw = c.built
     try:
-        c.result = optimize_stages(tess, frame=frame, rotation=tess.rotation, points=OPTIMIZE_POINTS, merge=merge)
+        c.result = optimize_stages(tess, frame=frame, rotation=tess.rotation, points=OPTIMIZE_POINTS, merge=merge,
+                                   fit=fit)
     except Exception as exc:  # an AuxfabError or a numerical failure of one candidate  # noqa: BLE001
         return f"{type(exc).__name__}: {exc}"
     out = c.result.tessellation
