@@ -411,7 +411,6 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
                     merge: str = "scalar", fit: str = "auto") -> OptimizationResult:
     """Run the optimization and keep the intermediate stages.  See :func:`optimize`."""
     from .deform import deform_to_template
-    from .fit import fit_to_inputs
     from .geometry import resample
     from .merge import check_merge, contour_of, match_anchors, search_lambda
     from .similarity import posed_iou
@@ -457,19 +456,9 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     merged_anchors = anchors
     t_merge = time.perf_counter()
 
-    # 5. contour deployability: the paper's heuristic, then exact enforcement
-    contour = (rotation, corners, alpha0, max_iterations)
-    heur, iterations, final, blend = _deployable(merged, anchors, *contour)
-    t_contour = time.perf_counter()
-
-    # 6. fit: where the merge cut into both figures, T1's contour moves towards the inputs (from a valid
-    # tiling, which the merged contour need not be), then step 5 again for the edges it moved
-    if fitted:
-        moved = fit_to_inputs(final, anchors, corners, s1.points, s2a.points, count=FIT_POINTS_FACTOR * total)
-        anchors = moved.anchors
-        blended = _rescored(blended, s1, s2a, moved.points, anchors, corners)
-        heur, iterations, final, blend = _deployable(moved.points, anchors, *contour)
-    t_fit = time.perf_counter()
+    # 5. contour deployability (the paper's heuristic, then exact enforcement); 6. the fit, then step 5 again
+    heur, iterations, final, blend, anchors, blended, (dt_contour, dt_fit) = _contour_and_fit(
+        merged, anchors, (rotation, corners, alpha0, max_iterations), (s1, s2a) if fitted else None, blended, total)
     t1 = Shape(final, anchors, s1.name)
     t2 = swap_edges(t1, name=s2.name)
 
@@ -484,8 +473,8 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
         # measured on the input as given (CDD is similarity- and labelling-invariant; resampling is not)
         cdd_before=(cdd(tess.t1, rotation), cdd(tess.t2, opposite(rotation))),
         cdd_after=(cdd_after[0], cdd_after[1]), iterations=iterations,
-        seconds={"frame": t_frame - t_start, "merge": t_merge - t_frame, "contour": t_contour - t_merge,
-                 "fit": t_fit - t_contour, "total": time.perf_counter() - t_start}, iou=iou, rotation=rotation,
+        seconds={"frame": t_frame - t_start, "merge": t_merge - t_frame, "contour": dt_contour, "fit": dt_fit,
+                 "total": time.perf_counter() - t_start}, iou=iou, rotation=rotation,
         depdis_by_rotation=depdis_by_rotation, lam_edges=tuple(float(x) for x in blended.lams), merge=merge,
         fit="inputs" if fitted else "none")
     ap = t1.anchor_points
@@ -545,6 +534,30 @@ def _deployable(points: np.ndarray, anchors, rotation: str, corners: np.ndarray,
                                          max_iterations=max_iterations)
     final, blend = enforce_deployable(heur, anchors, rotation, corners)
     return heur, iterations, final, blend
+
+
+def _contour_and_fit(merged: np.ndarray, anchors, contour: tuple, inputs: tuple[Shape, Shape] | None, blended,
+                     total: int) -> tuple:
+    """Steps 5 and 6: ``(heuristic, iterations, final, blend, anchors, merge result, (seconds, seconds))``.
+
+    With ``inputs`` (S1, S2), T1's contour moves towards them from the
+    deployable contour (a valid tiling, which the merged contour need not
+    be), and step 5 runs again for the edges the fit moved; E_sim is then
+    the fitted contour's.
+    """
+    from .fit import fit_to_inputs
+
+    t0 = time.perf_counter()
+    heur, iterations, final, blend = _deployable(merged, anchors, *contour)
+    t1 = time.perf_counter()
+    if inputs is not None:
+        corners = contour[1]
+        moved = fit_to_inputs(final, anchors, corners, inputs[0].points, inputs[1].points,
+                              count=FIT_POINTS_FACTOR * total)
+        anchors = moved.anchors
+        blended = _rescored(blended, inputs[0], inputs[1], moved.points, anchors, corners)
+        heur, iterations, final, blend = _deployable(moved.points, anchors, *contour)
+    return heur, iterations, final, blend, anchors, blended, (t1 - t0, time.perf_counter() - t1)
 
 
 #: The fit works on this many times the merge's points: an input's features need finer points than the
