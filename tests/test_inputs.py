@@ -41,9 +41,11 @@ def test_silhouette_winner_is_optimized_once(monkeypatch):
     calls = _count_optimizes(monkeypatch)
     source = inputs.resolve(GLYPH)
     during_search = len(calls)
-    # every finalist optimized within the search's time budget (at least one), each once
+    # every finalist optimized within the search's time budget (at least one), each once, as the merge leaves
+    # it; then the winner (a pair of figures: the shape and its library partner) once more, fitted to both
     optimized = [c for c in source.tessellation.metadata["tessellate"]["candidates"] if c["e_sim"] is not None]
-    assert during_search == len(optimized) >= 1
+    assert during_search == len(optimized) + 1 >= 2
+    assert source.tessellated.optimized.report.fit == "inputs"
     out = inputs.optimize(source)
     assert len(calls) == during_search  # the search's result of the winner, not a new optimize
     assert out.metadata["tessellate"]["inputs"] == [GLYPH]
@@ -63,7 +65,9 @@ def test_reused_result_is_the_optimize_of_the_winner(spade):
 def test_other_options_optimize_the_winner_again(spade, monkeypatch):
     calls = _count_optimizes(monkeypatch)
     out = inputs.optimized(spade, points=120)
-    assert len(calls) == 1 and out.tessellation.t1.n == 120
+    assert len(calls) == 1 and out.tessellation.t1.n == 2 * 120  # the fit works on (and keeps) twice the points
+    plain = inputs.optimized(spade, points=120, fit="none")
+    assert len(calls) == 2 and plain.tessellation.t1.n == 120 and plain.report.fit == "none"
 
 
 def test_tessellate_records_inputs_and_read_time():

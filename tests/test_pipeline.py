@@ -330,7 +330,7 @@ def test_manifest_e_sim_and_iou_are_measured_against_the_input_silhouettes(tmp_p
     from auxfab import inputs
     from auxfab.io import read_outline
     from auxfab.pipeline import RunConfig, run
-    from auxfab.similarity import silhouette_iou
+    from auxfab.similarity import posed_iou, silhouette_iou
 
     specs = ("glyph:♞@DejaVu Sans", "glyph:✈@DejaVu Sans")
     run(RunConfig(inputs=specs, joint="snap-ring", grid=(2, 2), output=str(tmp_path / "out"), progress=False))
@@ -343,5 +343,9 @@ def test_manifest_e_sim_and_iou_are_measured_against_the_input_silhouettes(tmp_p
     opt = inputs.optimized(source)
     assert rep["e_sim"] == pytest.approx(opt.report.e_sim)
     assert rep["e_sim"] == pytest.approx(min(sum(rep["sim"][k].values()) for k in ("S1", "S2")))
+    assert rep["fit"] == "inputs"  # a pair of figures: T1 was fitted to both silhouettes after the merge
     for spec, tile, value in zip(specs, (opt.tessellation.t1, opt.tessellation.t2), rep["iou"]):
-        assert value == pytest.approx(silhouette_iou(read_outline(spec)[1], tile.points), abs=0.02)
+        # the same measure found by two pose searches (4 starts; the best of 16 coarse turns): a fitted tile
+        # may face away from its silhouette, where 4 starts can miss the best pose
+        sil = read_outline(spec)[1]
+        assert value == pytest.approx(max(silhouette_iou(sil, tile.points), posed_iou(sil, tile.points)), abs=0.02)

@@ -40,8 +40,8 @@ from .tiling import t2_contour, tiling_is_valid
 
 __all__ = ["FitResult", "fit_to_inputs", "FITS"]
 
-#: ``fit`` options of :func:`auxfab.optimization.optimize`: ``auto`` fits the tessellations that
-#: ``tessellate`` built from silhouettes and leaves a drawn tessellation as the merge made it.
+#: ``fit`` options of :func:`auxfab.optimization.optimize`: ``auto`` fits the pairs of figures that
+#: ``tessellate`` built, and leaves a drawn tessellation (and a single shape's dual) as the merge made it.
 FITS = ("auto", "inputs", "none")
 #: Weight of the gap between the two IoUs: 0 maximizes their sum, which may sacrifice one figure.
 #: On the bench's pairs 0.25 keeps the worse figure within 0.03 of where the merge left it.
@@ -201,7 +201,7 @@ def _smoothed(d: np.ndarray, hold: np.ndarray, passes: int = 3) -> np.ndarray:
 
 
 def fit_to_inputs(points: np.ndarray, anchors, corners: np.ndarray, s1: np.ndarray, s2: np.ndarray, *,
-                  count: int | None = None, balance: float = BALANCE, steps: int = STEPS) -> FitResult:
+                  count: int | None = None, balance: float | None = None, steps: int | None = None) -> FitResult:
     """Move T1's contour towards the inputs until F (see the module) stops rising.
 
     Parameters
@@ -215,10 +215,10 @@ def fit_to_inputs(points: np.ndarray, anchors, corners: np.ndarray, s1: np.ndarr
         Resample T1 to this many points first (each edge in proportion to
         its length): an input's features need finer points than the
         merge's comparison of edges does.
-    balance : float
-        Weight of the gap between the two IoUs in F.
-    steps : int
-        Steps tried at most.
+    balance : float, optional
+        Weight of the gap between the two IoUs in F (default :data:`BALANCE`).
+    steps : int, optional
+        Steps tried at most (default :data:`STEPS`).
 
     Examples
     --------
@@ -233,6 +233,8 @@ def fit_to_inputs(points: np.ndarray, anchors, corners: np.ndarray, s1: np.ndarr
     (True, (0, 10, 20, 30))
     """
     p, anchors = _start(points, anchors, count)
+    balance = BALANCE if balance is None else float(balance)
+    steps = STEPS if steps is None else int(steps)
     corners = np.asarray(corners, float)
     poses = _Poses(np.asarray(s1, float), np.asarray(s2, float), anchors, corners)
     m = poses.measure(p, refit=True)

@@ -25,7 +25,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rotation", choices=("ccw", "cw", "auto"), default=None,
                    help="direction in which T1 turns when deploying (default: the input's, else ccw)")
     p.add_argument("--points", type=point_count, default=100, metavar="N",
-                   help="points per shape (default 100, as in the paper)")
+                   help="points per shape (default 100, as in the paper; a fitted pair has twice as many)")
     p.add_argument("--prefer", choices=("regular", "auxetic"), default="regular",
                    help="with --frame auto: the most regular frame family (default), or the one whose lattice "
                         "stays auxetic longest")
