@@ -326,16 +326,29 @@ def test_default_output_names_glyphs_and_pairs_readably():
 
 
 @pytest.mark.slow
-def test_manifest_e_sim_and_iou_are_measured_against_the_input_silhouettes(tmp_path):
+def test_manifest_e_sim_and_iou_are_measured_against_the_input_silhouettes(tmp_path, monkeypatch):
     from auxfab import inputs
     from auxfab.io import read_outline
     from auxfab.pipeline import RunConfig, run
     from auxfab.similarity import posed_iou, silhouette_iou
 
+    # the anchor search is budgeted in CPU seconds, so a second search on a loaded machine may stop at another
+    # finalist: the run and this test share one search of the inputs
+    searched: dict = {}
+    real = inputs.resolve
+
+    def once(specs, points=None):
+        key = (tuple(specs), points)
+        if key not in searched:
+            searched[key] = real(specs, points)
+        return searched[key]
+
+    monkeypatch.setattr(inputs, "resolve", once)
     specs = ("glyph:♞@DejaVu Sans", "glyph:✈@DejaVu Sans")
     run(RunConfig(inputs=specs, joint="snap-ring", grid=(2, 2), output=str(tmp_path / "out"), progress=False))
     rep = json.loads((tmp_path / "out" / "manifest.json").read_text())["report"]
     source = inputs.resolve(list(specs))
+    assert len(searched) == 1  # the run searched these inputs, and this is its search
     # optimize's inputs are the silhouettes themselves (anchors placed on their outlines), not a premerged pair
     for spec, shape in zip(specs, (source.tessellation.t1, source.tessellation.t2)):
         assert silhouette_iou(read_outline(spec)[1], shape.points) > 0.97  # resampled to 160 points
