@@ -108,7 +108,7 @@ def test_an_entry_is_trusted_only_as_auxfab_wrote_it(tmp_path):
     # listed in the marker as auxfab's, but not an entry of that key: ignored, never an error
     points = json.loads(good)
     points["tessellation"]["shapes"][0]["points"] = "many"
-    bad = {"not JSON": b"{\"format\": ", "a list": b"[]", "another format": good.replace(b"sweep-cache/1", b"x/1"),
+    bad = {"not JSON": b"{\"format\": ", "a list": b"[]", "another format": good.replace(b"sweep-cache/2", b"x/1"),
            "another key": good.replace(key.encode(), b"c" * 32), "no deploy": _drop(good, "deploy"),
            "points not numbers": json.dumps(points).encode(), "no tessellation": _drop(good, "tessellation")}
     for what, data in bad.items():

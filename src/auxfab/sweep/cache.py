@@ -56,8 +56,10 @@ if TYPE_CHECKING:
 __all__ = ["FORMAT", "FOLDER", "input_hash", "stage_key", "entry_name", "read_entry", "write_entry", "prepared",
            "prune"]
 
-#: ``format`` of a cache entry; part of the key, so entries of another layout are never read.
-FORMAT = "auxfab.sweep-cache/1"
+#: ``format`` of a cache entry; part of the key, so entries of another layout are never read.  2: optimize fits
+#: ``tessellate``'s pairs of figures to their inputs (:mod:`auxfab.fit`), so an entry of 1 holds another
+#: tessellation for the same input and options (and a sweep prunes it).
+FORMAT = "auxfab.sweep-cache/2"
 #: The cache's folder inside a sweep folder.
 FOLDER = ".cache"
 
