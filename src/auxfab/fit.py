@@ -88,7 +88,7 @@ class _Poses:
         self.count = 0
 
     def measure(self, p: np.ndarray, refit: bool = False) -> tuple[tuple, tuple]:
-        """``((tile, posed input, iou) for T1, the same for T2)`` of T1's contour ``p (N, 2)``."""
+        """``((tile, posed input, iou, union area) for T1, the same for T2)`` of T1's contour ``p (N, 2)``."""
         contours = (p, t2_contour(p, self.anchors, self.corners))
         self.count += 1
         if refit or self.placed[0] is None or self.count % REFIT == 0:
@@ -99,7 +99,7 @@ class _Poses:
         for contour, posed in zip(contours, self.placed):
             tile = valid_polygon(contour)
             union = tile.union(posed).area
-            out.append((tile, posed, tile.intersection(posed).area / union if union > 0 else 0.0))
+            out.append((tile, posed, tile.intersection(posed).area / union if union > 0 else 0.0, union))
         return out[0], out[1]
 
 
@@ -129,8 +129,7 @@ def _gradient(p: np.ndarray, m: tuple, image: np.ndarray, width: float,
     normal = ccw * np.stack([tangent[:, 1], -tangent[:, 0]], axis=1) / length[:, None]
     ds = 0.5 * length
     g = np.zeros(len(p))
-    for k, (tile, posed, value) in enumerate(m):
-        union = tile.union(posed).area
+    for k, (_, posed, value, union) in enumerate(m):
         inside = _inside(posed, p if k == 0 else image, width)
         weight = 1.0 + balance * np.sign(m[1 - k][2] - value)  # the worse figure counts more
         dvalue = ds * (inside / union - (1.0 - inside) * value / union)

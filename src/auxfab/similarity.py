@@ -195,7 +195,7 @@ def silhouette_iou(source: np.ndarray, target: np.ndarray, iterations: int = 200
     """IoU of a tile ``target`` with the silhouette ``source``, similarity-aligned with the areas equal.
 
     ``source`` is scaled to ``target``'s area and moved onto its centroid;
-    rotation and translation then maximize the overlap (Nelder-Mead from
+    rotation and translation then maximize the overlap (:func:`align` from
     ``starts`` starting rotations, quarter turns apart; 1 when the two are
     posed alike already).  Invariant to the pose and size of either
     shape, so it compares what the user sees: does the tile read as the
@@ -205,30 +205,11 @@ def silhouette_iou(source: np.ndarray, target: np.ndarray, iterations: int = 200
     >>> round(silhouette_iou(sq, 3 * sq[:, ::-1] + 7), 6)
     1.0
     """
-    from scipy.optimize import minimize
-    from shapely import affinity
-
     pa, pb = valid_polygon(source), valid_polygon(target)
     if pa.area <= 0 or pb.area <= 0:
         return 0.0
-    ca, cb = pa.centroid, pb.centroid
-    base = affinity.scale(affinity.translate(pa, cb.x - ca.x, cb.y - ca.y), *(2 * [np.sqrt(pb.area / pa.area)]),
-                          origin=(cb.x, cb.y))
-    size = np.sqrt(pb.area)
-
-    def neg(x):
-        g = affinity.translate(affinity.rotate(base, x[0], origin=(cb.x, cb.y), use_radians=True),
-                               x[1] * size, x[2] * size)
-        return -g.intersection(pb).area / g.union(pb).area
-
-    best = 0.0
-    for a0 in np.arange(max(1, int(starts))) * 0.5 * np.pi:
-        x0 = np.array([a0, 0.0, 0.0])
-        simplex = np.vstack([x0, x0 + np.diag([0.2, 0.05, 0.05])])
-        r = minimize(neg, x0, method="Nelder-Mead",
-                     options={"maxiter": iterations, "xatol": 1e-4, "fatol": 1e-6, "initial_simplex": simplex})
-        best = max(best, -float(r.fun))
-    return best
+    return max(align(source, target, np.array([a0, 0.0, 0.0]), iterations, spread=(0.2, 0.05, 0.05))[2]
+               for a0 in np.arange(max(1, int(starts))) * 0.5 * np.pi)
 
 
 def posed_iou(source: np.ndarray, target: np.ndarray, angles: int = 16) -> float:
@@ -267,8 +248,8 @@ def posed_iou(source: np.ndarray, target: np.ndarray, angles: int = 16) -> float
 
 
 
-def align(source: np.ndarray, target: np.ndarray, start: np.ndarray | None = None,
-          iterations: int = 150) -> tuple[np.ndarray, np.ndarray, float]:
+def align(source: np.ndarray, target: np.ndarray, start: np.ndarray | None = None, iterations: int = 150,
+          spread: tuple[float, float, float] = (0.1, 0.03, 0.03)) -> tuple[np.ndarray, np.ndarray, float]:
     """``source`` posed on ``target`` as :func:`silhouette_iou` poses it: ``(placed, pose, iou)``.
 
     ``source`` is scaled to ``target``'s area and centred on its centroid,
@@ -283,6 +264,10 @@ def align(source: np.ndarray, target: np.ndarray, start: np.ndarray | None = Non
         A pose of an earlier call (turn in radians, then the shift in
         units of the square root of ``target``'s area): a search that
         follows a slowly changing target starts where the last one ended.
+    iterations : int
+        Nelder-Mead iterations at most.
+    spread : (3,) float
+        The initial simplex's reach in each of the pose's coordinates.
 
     Returns
     -------
@@ -314,7 +299,7 @@ def align(source: np.ndarray, target: np.ndarray, start: np.ndarray | None = Non
         turns = np.arange(16) * (np.pi / 8)
         start = np.array([turns[int(np.argmin([neg([a, 0.0, 0.0]) for a in turns]))], 0.0, 0.0])
     x0 = np.asarray(start, float)
-    simplex = np.vstack([x0, x0 + np.diag([0.1, 0.03, 0.03])])
+    simplex = np.vstack([x0, x0 + np.diag(spread)])
     r = minimize(neg, x0, method="Nelder-Mead",
                  options={"maxiter": iterations, "xatol": 1e-4, "fatol": 1e-6, "initial_simplex": simplex})
     return place(r.x), np.asarray(r.x, float), -float(r.fun)
