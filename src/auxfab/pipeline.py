@@ -452,7 +452,7 @@ def _deploy_check(tess, config: RunConfig, progress: _Progress) -> tuple[Any, De
 
 def _write_outputs(fab, folder: Path, config: RunConfig, progress: _Progress) -> dict[str, list[str]]:
     """Write every file of ``fab`` into ``folder``; the manifest's ``files``."""
-    from .exporters import export
+    from .exporters import export, layout
 
     files: dict[str, list[str]] = {"stl": [], "3mf": [], "dxf": [], "svg": [], "png": []}
 
@@ -464,17 +464,19 @@ def _write_outputs(fab, folder: Path, config: RunConfig, progress: _Progress) ->
         for pf in part_files(fab.parts):  # one solid per variant; the manifest lists its parts
             put(fab.parts[pf.index], f"parts/{pf.name}", "stl")
         plates = plate_files(fab)  # identical plates are written once, "_x<n>" in the name
+        # each layout once for all its files: the deployed one looks for overlapping footprints (0.08 s at 12 x 12)
+        deployed, on_bed = layout(fab), {pl.stem: layout(fab, plate=pl.plates[0]) for pl in plates}
         for pl in plates:
-            put(fab, f"{pl.stem}.stl", "stl", plate=pl.plates[0])
-        put(fab, "assembly.3mf", "3mf")
+            put(on_bed[pl.stem], f"{pl.stem}.stl", "stl")
+        put(deployed, "assembly.3mf", "3mf")
         for pl in plates:
-            put(fab, f"{pl.stem}.3mf", "3mf", plate=pl.plates[0])
+            put(on_bed[pl.stem], f"{pl.stem}.3mf", "3mf")
         kerf = _report(fab).kerf_mm
         # tile labels are engraved on the show face of a one-piece sheet only when asked for
         labels = (config.labels or ("off" if fab.kind == "bridge" else "engrave")) == "engrave"
-        put(fab, "layout.dxf", "dxf", kerf_mm=kerf, labels=labels)
-        put(fab, "layout.svg", "svg", kerf_mm=kerf, labels=labels)
-        put(fab, "deployed.png", "png")
+        put(deployed, "layout.dxf", "dxf", kerf_mm=kerf, labels=labels)
+        put(deployed, "layout.svg", "svg", kerf_mm=kerf, labels=labels)
+        put(deployed, "deployed.png", "png")
         if fab.kind == "snap-ring":
             from .guide import assembly_guide
 
@@ -488,7 +490,7 @@ def _write_outputs(fab, folder: Path, config: RunConfig, progress: _Progress) ->
             write_strain(field, folder / "strain.png")
             files["png"].append("strain.png")
         for pl in plates:
-            put(fab, f"{pl.stem}.png", "png", plate=pl.plates[0])
+            put(on_bed[pl.stem], f"{pl.stem}.png", "png")
     if config.step:
         files["step"] = []
         with progress.stage("step", "writing assembly.step (build123d)"):

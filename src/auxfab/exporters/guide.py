@@ -104,4 +104,6 @@ def write_png(guide, path: Path, *, dpi: int = 120) -> None:
     text = "\n".join(f"{i + 1}. {s}" for i, s in enumerate(guide.steps))
     text += "\nParts: " + ", ".join(f"{i}: {c}" for i, c in guide.counts)
     fig.text(0.02, 0.26, text, va="top", fontsize=9, wrap=True)
-    fig.savefig(path, format="png", dpi=dpi)
+    from .png import save_png
+
+    save_png(fig, path, dpi=dpi)

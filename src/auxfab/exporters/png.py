@@ -14,7 +14,16 @@ import numpy as np
 from .drawing import drawing
 from .layout import Layout, placed_outline
 
-__all__ = ["write"]
+__all__ = ["write", "save_png", "COMPRESS_LEVEL"]
+
+#: zlib level of the previews.  Level 1 encodes a 1200-pixel preview about twice as fast as PIL's default 6
+#: for files about a quarter larger: previews are looked at, not archived, and a 12 x 12 run writes ten.
+COMPRESS_LEVEL = 1
+
+
+def save_png(fig, path, *, dpi: float) -> None:
+    """Write a matplotlib figure as PNG at :data:`COMPRESS_LEVEL`."""
+    fig.savefig(path, format="png", dpi=dpi, pil_kwargs={"compress_level": COMPRESS_LEVEL})
 
 
 def _patch(poly, color):
@@ -81,4 +90,4 @@ def write(lay: Layout, path: Path, *, dpi: int = 150, title: str | None = None) 
     ax.set_aspect("equal")
     ax.set_xlabel("mm")
     ax.set_title(title or f"{lay.name}: {len(lay.items)} part(s)" + (" (deployed)" if lay.deployed else ""))
-    fig.savefig(path, format="png", dpi=dpi)
+    save_png(fig, path, dpi=dpi)

@@ -36,6 +36,7 @@ def write_strain(field: NeckField, path: str | Path, *, dpi: int = 150) -> Path:
     import matplotlib.pyplot as plt
 
     from ..io.atomic import atomic_path
+    from .png import save_png
 
     target = Path(path)
     pts = np.asarray(field.points, float)
@@ -59,7 +60,7 @@ def write_strain(field: NeckField, path: str | Path, *, dpi: int = 150) -> Path:
         ax.set_ylabel("mm")
         fig.tight_layout()
         with atomic_path(target) as tmp:
-            fig.savefig(tmp, dpi=dpi, format="png")
+            save_png(fig, tmp, dpi=dpi)
     finally:
         plt.close(fig)
     return target
