@@ -80,10 +80,12 @@ def write(lay: Layout, path: Path, *, dpi: int = 150, title: str | None = None) 
     ax.add_collection(PatchCollection(patches, match_original=True), autolim=False)
     holes = [Circle((x, y), r) for x, y, r in d.holes]
     ax.add_collection(PatchCollection(holes, facecolor="white", edgecolor="#222222", linewidth=0.3), autolim=False)
+    drawn = set()  # deployed, the two parts of a hinge label it alike at one point: draw it once
     for x, y, th, text in d.texts:  # th in mm; the figure shows `scale` inches per mm
         size = th * scale * 72.0 * 0.7
-        if size < 2.0:  # unreadable at this scale (a wall-sized panel): thousands of texts for nothing
-            continue
+        if size < 2.0 or (round(x, 3), round(y, 3), text) in drawn:  # unreadable at this scale (a wall-sized
+            continue  # panel: thousands of texts for nothing), or drawn already
+        drawn.add((round(x, 3), round(y, 3), text))
         ax.text(x, y, text, ha="center", va="center", fontsize=float(np.clip(size, 3.0, 10.0)), color="#111111")
     ax.set_xlim(x0 - 2, x1 + 2)
     ax.set_ylim(y0 - 2, y1 + 2)
