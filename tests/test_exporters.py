@@ -524,3 +524,33 @@ def test_snap_ring_svg_matches_the_flat_dxf_drawing(snap_fab, tmp_path):
 def test_bridge_sheet_drawing_stays_deployed(sheet):
     lay = layout(sheet)
     assert lay.flat is None and lay.cut_items == lay.items
+
+
+def test_deployed_preview_draws_each_hinge_label_once_and_at_zlib_level_1(snap_fab, tmp_path, monkeypatch):
+    from dataclasses import replace
+
+    from PIL import Image
+
+    import auxfab.exporters.png as png
+
+    lay = layout(snap_fab)
+    texts = drawing(replace(lay, flat=None), labels=True).texts
+    distinct = {(round(x, 3), round(y, 3), t) for x, y, _, t in texts}
+    assert len(distinct) < len(texts)  # deployed, the two parts of a hinge carry its label at one point
+    shown = []
+
+    def capture(fig, path, *, dpi):
+        shown.extend((round(t.get_position()[0], 3), round(t.get_position()[1], 3), t.get_text())
+                     for ax in fig.axes for t in ax.texts)
+        fig.savefig(path, format="png", dpi=dpi)
+
+    monkeypatch.setattr(png, "save_png", capture)
+    export(lay, tmp_path / "deployed.png")
+    assert sorted(shown) == sorted(distinct)  # each label once, none lost
+    monkeypatch.undo()
+    path = export(lay, tmp_path / "again.png")
+    assert Image.open(path).size == Image.open(tmp_path / "deployed.png").size
+    # the level is the zlib stream's: its header's FLEVEL bits read 0 (fastest) for level 1
+    data = path.read_bytes()
+    idat = data.index(b"IDAT") + 4
+    assert data[idat] & 0x0F == 8 and data[idat + 1] >> 6 == 0

@@ -124,6 +124,21 @@ def test_run_example_snap_ring(tmp_path):
     assert all(m["versions"][k] == version(k) for k in m["versions"])
 
 
+def test_the_files_drawn_from_one_shared_layout_are_those_of_exporting_the_fabrication(tmp_path):
+    """The pipeline lays the panel and each plate out once for all their files: the same bytes as exporting each."""
+    from auxfab.exporters import export
+    from auxfab.pipeline import RunConfig, run
+
+    result = run(RunConfig(inputs=("example:",), joint="snap-ring", grid=(2, 2), output=str(tmp_path / "run"),
+                           progress=False))
+    fab, out, alone = result.fabrication, tmp_path / "run", tmp_path / "alone"
+    alone.mkdir()
+    assert len(fab.plates) >= 1
+    for name, kw in (("layout.svg", {"kerf_mm": result.report.kerf_mm, "labels": True}),
+                     ("deployed.png", {}), ("plate1.stl", {"plate": 0}), ("plate1.png", {"plate": 0})):
+        assert export(fab, alone / name, **kw).read_bytes() == (out / name).read_bytes(), name
+
+
 def test_run_bridge_leather_cuts_with_the_preset_kerf(rhombus_tessellation, tmp_path):
     import ezdxf
     import shapely
