@@ -96,3 +96,22 @@ def test_cli_optimize_takes_fit(tmp_path, capsys):
     capsys.readouterr()
     assert main(["optimize", "example:", "--fit", "maybe"]) == 2
     assert "argument --fit: invalid choice: 'maybe'" in capsys.readouterr().err
+
+
+def test_run_takes_fit_and_merge(tmp_path, capsys):
+    """``auxfab run --fit/--merge`` reach the optimize stage (test_sweep_cache: and the sweep cache's key)."""
+    from auxfab.cli import main
+    from auxfab.pipeline import RunConfig
+
+    out = tmp_path / "run"
+    argv = ["run", "example:", "--grid", "2x2", "--quiet", "--fit", "inputs", "--merge", "edge", "-o", str(out)]
+    assert main(argv) == 0
+    optimize = json.loads((out / "manifest.json").read_text())["report"]
+    assert (optimize["fit"], optimize["merge"]) == ("inputs", "edge")  # the drawn example: auto would not fit it
+    capsys.readouterr()
+    assert main(["run", "--fit", "maybe"]) == 2
+    assert "argument --fit: invalid choice: 'maybe'" in capsys.readouterr().err
+    for bad, words in (({"fit": "maybe"}, "fit 'maybe' is unknown"),
+                       ({"merge": "vector"}, "merge 'vector' is unknown")):
+        with pytest.raises(InvalidTessellation, match=words):
+            RunConfig(**bad).validate()

@@ -17,7 +17,7 @@ from auxfab.io.jsonfmt import json_safe
 from auxfab.io.ownership import read_marker, write_files
 from auxfab.pipeline import PREPARE_FIELDS, RunConfig, prepare
 from auxfab.sweep import RUN_KEYS, SweepPoint, run_point, sweep
-from auxfab.sweep.cache import FOLDER, entry_name, input_hash, read_entry, stage_key, write_entry
+from auxfab.sweep.cache import FOLDER, FORMAT, entry_name, input_hash, read_entry, stage_key, write_entry
 from test_kinematics import non_adjacent_design
 
 #: RunConfig fields that optimize, repair and the deploy check never see: a new field must be put here or
@@ -29,8 +29,8 @@ NOT_PREPARE = {"joint", "cell_mm", "height_mm", "angle_deg", "kerf_mm", "bed_mm"
 OTHER = {"inputs": ("other.json",), "joint": "bridge-pla", "grid": (2, 3), "cell_mm": 30.0, "height_mm": 5.0,
          "angle_deg": 10.0, "kerf_mm": 0.1, "bed_mm": (200.0, 200.0), "sheet_mm": (300.0, 300.0),
          "labels": "off", "step": True, "output": "elsewhere", "frame": "square", "rotation": "cw", "points": 80,
-         "prefer": "auxetic", "repair_target_deg": 20.0, "max_angle_deg": 40.0, "progress": False,
-         "joint_overrides": {"clearance_mm": 0.4}, "clean_stale": False, "jobs": 2}
+         "prefer": "auxetic", "merge": "edge", "fit": "none", "repair_target_deg": 20.0, "max_angle_deg": 40.0,
+         "progress": False, "joint_overrides": {"clearance_mm": 0.4}, "clean_stale": False, "jobs": 2}
 
 
 def _without(row: dict, *keys: str) -> dict:
@@ -88,6 +88,7 @@ def test_an_entry_is_trusted_only_as_auxfab_wrote_it(tmp_path):
     assert read_entry(out, key) is None  # absent
     write_entry(out, key, prepare(RunConfig(grid=(1, 2), progress=False)))
     good = (out / entry_name(key)).read_bytes()
+    assert FORMAT.encode() in good  # the "another format" entry below differs from it
     assert read_entry(out, key) is not None
 
     # the same bytes that auxfab did not write there (a copy, or listed under another name): foreign
@@ -108,7 +109,7 @@ def test_an_entry_is_trusted_only_as_auxfab_wrote_it(tmp_path):
     # listed in the marker as auxfab's, but not an entry of that key: ignored, never an error
     points = json.loads(good)
     points["tessellation"]["shapes"][0]["points"] = "many"
-    bad = {"not JSON": b"{\"format\": ", "a list": b"[]", "another format": good.replace(b"sweep-cache/2", b"x/1"),
+    bad = {"not JSON": b"{\"format\": ", "a list": b"[]", "another format": good.replace(FORMAT.encode(), b"x/1"),
            "another key": good.replace(key.encode(), b"c" * 32), "no deploy": _drop(good, "deploy"),
            "points not numbers": json.dumps(points).encode(), "no tessellation": _drop(good, "tessellation")}
     for what, data in bad.items():

@@ -184,6 +184,8 @@ def optimized(source: Resolved, *, frame: str = "auto", rotation: str | None = N
 
 
 def optimize(source: Resolved, *, frame: str = "auto", rotation: str | None = None,
-             points: int | None = 100, prefer: str = "regular") -> Tessellation:
+             points: int | None = 100, prefer: str = "regular", merge: str = "scalar",
+             fit: str = "auto") -> Tessellation:
     """``optimized(source, ...).tessellation``: the exact, deployable tessellation."""
-    return optimized(source, frame=frame, rotation=rotation, points=points, prefer=prefer).tessellation
+    return optimized(source, frame=frame, rotation=rotation, points=points, prefer=prefer, merge=merge,
+                     fit=fit).tessellation

@@ -78,9 +78,11 @@ class RunConfig:
         Also write ``assembly.step``.
     output : str or None
         Output folder; None: ``outputs/<input>-<joint>/``.
-    frame, rotation, points, prefer
-        Passed to :func:`auxfab.optimization.optimize` (``prefer="auxetic"``:
-        the frame family whose lattice stays auxetic longest).
+    frame, rotation, points, prefer, merge, fit
+        Passed to :func:`auxfab.optimization.optimize_stages`
+        (``prefer="auxetic"``: the frame family whose lattice stays auxetic
+        longest; ``fit="none"``: the paper's pipeline, no fit of a pair of
+        figures to its inputs).
     repair_target_deg : float
         Free angle the deploy check asks :func:`auxfab.kinematics.repair`
         for when the optimized patch collides earlier.
@@ -116,6 +118,8 @@ class RunConfig:
     rotation: str | None = None
     points: int | None = 100
     prefer: str = "regular"
+    merge: str = "scalar"
+    fit: str = "auto"
     repair_target_deg: float = 30.0
     max_angle_deg: float = 45.0
     progress: bool = True
@@ -140,6 +144,12 @@ class RunConfig:
             raise InvalidTessellation(f"grid {r}x{c} is out of range; rows and columns run from 1 to 200")
         if self.labels not in (None, "engrave", "off"):
             raise InvalidTessellation(f"labels {self.labels!r} is invalid; use engrave or off")
+        from .fit import FITS
+        from .merge import check_merge
+
+        check_merge(self.merge)  # refused here, before the input is read
+        if self.fit not in FITS:
+            raise InvalidTessellation(f"fit {self.fit!r} is unknown; use one of {', '.join(FITS)}")
         self.spec  # noqa: B018 - FabricationSpec validates its fields
         resolve_jobs(self.jobs)
 
@@ -361,7 +371,8 @@ def _can_write(folder: Path) -> bool:
 #: The :class:`RunConfig` fields that :func:`prepare` reads, and so all that its result depends on (with
 #: the input's content): a sweep's cache key (:mod:`auxfab.sweep.cache`).  Joint keys and sizes are not
 #: among them: optimize, repair and the deploy check do not see the joint.
-PREPARE_FIELDS = ("inputs", "grid", "frame", "rotation", "points", "prefer", "repair_target_deg", "max_angle_deg")
+PREPARE_FIELDS = ("inputs", "grid", "frame", "rotation", "points", "prefer", "merge", "fit", "repair_target_deg",
+                  "max_angle_deg")
 
 
 @dataclass(frozen=True, eq=False)
@@ -424,7 +435,7 @@ def _prepare(config: RunConfig, progress: _Progress) -> Prepared:
         source = inputs.resolve(list(config.inputs))
     with progress.stage("optimize", "optimize"):
         tess = inputs.optimize(source, frame=config.frame, rotation=config.rotation, points=config.points,
-                               prefer=config.prefer)
+                               prefer=config.prefer, merge=config.merge, fit=config.fit)
     report = OptimizeReport.from_dict(tess.metadata["report"])
     tess, deploy = _deploy_check(tess, config, progress)
     return Prepared(tess, report, deploy, dict(progress.timings), round(time.perf_counter() - started, 3))

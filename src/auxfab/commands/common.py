@@ -88,6 +88,17 @@ def output_path(text: str) -> str:
     return text
 
 
+def add_merge_fit_options(p: argparse.ArgumentParser) -> None:
+    """``--merge`` and ``--fit``, the optimize options of ``auxfab optimize`` and ``auxfab run``."""
+    p.add_argument("--merge", choices=("scalar", "edge"), default="scalar",
+                   help="the lambda merge of S1' and S2': the paper's single lambda (default), or edge, a lambda "
+                        "per edge of T1, each chosen by E_sim")
+    p.add_argument("--fit", choices=("auto", "inputs", "none"), default="auto",
+                   help="after the merge, move T1's contour towards the inputs by their silhouette IoU: auto "
+                        "(default) for pairs of figures that tessellate built, inputs always, none never "
+                        "(the paper's pipeline)")
+
+
 def add_frame_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rotation", choices=("ccw", "cw", "auto"), default=None,
                    help="direction in which T1 turns when deploying (default: the input's, else ccw; "

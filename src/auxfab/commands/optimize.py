@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import FRAME_CHOICES, finite_float, output_path, point_count
+from .common import FRAME_CHOICES, add_merge_fit_options, finite_float, output_path, point_count
 
 NAME = "optimize"
 HELP = "frame template, bounding-box ARAP, merge with lambda and contour optimization"
@@ -29,13 +29,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--prefer", choices=("regular", "auxetic"), default="regular",
                    help="with --frame auto: the most regular frame family (default), or the one whose lattice "
                         "stays auxetic longest")
-    p.add_argument("--merge", choices=("scalar", "edge"), default="scalar",
-                   help="the lambda merge of S1' and S2': the paper's single lambda (default), or edge, a lambda "
-                        "per edge of T1, each chosen by E_sim")
-    p.add_argument("--fit", choices=("auto", "inputs", "none"), default="auto",
-                   help="after the merge, move T1's contour towards the inputs by their silhouette IoU: auto "
-                        "(default) for pairs of figures that tessellate built, inputs always, none never "
-                        "(the paper's pipeline)")
+    add_merge_fit_options(p)
     p.add_argument("--plot", metavar="OUT.png", default=None, type=output_path,
                    help="draw the stages side by side: input, after ARAP, merged, final, closed patch")
     p.add_argument("--s2-anchor-shift", type=int, default=None, metavar="K",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..records import FabricationSpec
-from .common import add_frame_options, finite_float, grid_size, output_path
+from .common import add_frame_options, add_merge_fit_options, finite_float, grid_size, output_path
 
 NAME = "run"
 HELP = "optimize, check deployment, build the joints and write STL/3MF/DXF/SVG/PNG (the whole pipeline)"
@@ -73,6 +73,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--prefer", choices=("regular", "auxetic"), default="regular",
                    help="with --frame auto: the most regular frame family (default), or the one whose lattice "
                         "stays auxetic longest")
+    add_merge_fit_options(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -95,6 +96,8 @@ def run(args: argparse.Namespace) -> int:
         rotation=args.rotation,
         points=args.points if args.points is not None else 100,
         prefer=args.prefer,
+        merge=args.merge,
+        fit=args.fit,
         progress=not args.quiet,
         jobs=args.jobs,
     )

@@ -58,8 +58,9 @@ __all__ = ["FORMAT", "FOLDER", "input_hash", "stage_key", "entry_name", "read_en
 
 #: ``format`` of a cache entry; part of the key, so entries of another layout are never read.  2: optimize fits
 #: ``tessellate``'s pairs of figures to their inputs (:mod:`auxfab.fit`), so an entry of 1 holds another
-#: tessellation for the same input and options (and a sweep prunes it).
-FORMAT = "auxfab.sweep-cache/2"
+#: tessellation for the same input and options (and a sweep prunes it).  3: the key's options hold ``merge`` and
+#: ``fit``, which :class:`~auxfab.pipeline.RunConfig` now has, so no key reaches an entry of 2 any more.
+FORMAT = "auxfab.sweep-cache/3"
 #: The cache's folder inside a sweep folder.
 FOLDER = ".cache"
 
