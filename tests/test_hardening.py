@@ -972,3 +972,18 @@ def test_issue_11_hostile_input_as_a_limited_process(case, tmp_path):
     assert out == ""
     assert fingerprint(tmp_path) == before
     assert rss < LIMIT_BYTES
+
+
+def test_commands_run_with_fewer_full_collections_and_leave_the_collector_as_it_was(monkeypatch):
+    import gc
+
+    import auxfab.commands.metric as metric
+    from auxfab.cli import FULL_COLLECTION_EVERY, main
+
+    seen = []
+    monkeypatch.setattr(metric, "run", lambda args: seen.append(gc.get_threshold()) or 0)
+    before = gc.get_threshold()
+    assert before[2] < FULL_COLLECTION_EVERY  # CPython's default, 10: the command changes it
+    assert main(["metric", "example:"]) == 0
+    assert seen == [(before[0], before[1], FULL_COLLECTION_EVERY)]
+    assert gc.get_threshold() == before

@@ -9,9 +9,10 @@ command registry).  Command modules import heavy libraries only inside
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 from .errors import AuxfabError
 
@@ -87,6 +88,25 @@ def error_text(exc: AuxfabError) -> str:
     return _with_flags(_one_line(exc), exc.fields)
 
 
+#: CPython's full collections (``gc`` generation 2) run every 10 collections of generation 1; a command runs
+#: them every 100.  Each rescans every live object, and a run keeps hundreds of thousands (meshes, footprints,
+#: outlines, the imported libraries): on a 12 x 12 run six full collections took 0.43-0.57 s of about 9 s.  The
+#: objects are long-lived and hardly form cycles, so the memory a full collection would free is small.
+FULL_COLLECTION_EVERY = 100
+
+
+@contextlib.contextmanager
+def _fewer_full_collections() -> Iterator[None]:
+    import gc
+
+    before = gc.get_threshold()
+    gc.set_threshold(before[0], before[1], max(before[2], FULL_COLLECTION_EVERY))
+    try:
+        yield
+    finally:  # main() also runs inside other programs (the tests): leave their collector as it was
+        gc.set_threshold(*before)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``auxfab`` console script; returns the exit code."""
     parser = build_parser()
@@ -96,7 +116,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if getattr(args, "_run", None) is None:
             parser.print_help()
             return 2
-        return int(args._run(args) or 0)
+        with _fewer_full_collections():
+            return int(args._run(args) or 0)
     except AuxfabError as exc:
         print(f"auxfab: error: {error_text(exc)}", file=sys.stderr)
         return 2

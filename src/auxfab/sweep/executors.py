@@ -46,9 +46,18 @@ class _Interrupt:
 
 
 def _worker_init() -> None:
-    """Pool worker start: take SIGINT through :class:`_Interrupt`, then let it in (it starts blocked)."""
+    """Pool worker start: take SIGINT through :class:`_Interrupt`, then let it in (it starts blocked).
+
+    The worker runs points the way the ``auxfab`` command does, with fewer full collections
+    (:data:`auxfab.cli.FULL_COLLECTION_EVERY`).
+    """
+    import gc
     import signal
 
+    from ..cli import FULL_COLLECTION_EVERY
+
+    g0, g1, g2 = gc.get_threshold()
+    gc.set_threshold(g0, g1, max(g2, FULL_COLLECTION_EVERY))
     _Interrupt.always_raise = False
     signal.signal(signal.SIGINT, _Interrupt.handler)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
