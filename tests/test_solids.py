@@ -171,3 +171,26 @@ def test_part_wall_equals_measuring_every_section():
     width, height = part_wall(solid)
     assert (width, height) == every
     assert width == pytest.approx(0.9, abs=0.01)  # the 4.0 / 3.1 tube, the thinnest of the three
+
+
+def test_a_wall_memo_shared_by_a_builds_parts_answers_as_measuring_each_alone():
+    """The snap-ring parts share their hinge kits' section pieces: one memo measures each once, same walls."""
+    from auxfab.fabrication import fabricate
+    from auxfab.solids import WallMemo, part_wall, vertical_wall
+    from conftest import exact
+
+    fab = fabricate(exact((1.0, 0.0), (0.5, 0.8)), joint="snap-ring", grid=(2, 3))
+    distinct = list({id(p.mesh): p for p in fab.parts}.values())
+    assert len(distinct) >= 4
+    memo, alone, shared = WallMemo(), [], []
+    for p in distinct:
+        axes = [m[:2] for m in p.marks if str(m[2]).startswith("h")]
+        alone.append((part_wall(p.mesh), vertical_wall(p.mesh, axes, 4.0)))
+        shared.append((part_wall(p.mesh, memo=memo), vertical_wall(p.mesh, axes, 4.0, memo=memo)))
+    assert shared == alone
+    # fewer measured pieces than the parts measured alone: the pins and rings of every part are alike
+    per_part = [WallMemo() for _ in distinct]
+    for p, m in zip(distinct, per_part):
+        part_wall(p.mesh, memo=m)
+        vertical_wall(p.mesh, [q[:2] for q in p.marks if str(q[2]).startswith("h")], 4.0, memo=m)
+    assert len(memo.walls) + len(memo.keeps) < sum(len(m.walls) + len(m.keeps) for m in per_part)

@@ -55,6 +55,7 @@ __all__ = [
     "section_wall",
     "part_wall",
     "vertical_wall",
+    "WallMemo",
     "section_polygons",
     "mesh_arrays",
     "to_record",
@@ -405,7 +406,51 @@ def _disc(radius: float, segments: int) -> np.ndarray:
     return radius * np.column_stack([np.cos(t), np.sin(t)])
 
 
-def part_wall(solid, *, cap: float = 5.0, above: float | None = None) -> tuple[float, float]:
+class WallMemo:
+    """Wall measurements shared by the solids of one build, keyed by piece (see :func:`part_wall`).
+
+    The parts of a panel share their hinge kits: every T1 part's pins, rings
+    and reliefs give the same section pieces.  Passed to :func:`part_wall`
+    and :func:`vertical_wall`, a memo answers each question asked of such a
+    piece (its wall, or whether it keeps its topology at a width) once for
+    all the parts; the answers, and so the results, are those of measuring
+    every part on its own.
+
+    >>> memo = WallMemo()
+    >>> ring = cross_section(_disc(3.0, 256)) - cross_section(_disc(2.0, 256))
+    >>> memo.wall(ring, cap=5.0), memo.wall(ring.translate((9.0, 0.0)), cap=5.0) == memo.wall(ring, cap=5.0)
+    (0.99609375, True)
+    >>> len(memo.walls)
+    1
+    """
+
+    def __init__(self) -> None:
+        self.walls: dict[tuple, float] = {}
+        self.keeps: dict[tuple, bool] = {}
+
+    def wall(self, cs, *, cap: float, step: float | None = None) -> float:
+        """:func:`section_wall` of ``cs``, measured once per piece key."""
+        key = (_piece_key(cs), cap, step)
+        if key not in self.walls:
+            self.walls[key] = section_wall(cs, cap=cap, step=step)
+        return self.walls[key]
+
+    def keeps_topology(self, cs, width: float) -> bool:
+        """:func:`_keeps_topology` of ``cs`` at ``width``, computed once per piece key and width."""
+        key = (_piece_key(cs), width)
+        if key not in self.keeps:
+            self.keeps[key] = _keeps_topology(cs, width)
+        return self.keeps[key]
+
+
+def _piece_key(cs) -> tuple:
+    """What identifies a section piece wherever it lies: its area, vertex count and extents (1e-4 mm)."""
+    lo_x, lo_y, hi_x, hi_y = cs.bounds()  # a wall does not depend on where the piece is
+    return round(cs.area(), 4), cs.num_vert(), round(hi_x - lo_x, 4), round(hi_y - lo_y, 4)
+
+
+def part_wall(solid, *, cap: float = 5.0, above: float | None = None,
+              memo: WallMemo | None = None) -> tuple[float, float]:
     """Thinnest wall ``(width, z)`` of a solid over its horizontal sections (mm, part coordinates).
 
     The solid is sliced ``min(1e-3, gap / 4)`` above and below each height
@@ -416,7 +461,10 @@ def part_wall(solid, *, cap: float = 5.0, above: float | None = None) -> tuple[f
     measured once: a tile's body is one piece through all the heights of a
     pin's lip, and the pins of every hinge are alike.  ``above`` skips the
     sections below that height (e.g. lettering cut into the bed face).
+    ``memo`` (a :class:`WallMemo`) shares the measurements with the other
+    solids of a build; the result is the same without it.
     """
+    memo = memo if memo is not None else WallMemo()
     z = np.unique(np.round(mesh_arrays(solid)[0][:, 2], 4))
     if above is not None:
         z = np.concatenate([[above], z[z > above]])
@@ -427,17 +475,16 @@ def part_wall(solid, *, cap: float = 5.0, above: float | None = None) -> tuple[f
         d = min(1e-3, (b - a) / 4)
         for h in (a + d, b - d):
             for piece in section(solid, float(h)).decompose():
-                lo_x, lo_y, hi_x, hi_y = piece.bounds()  # a wall does not depend on where the piece is
-                key = (round(piece.area(), 4), piece.num_vert(), round(hi_x - lo_x, 4), round(hi_y - lo_y, 4))
+                key = _piece_key(piece)
                 if piece.area() < 0.01 or key in seen:  # dust (see section_topology), or measured
                     continue
                 seen.add(key)
                 # only a piece thinner than the thinnest so far can change the answer: one erosion by half
                 # of that width tells; where the topology changes once as the width grows (what
                 # section_wall's bisection assumes), the result is the same as measuring every section
-                if best[0] < cap and _keeps_topology(piece, best[0]):
+                if best[0] < cap and memo.keeps_topology(piece, best[0]):
                     continue
-                best = min(best, (section_wall(piece, cap=cap), float(h)))
+                best = min(best, (memo.wall(piece, cap=cap), float(h)))
     return best
 
 
@@ -466,7 +513,7 @@ def _vertical_plane(point: Sequence[float], angle: float) -> np.ndarray:
 
 def vertical_wall(solid, points: Sequence[Sequence[float]], radius: float, *,
                   angles: Sequence[float] = (0.0, math.pi / 2), cap: float = 5.0,
-                  offset: float = 1e-3) -> tuple[float, tuple[float, float, float]]:
+                  offset: float = 1e-3, memo: WallMemo | None = None) -> tuple[float, tuple[float, float, float]]:
     """Thinnest wall ``(width, (x, y, angle))`` of a solid over vertical sections (mm, rad).
 
     Each section is the vertical plane through one of ``points`` (part
@@ -475,8 +522,10 @@ def vertical_wall(solid, points: Sequence[Sequence[float]], radius: float, *,
     ``radius`` of the point: a plane that grazes a far, oblique face would
     show a sliver of the plane's own making.  Its wall width is
     :func:`section_wall`'s, as for the horizontal sections of
-    :func:`part_wall`: a floor under a relief, for example, is seen only here.
+    :func:`part_wall`: a floor under a relief, for example, is seen only here.  ``memo`` shares the
+    measurements with the other solids of a build, as for :func:`part_wall`.
     """
+    memo = memo if memo is not None else WallMemo()
     best: tuple[float, tuple[float, float, float]] = (float(cap), (0.0, 0.0, 0.0))
     lo, hi = bounds(solid)[2] - 1.0, bounds(solid)[5] + 1.0
     for q in points:
@@ -484,7 +533,7 @@ def vertical_wall(solid, points: Sequence[Sequence[float]], radius: float, *,
         for a in angles:
             m = _vertical_plane(q, a)
             cs = section(near.transform(to_affine3x4(m)), float(offset))
-            best = min(best, (section_wall(cs, cap=cap, step=0.1), (float(q[0]), float(q[1]), float(a))))
+            best = min(best, (memo.wall(cs, cap=cap, step=0.1), (float(q[0]), float(q[1]), float(a))))
     return best
 
 

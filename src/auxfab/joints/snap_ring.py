@@ -52,6 +52,7 @@ from ..parts import Part
 from ..records import Checks, FabricationReport, FabricationSpec
 from ..solids import (
     SolidCheck,
+    WallMemo,
     bounds,
     box,
     check_solid,
@@ -769,7 +770,8 @@ def _build_classes(geom: PatchGeometry, dims: RingDims, kits: _HingeKits, todo: 
 
     chunks = [todo[k::jobs] for k in range(jobs)] if jobs > 1 and len(todo) >= 2 * jobs else [todo]
     if len(chunks) == 1:
-        return {c: _tile_part(geom, i, dims, sweep, kits, min_corner) for c, i, sweep in todo}
+        memo = WallMemo()  # the parts share their hinge kits' section pieces: each measured once
+        return {c: _tile_part(geom, i, dims, sweep, kits, min_corner, memo) for c, i, sweep in todo}
     done = map_jobs(_tile_chunk, [(geom, dims, chunk, min_corner) for chunk in chunks], jobs=jobs,
                     preload=[__name__])
     return {c: replace(t, part=replace(t.part, mesh=from_record(t.part.mesh))) for res in done for c, t in res}
@@ -778,10 +780,10 @@ def _build_classes(geom: PatchGeometry, dims: RingDims, kits: _HingeKits, todo: 
 def _tile_chunk(task) -> list[tuple[int, _Tile]]:
     """A worker's share of :func:`_build_classes`: its tiles, each part's solid as :func:`to_record` arrays."""
     geom, dims, chunk, min_corner = task
-    kits = _HingeKits(dims)
+    kits, memo = _HingeKits(dims), WallMemo()
     out = []
     for c, i, sweep in chunk:
-        t = _tile_part(geom, i, dims, sweep, kits, min_corner)
+        t = _tile_part(geom, i, dims, sweep, kits, min_corner, memo)
         out.append((c, replace(t, part=replace(t.part, mesh=to_record(t.part.mesh)))))
     return out
 
@@ -841,8 +843,12 @@ class _Tile:
     problems: tuple[str, ...]
 
 
-def _tile_part(geom: PatchGeometry, i: int, dims: RingDims, sweep, kits: _HingeKits, min_corner: float) -> _Tile:
-    """Cell ``i``'s part: its 2D section (:func:`_tile_section`), solid, print pose and checks."""
+def _tile_part(geom: PatchGeometry, i: int, dims: RingDims, sweep, kits: _HingeKits, min_corner: float,
+               memo: WallMemo | None = None) -> _Tile:
+    """Cell ``i``'s part: its 2D section (:func:`_tile_section`), solid, print pose and checks.
+
+    ``memo`` shares the wall measurements with the build's other parts (the same walls as without it).
+    """
     r, c, k = geom.cells[i]
     name = f"T{k + 1}_r{r}c{c}"
     origin = np.asarray(geom.origins[k], float)
@@ -862,11 +868,11 @@ def _tile_part(geom: PatchGeometry, i: int, dims: RingDims, sweep, kits: _HingeK
     holes = tuple((*(a @ np.array(hh[:2]) + b), hh[2]) for hh in holes)
     label_at = outline.representative_point()
     marks = ((float(label_at.x), float(label_at.y), name),) + _hinge_marks(geom, i, dims)
-    wall_h, wall_z = part_wall(mesh)
+    wall_h, wall_z = part_wall(mesh, memo=memo)
     # vertical sections through every hinge axis, along and across the slot: the floor under the pin
     # relief and the ring walls' profiles are seen only there
     axes = [tuple(map(float, a @ q + b)) for q in centres]  # hinge axes in part coordinates
-    wall_v, _ = vertical_wall(mesh, axes, dims.R - 0.01)
+    wall_v, _ = vertical_wall(mesh, axes, dims.R - 0.01, memo=memo)
     wall = min(wall_h, wall_v)
     chk = check_solid(mesh, name=name, components=1)
     problems = list(chk.problems)
