@@ -89,8 +89,8 @@ def error_text(exc: AuxfabError) -> str:
 
 
 #: CPython's full collections (``gc`` generation 2) run every 10 collections of generation 1; a command runs
-#: them every 100.  Each rescans every live object, and a run keeps hundreds of thousands (meshes, footprints,
-#: outlines, the imported libraries): on a 12 x 12 run six full collections took 0.43-0.57 s of about 9 s.  The
+#: them every 100.  Each rescans every live object, and a 12 x 12 run ends with about 160,000 (meshes,
+#: footprints, outlines, the imported libraries): its six full collections took 0.43-0.57 s of about 9 s.  The
 #: objects are long-lived and hardly form cycles, so the memory a full collection would free is small.
 FULL_COLLECTION_EVERY = 100
 
