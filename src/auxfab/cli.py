@@ -95,12 +95,20 @@ def error_text(exc: AuxfabError) -> str:
 FULL_COLLECTION_EVERY = 100
 
 
-@contextlib.contextmanager
-def _fewer_full_collections() -> Iterator[None]:
+def fewer_full_collections() -> tuple[int, int, int]:
+    """Run full collections every :data:`FULL_COLLECTION_EVERY` generation-1 ones; the thresholds before."""
     import gc
 
     before = gc.get_threshold()
     gc.set_threshold(before[0], before[1], max(before[2], FULL_COLLECTION_EVERY))
+    return before
+
+
+@contextlib.contextmanager
+def _fewer_full_collections() -> Iterator[None]:
+    import gc
+
+    before = fewer_full_collections()
     try:
         yield
     finally:  # main() also runs inside other programs (the tests): leave their collector as it was

@@ -34,15 +34,26 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import InvalidTessellation
 from .geometry import is_simple, resample_polyline
 from .similarity import align, valid_polygon
 from .tiling import t2_contour, tiling_is_valid
 
-__all__ = ["FitResult", "fit_to_inputs", "FITS"]
+__all__ = ["FitResult", "fit_to_inputs", "FITS", "check_fit"]
 
 #: ``fit`` options of :func:`auxfab.optimization.optimize`: ``auto`` fits the pairs of figures that
 #: ``tessellate`` built, and leaves a drawn tessellation (and a single shape's dual) as the merge made it.
 FITS = ("auto", "inputs", "none")
+
+
+def check_fit(fit: str) -> None:
+    """Refuse a ``fit`` that is not one of :data:`FITS`.
+
+    >>> check_fit("none")
+    """
+    if fit not in FITS:
+        raise InvalidTessellation(f"fit {fit!r} is unknown; use one of {', '.join(FITS)}")
+
 #: Weight of the gap between the two IoUs: 0 maximizes their sum, which may sacrifice one figure.
 #: On the bench's pairs 0.25 keeps the worse figure within 0.03 of where the merge left it.
 BALANCE = 0.25

@@ -567,10 +567,9 @@ FIT_POINTS_FACTOR = 2
 
 def _fits(fit: str, metadata) -> bool:
     """Whether optimize fits T1 to the inputs (:mod:`auxfab.fit`): ``auto`` does for ``tessellate``'s pairs."""
-    from .fit import FITS
+    from .fit import check_fit
 
-    if fit not in FITS:
-        raise InvalidTessellation(f"fit {fit!r} is unknown; use one of {', '.join(FITS)}")
+    check_fit(fit)
     # a single shape's S2 is only its own swap, not a figure to read as: auto fits pairs of figures
     figures = metadata.get("source")
     return fit == "inputs" or (fit == "auto" and _labelled(metadata) and isinstance(figures, list)

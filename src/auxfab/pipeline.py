@@ -144,12 +144,11 @@ class RunConfig:
             raise InvalidTessellation(f"grid {r}x{c} is out of range; rows and columns run from 1 to 200")
         if self.labels not in (None, "engrave", "off"):
             raise InvalidTessellation(f"labels {self.labels!r} is invalid; use engrave or off")
-        from .fit import FITS
+        from .fit import check_fit
         from .merge import check_merge
 
         check_merge(self.merge)  # refused here, before the input is read
-        if self.fit not in FITS:
-            raise InvalidTessellation(f"fit {self.fit!r} is unknown; use one of {', '.join(FITS)}")
+        check_fit(self.fit)
         self.spec  # noqa: B018 - FabricationSpec validates its fields
         resolve_jobs(self.jobs)
 
@@ -505,7 +504,7 @@ def _write_outputs(fab, folder: Path, config: RunConfig, progress: _Progress) ->
     if config.step:
         files["step"] = []
         with progress.stage("step", "writing assembly.step (build123d)"):
-            put(fab, "assembly.step", "step")
+            put(deployed, "assembly.step", "step")
     return files
 
 

@@ -51,13 +51,11 @@ def _worker_init() -> None:
     The worker runs points the way the ``auxfab`` command does, with fewer full collections
     (:data:`auxfab.cli.FULL_COLLECTION_EVERY`).
     """
-    import gc
     import signal
 
-    from ..cli import FULL_COLLECTION_EVERY
+    from ..cli import fewer_full_collections
 
-    g0, g1, g2 = gc.get_threshold()
-    gc.set_threshold(g0, g1, max(g2, FULL_COLLECTION_EVERY))
+    fewer_full_collections()
     _Interrupt.always_raise = False
     signal.signal(signal.SIGINT, _Interrupt.handler)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
