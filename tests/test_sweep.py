@@ -171,6 +171,13 @@ def test_ring_taller_than_a_varied_height_fails_at_its_point_and_the_cli_exits_1
     assert captured.err.count("sweep: [") == 0
 
 
+def _rows_recorded(out) -> int:
+    try:
+        return len(json.loads((out / "results.json").read_text())["rows"])
+    except (OSError, ValueError):  # not written yet
+        return 0
+
+
 @pytest.mark.slow
 def test_killed_sweep_resumes_without_redoing_done_points(tmp_path):
     out = tmp_path / "sweep"
@@ -178,7 +185,9 @@ def test_killed_sweep_resumes_without_redoing_done_points(tmp_path):
            "--vary", "clearance_mm=0.3:0.4:0.05", "--vary", "ring_height_mm=2.5,3", "-o", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     deadline = time.time() + 300
-    while time.time() < deadline and len(list(out.glob("*/row.json"))) < 3:
+    # killed once results.json holds 3 rows: while the next point computes, not while a file is being
+    # replaced (a SIGKILL then leaves that write's temporary behind, by design, until it is a day old)
+    while time.time() < deadline and _rows_recorded(out) < 3:
         time.sleep(0.2)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
