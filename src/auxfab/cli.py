@@ -66,7 +66,23 @@ _DEBUG_HELP = "on an internal error (a bug in auxfab), also print the traceback"
 
 
 def _one_line(text: object) -> str:
-    return " ".join(str(text).split())
+    r"""``text`` on one line, with control characters shown as escapes.
+
+    A message may quote what the user gave (a glyph spec, a file name); an escape
+    sequence in it must not reach the terminal, where it could move the cursor or
+    recolour the screen.
+
+    >>> _one_line("glyph '\x1b[2J' is\nnot a letter")
+    "glyph '\\x1b[2J' is not a letter"
+    """
+    import unicodedata
+
+    def shown(ch: str) -> str:
+        if ch.isspace() or unicodedata.category(ch) not in ("Cc", "Cf"):
+            return ch
+        return ascii(ch)[1:-1]  # '\x1b', '\u202e'
+
+    return " ".join("".join(shown(ch) for ch in str(text)).split())
 
 
 def _with_flags(message: str, fields: Sequence[str]) -> str:

@@ -75,10 +75,13 @@ class FabricationSpec:
     sheet_mm: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
-        for name in ("cell_mm", "height_mm"):
+        for name, (low, high) in SIZE_RANGE_MM.items():
             value = getattr(self, name)
             if not (_is_number(value) and math.isfinite(value) and value > 0):
                 raise _spec_error(name, f"{name} {_shown(value)} mm is invalid; give a positive size in mm")
+            if not low <= value <= high:
+                raise _spec_error(name, f"{name} {_shown(value)} mm is out of range; give a size from {low:g} to "
+                                        f"{high:g} mm, e.g. {getattr(FabricationSpec, name):g}")
             object.__setattr__(self, name, float(value))
         k = self.kerf_mm
         if k is not None:
@@ -103,6 +106,11 @@ class FabricationSpec:
                 shown = "x".join(_shown(b) for b in sheet)
                 raise _spec_error("sheet_mm", f"sheet_mm {shown} is invalid; give a positive laser bed size in mm")
             object.__setattr__(self, "sheet_mm", (float(sheet[0]), float(sheet[1])))
+
+
+#: The sizes a part can be made at, in mm: a cell (the frame vector u) or a thickness outside them is a typo
+#: or a unit mistake (1e300, 1e-300), refused before any work rather than failing deep in the geometry.
+SIZE_RANGE_MM = {"cell_mm": (1.0, 5000.0), "height_mm": (0.1, 500.0)}
 
 
 def _is_number(value: Any) -> bool:

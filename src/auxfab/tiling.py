@@ -399,10 +399,13 @@ def lattice_vectors(tess: Tessellation, theta: float) -> np.ndarray:
 
 def parse_grid(text: str) -> tuple[int, int]:
     """Parse ``"RxC"`` (e.g. ``"4x4"``) into ``(rows, cols)``."""
-    try:
-        r, c = (int(x) for x in str(text).lower().split("x"))
-    except ValueError:
-        raise InvalidTessellation(f"grid {text!r} is not of the form RxC, e.g. 4x4") from None
+    import re
+
+    # ASCII digits only: int() would also take "\uff12" (full width) and "1_0"
+    m = re.fullmatch(r"\s*(\d+)\s*x\s*(\d+)\s*", str(text).lower(), re.ASCII)
+    if m is None:
+        raise InvalidTessellation(f"grid {text!r} is not of the form RxC, e.g. 4x4")
+    r, c = int(m.group(1)), int(m.group(2))
     if not (1 <= r <= 200 and 1 <= c <= 200):
         raise InvalidTessellation(f"grid {text!r} is out of range; rows and columns run from 1 to 200")
     return r, c

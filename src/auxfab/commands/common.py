@@ -8,16 +8,32 @@ argparse names the flag: ``argument --points: '0' must be a positive integer``
 from __future__ import annotations
 
 import argparse
+import re
 
 FRAME_CHOICES = ("auto", "square", "rectangle", "rhombus", "parallelogram")
 
 
+#: A number as a person types it on the command line: ASCII digits, an optional sign, point and exponent.
+#: Python's ``int``/``float`` also take full-width and other Unicode digits (``２``) and ``_`` separators
+#: (``1_000``), which a typo or a pasted character would slip through silently.
+_NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?", re.ASCII)
+_INTEGER = re.compile(r"[+-]?\d+", re.ASCII)
+
+
+def plain_number(text: str, integer: bool = False) -> bool:
+    """Whether ``text`` is a number written in ASCII digits (an integer with ``integer=True``).
+
+    >>> plain_number("2.5e3"), plain_number("1_000"), plain_number("\uff12"), plain_number("2.0", integer=True)
+    (True, False, False, False)
+    """
+    return (_INTEGER if integer else _NUMBER).fullmatch(text.strip()) is not None
+
+
 def positive_int(text: str) -> int:
     """``type=`` for a count: an integer >= 1."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not plain_number(text, integer=True):
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer; write it in the digits 0-9")
+    v = int(text)
     if v < 1:
         raise argparse.ArgumentTypeError(f"{text!r} must be a positive integer")
     return v
@@ -49,10 +65,11 @@ def finite_float(text: str) -> float:
     """``type=`` for a number that is not NaN or infinite."""
     import math
 
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if text.strip().lower().lstrip("+-") in ("nan", "inf", "infinity"):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number")
+    if not plain_number(text):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number; write it in the digits 0-9, e.g. 2.5")
+    v = float(text)
     if not math.isfinite(v):
         raise argparse.ArgumentTypeError(f"{text!r} must be a finite number")
     return v

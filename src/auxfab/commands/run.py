@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..records import FabricationSpec
-from .common import add_frame_options, add_merge_fit_options, finite_float, grid_size, output_path
+from .common import add_frame_options, add_merge_fit_options, finite_float, grid_size, output_path, plain_number
 
 NAME = "run"
 HELP = "optimize, check deployment, build the joints and write STL/3MF/DXF/SVG/PNG (the whole pipeline)"
@@ -17,20 +17,17 @@ DESCRIPTION = (
 
 
 def _size(text: str) -> tuple[float, float]:
-    try:
-        w, h = (float(x) for x in str(text).lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not of the form WxH in mm, e.g. 256x256") from None
+    parts = str(text).lower().split("x")
+    if len(parts) != 2 or not all(plain_number(x) for x in parts):
+        raise argparse.ArgumentTypeError(f"{text!r} is not of the form WxH in mm, e.g. 256x256")
+    w, h = (float(x) for x in parts)
     return w, h
 
 
 def _jobs(text: str) -> int | str:
     if text == "auto":
         return text
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
+    n = int(text) if plain_number(text, integer=True) else 0
     if n < 1:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number of at least 1, or auto")
     return n

@@ -13,10 +13,11 @@ DESCRIPTION = (
 
 
 def _port(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
+    from .common import plain_number
+
+    if not plain_number(text, integer=True):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number")
+    v = int(text)
     if not 0 <= v <= 65535:
         raise argparse.ArgumentTypeError(f"{text!r} is out of range; a port runs from 0 to 65535")
     return v

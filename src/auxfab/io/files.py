@@ -36,7 +36,7 @@ def read_text_file(path: Path) -> str:
         raise InputFormatError(f"{path}: the file is empty")
     if b"\x00" in data[:4096]:
         raise InputFormatError(f"{path}: binary data; expected a JSON or text contour file")
-    try:
-        return data.decode("utf-8")
+    try:  # a UTF-8 byte-order mark (Windows editors write one) is not part of the text
+        return data.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise InputFormatError(f"{path}: not UTF-8 text; expected a JSON or text contour file") from None

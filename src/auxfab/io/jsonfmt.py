@@ -59,11 +59,33 @@ def from_document(doc: Any, source: str = "<json>") -> Tessellation | Shape:
             frame = Frame(str(f["family"]), np.array(f["u"], float), np.array(f["v"], float))
         except (KeyError, TypeError, ValueError):
             raise InputFormatError(f"{source}: 'frame' needs family, u [x, y] and v [x, y]") from None
-    report = doc.get("report") or {}
+    report = _report(doc.get("report"), source)
     meta = {"report": report} if report else {}
     rotation = doc.get("rotation", "ccw")
     return Tessellation(parsed[0], parsed[1], rotation=rotation, frame=frame, metadata=meta,
                         units=str(doc.get("units", "px")))
+
+
+#: How deep a report may nest: auxfab's own reports nest 4 levels (report, iou, each input, its figures).
+MAX_REPORT_DEPTH = 16
+
+
+def _report(value: Any, source: str) -> dict:
+    """The ``report`` of a document: an object (or absent) nesting at most :data:`MAX_REPORT_DEPTH` levels."""
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise InputFormatError(f"{source}: 'report' must be an object (what optimize wrote), not "
+                               f"{type(value).__name__}; remove it or give {{}}")
+    level, stack = 0, [value]
+    while stack:  # breadth first, without recursion: a hostile report may nest hundreds deep
+        level += 1
+        if level > MAX_REPORT_DEPTH:
+            raise InputFormatError(f"{source}: 'report' nests more than {MAX_REPORT_DEPTH} levels; auxfab's "
+                                   "reports nest 4, remove it")
+        stack = [v for item in stack for v in (item.values() if isinstance(item, dict) else item)
+                 if isinstance(v, (dict, list))]
+    return value
 
 
 class _NumberError(Exception):
