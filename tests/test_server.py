@@ -36,7 +36,9 @@ def client(manager):
 
     from auxfab.server import create_app
 
-    with TestClient(create_app(manager=manager)) as c:
+    app = create_app(manager=manager)
+    # the editor's own page: its origin and its token (tests/test_server_security.py sends the others)
+    with TestClient(app, headers={"origin": "http://testserver", "x-auxfab-token": app.state.token}) as c:
         yield c
 
 

@@ -42,6 +42,7 @@ from typing import Any
 
 from ..errors import AuxfabError
 from . import editor, limits
+from .guard import server_config
 from .jobs import Busy, Job, JobManager
 
 __all__ = ["create_app", "serve", "ServeError", "STATIC"]
@@ -55,9 +56,10 @@ class ServeError(AuxfabError, OSError):
 
 
 class _HTTPError(Exception):
-    def __init__(self, status: int, message: str) -> None:
+    def __init__(self, status: int, message: str, close: bool = False) -> None:
         super().__init__(message)
         self.status = status
+        self.close = close  # the body may be unread: end the connection after the answer
 
 
 def _error(status: int, message: str, headers: dict | None = None):
@@ -66,24 +68,127 @@ def _error(status: int, message: str, headers: dict | None = None):
     return JSONResponse({"error": message}, status_code=status, headers=headers)
 
 
-async def _body(request, cap: int) -> bytes:
-    """The request body, refused (413) over ``cap`` bytes before it is read, and without a length (411)."""
+def _media_type(request) -> str:
+    return (request.headers.get("content-type") or "").split(";", 1)[0].strip().lower()
+
+
+def _require_type(request, media: str, what: str) -> None:
+    """Refuse (415) a body that is not of type ``media`` (a text/plain "JSON" body is how a form posts)."""
+    got = _media_type(request)
+    if got != media:
+        raise _HTTPError(415, f"{what} must be sent as {media}, not {got or 'no content type'}", close=True)
+
+
+def _too_large(cap: int) -> _HTTPError:
+    return _HTTPError(413, f"the request is over {cap} bytes; the editor takes at most {cap} bytes", close=True)
+
+
+def _declared(request, cap: int) -> None:
+    """Refuse at once a body whose Content-Length is over ``cap`` (the bytes read are counted anyway)."""
     size = request.headers.get("content-length")
-    if size is None:
-        raise _HTTPError(411, "the request has no Content-Length; send the body in one piece")
-    if not size.isdigit() or int(size) > cap:
-        raise _HTTPError(413, f"the request is {size} bytes; the editor takes at most {cap} bytes")
-    return await request.body()
+    if size is not None and (not size.isdigit() or int(size) > cap):
+        raise _too_large(cap)
 
 
-async def _json(request) -> dict:
+def _capped(receive, cap: int):
+    """``receive`` that counts the body bytes actually received and refuses (413) past ``cap``.
+
+    Content-Length and Transfer-Encoding are not trusted: the count is of what arrives.
+    """
+    total = 0
+
+    async def counted():
+        nonlocal total
+        message = await receive()
+        if message["type"] == "http.request":
+            total += len(message.get("body", b""))
+            if total > cap:
+                raise _too_large(cap)
+        return message
+
+    return counted
+
+
+async def _body(request, cap: int) -> bytes:
+    """The request body, read until ``cap`` bytes and refused (413) past them."""
+    from starlette.requests import ClientDisconnect, Request
+
+    _declared(request, cap)
+    chunks = []
     try:
-        doc = json.loads(await _body(request, limits.MAX_BODY_BYTES))
+        async for chunk in Request(request.scope, _capped(request.receive, cap)).stream():
+            chunks.append(chunk)
+    except ClientDisconnect:
+        raise _HTTPError(400, "the client went away before the request ended", close=True) from None
+    return b"".join(chunks)
+
+
+def _depth_ok(doc: Any, cap: int) -> bool:
+    """Whether ``doc`` nests arrays and objects at most ``cap`` deep (an iterative walk: no recursion)."""
+    stack = [(doc, 1)]
+    while stack:
+        value, depth = stack.pop()
+        if isinstance(value, (dict, list)):
+            if depth > cap:
+                return False
+            items = value.values() if isinstance(value, dict) else value
+            stack.extend((v, depth + 1) for v in items if isinstance(v, (dict, list)))
+    return True
+
+
+def _parse(body: bytes) -> dict:
+    """A JSON object from ``body``: 400 when it is not JSON, not an object, or nested too deep."""
+    try:
+        doc = json.loads(body)
+    except RecursionError:
+        doc = None
     except (ValueError, UnicodeDecodeError) as exc:
         raise _HTTPError(400, f"the request is not JSON ({exc})") from None
+    if doc is None or not _depth_ok(doc, limits.MAX_JSON_DEPTH):
+        raise _HTTPError(400, f"the request nests arrays or objects over {limits.MAX_JSON_DEPTH} deep")
     if not isinstance(doc, dict):
         raise _HTTPError(400, "the request must be a JSON object")
     return doc
+
+
+async def _cpu(request, fn, *args):
+    """``fn(*args)`` in a thread, at most :data:`limits.CPU_THREADS` at once; 503 after waiting too long."""
+    import anyio
+
+    limiter = request.app.state.cpu
+    try:
+        with anyio.fail_after(limits.CPU_WAIT_S):
+            await limiter.acquire()
+    except TimeoutError:
+        raise Busy(f"busy: the server computed other requests for {limits.CPU_WAIT_S:g} s; try again") from None
+    try:
+        return await anyio.to_thread.run_sync(_contained, fn, args)
+    finally:
+        limiter.release()
+
+
+def _contained(fn, args):
+    try:
+        return fn(*args)
+    except RecursionError:  # a structure the checks let through nests too deep for a reader
+        raise _HTTPError(400, "the request nests too deeply for the editor") from None
+
+
+async def _compute(request, fn):
+    """Read a JSON request and compute ``fn(doc)``, parsing and computing off the event loop."""
+    _require_type(request, "application/json", "the request")
+    body = await _body(request, limits.MAX_BODY_BYTES)
+    return await _cpu(request, lambda: fn(_parse(body)))
+
+
+async def _answer(request, fn):
+    """Answer a JSON request with ``fn(doc)`` (a JSON value), rendered in the thread too.
+
+    A 12 x 12 pose of 5,000-point tiles is megabytes of JSON: not for the event loop.
+    """
+    from starlette.responses import JSONResponse
+
+    return await _compute(request, lambda doc: JSONResponse(fn(doc)))
 
 
 def _shown(name: str | None, k: int) -> str:
@@ -104,7 +209,8 @@ def _suffix(name: str) -> str:
 
 
 def _readable(paths: list[Path], shown: list[str]):
-    """Read the uploads as the CLI would (every reader's caps apply): a tessellation, or None for shapes.
+    """Read the uploads as the CLI would (every reader's caps apply): the editor's view of a tessellation,
+    or None for shapes.
 
     Messages name the client's file names, never the server's folders.
     """
@@ -116,7 +222,7 @@ def _readable(paths: list[Path], shown: list[str]):
             obj = read(str(paths[0]))
             if isinstance(obj, Tessellation):
                 editor.read_tessellation(jsonfmt.to_document(obj), shown[0])  # the editor's point cap
-                return obj
+                return editor.view(obj)
         for p in paths:
             read_outline(str(p))
     except AuxfabError as exc:
@@ -137,90 +243,104 @@ def _jobs(request) -> JobManager:
     return request.app.state.jobs
 
 
-async def _index(request):
-    from starlette.responses import FileResponse
+#: Where the page's token goes in ``index.html``.
+_TOKEN_SLOT = '<meta name="auxfab-token" content="">'
 
-    return FileResponse(STATIC / "index.html", headers={"Cache-Control": "no-store"})
+
+async def _index(request):
+    from starlette.responses import HTMLResponse
+
+    page = (STATIC / "index.html").read_text(encoding="utf-8")
+    token = request.app.state.token  # URL-safe base64: nothing to escape in an attribute
+    return HTMLResponse(page.replace(_TOKEN_SLOT, f'<meta name="auxfab-token" content="{token}">'),
+                        headers={"Cache-Control": "no-store"})
 
 
 async def _example(request):
-    from starlette.concurrency import run_in_threadpool
     from starlette.responses import JSONResponse
 
     from ..examples import example as built_in
 
-    return JSONResponse(await run_in_threadpool(lambda: editor.view(built_in())))
+    return await _cpu(request, lambda: JSONResponse(editor.view(built_in())))
+
+
+def _tessellation_and_grid(doc: dict):
+    return editor.read_tessellation(doc.get("tessellation")), editor.read_grid(doc.get("grid"))
 
 
 async def _metric(request):
-    from starlette.responses import JSONResponse
-
-    doc = await _json(request)
-    return JSONResponse(editor.metric_view(editor.read_tessellation(doc.get("tessellation"))))
+    return await _answer(request, lambda doc: editor.metric_view(editor.read_tessellation(doc.get("tessellation"))))
 
 
 async def _deploy(request):
-    from starlette.concurrency import run_in_threadpool
-    from starlette.responses import JSONResponse
-
-    doc = await _json(request)
-    tess, grid = editor.read_tessellation(doc.get("tessellation")), editor.read_grid(doc.get("grid"))
-    return JSONResponse(await run_in_threadpool(editor.deploy_view, tess, grid))
+    return await _answer(request, lambda doc: editor.deploy_view(*_tessellation_and_grid(doc)))
 
 
 async def _pose(request):
-    from starlette.responses import JSONResponse
-
-    doc = await _json(request)
-    tess, grid = editor.read_tessellation(doc.get("tessellation")), editor.read_grid(doc.get("grid"))
-    return JSONResponse(editor.pose_view(tess, grid, doc.get("angle_deg")))
+    return await _answer(request, lambda doc: editor.pose_view(*_tessellation_and_grid(doc), doc.get("angle_deg")))
 
 
 async def _presets(request):
-    from starlette.concurrency import run_in_threadpool
     from starlette.responses import JSONResponse
 
-    return JSONResponse({"presets": await run_in_threadpool(editor.preset_forms)})
+    return await _cpu(request, lambda: JSONResponse({"presets": editor.preset_forms()}))
+
+
+def _checked(doc: dict) -> dict:
+    options = editor.run_options(doc)
+    return {"ok": True, "options": {**options, "grid": list(options["grid"])}}
 
 
 async def _check(request):
-    from starlette.responses import JSONResponse
+    return await _answer(request, _checked)
 
-    options = editor.run_options(await _json(request))
-    return JSONResponse({"ok": True, "options": {**options, "grid": list(options["grid"])}})
+
+async def _read_form(request, folder: Path) -> tuple[list[str], list[str]]:
+    """Store the upload's one or two files in ``folder`` (names the server makes); their names, as shown."""
+    from starlette.datastructures import UploadFile
+    from starlette.requests import ClientDisconnect, Request
+
+    capped = Request(request.scope, _capped(request.receive, limits.MAX_UPLOAD_BYTES))
+    try:
+        async with capped.form(max_files=2, max_fields=4) as form:
+            files = [f for _, f in form.multi_items() if isinstance(f, UploadFile)]
+            if not 1 <= len(files) <= 2:
+                raise _HTTPError(400, f"upload one tessellation or one or two shapes, not {len(files)} files")
+            shown = [_shown(f.filename, k) for k, f in enumerate(files)]
+            names = [f"input{k + 1}{_suffix(s)}" for k, s in enumerate(shown)]
+            for f, name in zip(files, names):
+                with open(folder / name, "wb") as out:
+                    while chunk := await f.read(2**20):
+                        out.write(chunk)
+    except ClientDisconnect:
+        raise _HTTPError(400, "the client went away before the upload ended", close=True) from None
+    return names, shown
 
 
 async def _upload(request):
-    from starlette.concurrency import run_in_threadpool
+    """An upload is read and decoded only while it holds a job slot: at most MAX_JOBS decodes at once."""
     from starlette.responses import JSONResponse
 
     manager = _jobs(request)
-    await _body(request, limits.MAX_UPLOAD_BYTES)
-    async with request.form(max_files=2, max_fields=4) as form:
-        files = [f for _, f in form.multi_items() if hasattr(f, "filename")]
-        if not 1 <= len(files) <= 2:
-            raise _HTTPError(400, f"upload one tessellation or one or two shapes, not {len(files)} files")
-        shown = [_shown(f.filename, k) for k, f in enumerate(files)]
-        suffixes = [_suffix(s) for s in shown]
-        folder = manager.new_folder()
-        names = [f"input{k + 1}{sfx}" for k, sfx in enumerate(suffixes)]
-        for f, name in zip(files, names):
-            (folder / name).write_bytes(await f.read())
+    _require_type(request, "multipart/form-data", "an upload")
+    _declared(request, limits.MAX_UPLOAD_BYTES)
+    slot = manager.reserve()  # Busy (503) before a byte of the upload is read
+    folder = manager.new_folder()
     try:
-        tess = await run_in_threadpool(_readable, [folder / n for n in names], shown)
-    except BaseException:
-        shutil.rmtree(folder, ignore_errors=True)
-        raise
-    if tess is not None:
-        shutil.rmtree(folder, ignore_errors=True)
-        return JSONResponse(editor.view(tess))
-    return _job_answer(manager.submit("tessellate", {"inputs": names}, folder))
+        names, shown = await _read_form(request, folder)
+        view = await _cpu(request, _readable, [folder / n for n in names], shown)
+        if view is not None:
+            return JSONResponse(view)
+        return _job_answer(manager.submit("tessellate", {"inputs": names, "shown": shown}, folder, slot=slot))
+    finally:
+        if not slot.used:
+            manager.release(slot)
+            shutil.rmtree(folder, ignore_errors=True)
 
 
-async def _glyph(request):
+def _glyph_specs(doc: dict) -> list[str]:
     from ..io.glyph import parse_glyph_spec
 
-    doc = await _json(request)
     chars = [c for c in (doc.get("char"), doc.get("char2")) if c]
     if not chars or not all(isinstance(c, str) and 1 <= len(c) <= limits.MAX_GLYPH_CHARS and "@" not in c
                             for c in chars):
@@ -228,21 +348,34 @@ async def _glyph(request):
     specs = [f"glyph:{c}" for c in chars]
     for s in specs:
         parse_glyph_spec(s)  # the CLI's message for a bad character
+    return specs
+
+
+async def _glyph(request):
+    specs = await _compute(request, _glyph_specs)
     return _job_answer(_jobs(request).submit("tessellate", {"inputs": specs}))
 
 
-async def _submit(request):
+def _job_payload(doc: dict) -> dict:
+    """The job a ``POST /api/jobs`` asks for, checked as the CLI checks it: ``{"kind", "payload"}``."""
     from ..io import jsonfmt
 
-    doc = await _json(request)
     kind = doc.get("kind")
+    if kind not in ("optimize", "run"):
+        raise _HTTPError(400, f"kind {str(kind)[:40]!r} is unknown; use optimize or run")
     tess = editor.read_tessellation(doc.get("tessellation"))
     payload: dict[str, Any] = {"tessellation": jsonfmt.to_document(tess)}
     if kind == "run":
-        payload["options"] = editor.run_options(doc.get("form") or {})
-    elif kind != "optimize":
-        raise _HTTPError(400, f"kind {kind!r} is unknown; use optimize or run")
-    return _job_answer(_jobs(request).submit(kind, payload))
+        form = doc.get("form")
+        if form is not None and not isinstance(form, dict):
+            raise _HTTPError(400, "form must be an object of the run form's fields")
+        payload["options"] = editor.run_options(form or {})
+    return {"kind": kind, "payload": payload}
+
+
+async def _submit(request):
+    job = await _compute(request, _job_payload)
+    return _job_answer(_jobs(request).submit(job["kind"], job["payload"]))
 
 
 def _job_of(request) -> Job:
@@ -308,14 +441,27 @@ async def _file(request):
 
 
 async def _download(request):
+    """A zip of the run, built for this request alone; the job goes when its last download ends."""
     from starlette.background import BackgroundTask
     from starlette.concurrency import run_in_threadpool
     from starlette.responses import FileResponse
 
     job, _ = _finished_run(request)
-    zip_path = await run_in_threadpool(_zip, job.folder / "out", job.folder / "auxfab-run.zip")
+    manager = _jobs(request)
+    if not manager.begin_download(job):
+        raise _HTTPError(404, "no such job (it finished and was removed, or never existed)")
+    try:
+        zip_path = await run_in_threadpool(_zip, job.folder / "out", job.folder)
+    except BaseException:
+        manager.end_download(job, remove=False)
+        raise
+
+    def done() -> None:
+        zip_path.unlink(missing_ok=True)
+        manager.end_download(job, remove=True)
+
     return FileResponse(zip_path, media_type="application/zip", filename="auxfab-run.zip",
-                        background=BackgroundTask(_jobs(request).remove, job))
+                        background=BackgroundTask(done))
 
 
 def _routes() -> list:
@@ -335,43 +481,74 @@ def _routes() -> list:
     ]
 
 
-def _zip(folder: Path, target: Path) -> Path:
-    """A zip of ``folder``'s files (paths relative to it), written once."""
+def _zip(folder: Path, where: Path) -> Path:
+    """A zip of ``folder``'s files (paths relative to it) in a new file of its own in ``where``."""
+    import tempfile
     import zipfile
 
-    if not target.exists():
-        tmp = target.with_suffix(".part")
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+    fd, name = tempfile.mkstemp(prefix="download-", suffix=".zip", dir=where)
+    try:
+        with open(fd, "wb") as f, zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED) as z:
             for p in sorted(folder.rglob("*")):
                 if p.is_file():
                     z.write(p, p.relative_to(folder).as_posix())
-        tmp.replace(target)
-    return target
+    except BaseException:
+        Path(name).unlink(missing_ok=True)
+        raise
+    return Path(name)
 
 
-def create_app(manager: JobManager | None = None):
+def _handlers() -> dict:
+    """The exception handlers: bad input is a 4xx with the CLI's text, a bug one ``internal error`` line."""
+    from starlette.exceptions import HTTPException
+    from starlette.requests import ClientDisconnect
+
+    from ..cli import error_text
+
+    async def on_auxfab(request, exc):
+        if isinstance(exc, Busy):
+            return _error(503, str(exc), {"Retry-After": "5", "Connection": "close"})
+        return _error(422, error_text(exc))
+
+    async def on_http(request, exc):
+        if isinstance(exc, _HTTPError):
+            return _error(exc.status, str(exc), {"Connection": "close"} if exc.close else None)
+        return _error(exc.status_code, str(exc.detail))
+
+    async def on_gone(request, exc):
+        return _error(400, "the client went away before the request ended", {"Connection": "close"})
+
+    async def on_bug(request, exc):  # the server's boundary: one line for the page (Starlette logs the bug)
+        return _error(500, f"internal error: {type(exc).__name__}: {exc} (a bug in auxfab)")
+
+    return {AuxfabError: on_auxfab, _HTTPError: on_http, HTTPException: on_http, ClientDisconnect: on_gone,
+            Exception: on_bug}
+
+
+def create_app(manager: JobManager | None = None, token: str | None = None, hosts: tuple[str, ...] = ()):
     """The editor's ASGI application; its job folders are removed when it shuts down.
 
     Parameters
     ----------
     manager : JobManager, optional
         The worker pool (default: a new one with :data:`limits.MAX_JOBS` workers).
+    token : str, optional
+        The page's token, which every request that changes state must carry
+        (default: a new random one; ``app.state.token``).
+    hosts : tuple of str
+        Host names the server answers to besides ``127.0.0.1``, ``localhost``
+        and ``[::1]`` (``auxfab serve --host``).
     """
-    from starlette.applications import Starlette
-    from starlette.exceptions import HTTPException
+    import secrets
 
-    from ..cli import error_text
+    import anyio
+    from starlette.applications import Starlette
+    from starlette.middleware import Middleware
+
+    from .guard import Guard
 
     manager = manager or JobManager()
-
-    async def on_auxfab(request, exc):
-        if isinstance(exc, Busy):
-            return _error(503, str(exc), {"Retry-After": "5"})
-        return _error(422, error_text(exc))
-
-    async def on_http(request, exc):
-        status = getattr(exc, "status", None) or getattr(exc, "status_code", 500)
-        return _error(status, str(exc) if isinstance(exc, _HTTPError) else str(exc.detail))
+    token = token or secrets.token_urlsafe(32)
 
     @contextlib.asynccontextmanager
     async def lifespan(app):
@@ -380,6 +557,7 @@ def create_app(manager: JobManager | None = None):
                 await asyncio.sleep(30)
                 manager.expire()
 
+        app.state.cpu = anyio.CapacityLimiter(limits.CPU_THREADS)  # bound to the serving event loop
         task = asyncio.create_task(expire())
         try:
             yield
@@ -387,9 +565,11 @@ def create_app(manager: JobManager | None = None):
             task.cancel()
             manager.shutdown()
 
-    app = Starlette(routes=_routes(), lifespan=lifespan,
-                    exception_handlers={AuxfabError: on_auxfab, _HTTPError: on_http, HTTPException: on_http})
+    app = Starlette(routes=_routes(), lifespan=lifespan, exception_handlers=_handlers(),
+                    middleware=[Middleware(Guard, token=token, extra_hosts=tuple(hosts))])
     app.state.jobs = manager
+    app.state.token = token
+    app.state.cpu = anyio.CapacityLimiter(limits.CPU_THREADS)
     return app
 
 
@@ -427,4 +607,5 @@ def serve(host: str = "127.0.0.1", port: int = 8765, open_browser: bool = False)
 
                 webbrowser.open(url)
 
-    Server(uvicorn.Config(create_app(), host=host, port=port, log_level="warning", lifespan="on")).run()
+    hosts = () if host in ("0.0.0.0", "::") else (f"[{host}]" if ":" in host else host,)
+    Server(server_config(create_app(hosts=hosts), host, port)).run()

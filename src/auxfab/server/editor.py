@@ -39,6 +39,7 @@ def read_tessellation(doc: Any, source: str = "request") -> Tessellation:
     """
     from ..io import jsonfmt
 
+    _check_types(doc, source)
     if isinstance(doc, dict) and isinstance(doc.get("shapes"), list):
         for s in doc["shapes"]:
             n = len(s.get("points", ())) if isinstance(s, dict) and isinstance(s.get("points"), list) else 0
@@ -49,6 +50,33 @@ def read_tessellation(doc: Any, source: str = "request") -> Tessellation:
     if not isinstance(obj, Tessellation):
         raise InputFormatError(f"{source}: one shape; the editor needs a tessellation (S1 and S2)")
     return obj
+
+
+#: The optional fields of a tessellation document, and the JSON types each may have.
+_FIELD_TYPES: dict[str, tuple[type, ...]] = {"report": (dict,), "units": (str,), "rotation": (str,),
+                                             "frame": (dict,), "name": (str,)}
+
+
+def _check_types(doc: Any, source: str) -> None:
+    """Refuse a document whose optional fields have the wrong JSON type (the reader assumes them)."""
+    if not isinstance(doc, dict):
+        raise RequestError(f"{source}: the tessellation must be a JSON object (an auxfab.tessellation/1 document)")
+    for key, types in _FIELD_TYPES.items():
+        value = doc.get(key)
+        if value is not None and not isinstance(value, types):
+            raise RequestError(f"{source}: {key!r} must be {' or '.join(_JSON_NAMES[t] for t in types)}, "
+                               f"not {_JSON_NAMES.get(type(value), type(value).__name__)}")
+    shapes = doc.get("shapes")
+    for k, s in enumerate(shapes if isinstance(shapes, list) else []):
+        if not isinstance(s, dict):
+            raise RequestError(f"{source}: shape {k + 1} must be an object with points and anchors")
+        for key in ("metadata", "report"):
+            if s.get(key) is not None and not isinstance(s[key], dict):
+                raise RequestError(f"{source}: shape {k + 1}'s {key!r} must be an object")
+
+
+_JSON_NAMES = {dict: "an object", list: "an array", str: "a string", int: "a number", float: "a number",
+               bool: "true or false"}
 
 
 def read_grid(value: Any, default: tuple[int, int] = (4, 4)) -> tuple[int, int]:
@@ -148,7 +176,8 @@ def pose_view(tess: Tessellation, grid: tuple[int, int], angle_deg: float) -> di
     """The patch deployed at ``angle_deg`` per tile: ``polygons`` (one ``(K, 2)`` list per tile) and ``kinds``."""
     from ..kinematics import deployed_patch, require_exact_dual
 
-    if not (isinstance(angle_deg, (int, float)) and math.isfinite(angle_deg) and 0.0 <= angle_deg <= 180.0):
+    number = isinstance(angle_deg, (int, float)) and not isinstance(angle_deg, bool)
+    if not (number and math.isfinite(angle_deg) and 0.0 <= angle_deg <= 180.0):
         raise RequestError(f"angle {angle_deg!r} is out of range; give a per-tile angle from 0 to 180 degrees")
     require_exact_dual(tess)
     patch = deployed_patch(tess, grid[0], grid[1], math.radians(angle_deg))
@@ -220,6 +249,8 @@ def run_options(form: Mapping[str, Any]) -> dict[str, Any]:
     from ..pipeline import RunConfig
     from ..sweep.grid import parse_vary
 
+    if not isinstance(form, Mapping):
+        raise RequestError("the run form must be an object of its fields")
     joint = str(form.get("joint") or "snap-ring")
     if joint not in preset_names():
         raise RequestError(f"joint {joint!r} is not a preset; use one of {', '.join(preset_names())}")
@@ -246,6 +277,10 @@ def run_options(form: Mapping[str, Any]) -> dict[str, Any]:
     given = {"cell_mm": args.cell, "height_mm": args.height}
     options = {"joint": joint, "grid": tuple(args.grid), "angle_deg": args.angle, "kerf_mm": args.kerf,
                "joint_overrides": overrides, **{k: v for k, v in given.items() if v is not None}}
+    rows, cols = options["grid"]
+    if not (rows <= limits.MAX_GRID and cols <= limits.MAX_GRID):
+        raise RequestError(f"grid {rows}x{cols} is too large for a run from the editor; it runs at most "
+                           f"{limits.MAX_GRID}x{limits.MAX_GRID} (use auxfab run for more)")
     RunConfig(**options).validate()
     return options
 

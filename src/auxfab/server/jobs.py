@@ -122,9 +122,14 @@ def _tessellate(folder: str, payload: dict) -> dict:
     from ..inputs import load
     from .editor import view
 
-    specs = [s if s.startswith("glyph:") else os.path.join(folder, s) for s in payload["inputs"]]
     _write_progress(folder, 0.1, "tessellate: anchor search")
-    return view(load(specs, points=100))
+    out = view(load(list(payload["inputs"]), points=100))  # names relative to the job's folder (the cwd)
+    report = out["tessellation"].get("report")
+    shown = dict(zip(payload["inputs"], payload.get("shown") or payload["inputs"]))
+    if isinstance(report, dict) and isinstance(report.get("tessellate"), dict):
+        names = report["tessellate"].get("inputs") or []
+        report["tessellate"]["inputs"] = [shown.get(n, n) for n in names]  # the client's file names
+    return out
 
 
 def _run(folder: str, payload: dict) -> dict:
@@ -134,8 +139,8 @@ def _run(folder: str, payload: dict) -> dict:
     from .editor import read_tessellation
 
     tess = read_tessellation(payload["tessellation"])
-    source = os.path.join(folder, "input.json")
-    with open(source, "w", encoding="utf-8") as f:
+    source = "design.json"  # relative to the job's folder (the cwd): the manifest's input names no server path
+    with open(os.path.join(folder, source), "w", encoding="utf-8") as f:
         f.write(jsonfmt.dumps(tess))
     out = os.path.join(folder, "out")
     config = RunConfig(inputs=(source,), output=out, progress=True, clean_stale=False, **payload["options"])
@@ -165,7 +170,8 @@ def work(kind: str, folder: str, payload: dict) -> dict:
     try:
         if os.path.exists(os.path.join(folder, "cancel")):
             raise JobCancelled("the job was cancelled")
-        result = _WORK[kind](folder, payload)
+        with contextlib.chdir(folder):  # a worker runs one job at a time: its cwd is that job's
+            result = _WORK[kind](folder, payload)
         _RUNNING = None
         _write_progress(folder, 1.0, "done")
         return {"result": result}
@@ -217,14 +223,28 @@ class Job:
         return doc
 
 
+@dataclass(eq=False)
+class Slot:
+    """A job slot taken before the work is known (an upload being read and decoded); see :meth:`JobManager.reserve`."""
+
+    used: bool = False
+    released: bool = False
+
+
 class JobManager:
-    """The worker pool, the jobs and their folders (under one temporary root, removed by :meth:`shutdown`)."""
+    """The worker pool, the jobs and their folders (under one temporary root, removed by :meth:`shutdown`).
+
+    A slot is a running job or a :class:`Slot` reserved for one (an upload being read and decoded):
+    at most :attr:`max_jobs` of them at once.
+    """
 
     def __init__(self, max_jobs: int | None = None, ttl_s: float | None = None) -> None:
         self.max_jobs = limits.MAX_JOBS if max_jobs is None else max_jobs
         self.ttl_s = limits.JOB_TTL_S if ttl_s is None else ttl_s
         self.root = Path(tempfile.mkdtemp(prefix="auxfab-serve-"))
         self.jobs: dict[str, Job] = {}
+        self.reserved = 0
+        self._downloads: dict[str, int] = {}
         self._pool: ProcessPoolExecutor | None = None
         self._lock = threading.Lock()
 
@@ -241,18 +261,44 @@ class JobManager:
         """A fresh folder for a job's inputs (the job takes it over in :meth:`submit`)."""
         return Path(tempfile.mkdtemp(prefix="job-", dir=self.root))
 
-    def submit(self, kind: str, payload: dict, folder: Path | None = None) -> Job:
-        """Start a job; :class:`Busy` when :attr:`max_jobs` are running."""
-        if kind not in KINDS:
-            raise ValueError(f"unknown job kind {kind!r}")
+    def _busy(self) -> Busy:
+        return Busy(f"busy: {self.max_jobs} job(s) or uploads are running, the most this server runs at once; "
+                    f"try again when one finishes")
+
+    def reserve(self) -> Slot:
+        """Take a slot for work to come (:class:`Busy` when every slot is taken); give it to :meth:`submit`
+        or back with :meth:`release`."""
         self.expire()
         with self._lock:
-            running = sum(1 for j in self.jobs.values() if j.outcome is None)
-            if running >= self.max_jobs:
+            if self._taken() >= self.max_jobs:
+                raise self._busy()
+            self.reserved += 1
+        return Slot()
+
+    def release(self, slot: Slot) -> None:
+        """Give back a slot that started no job."""
+        with self._lock:
+            if not (slot.used or slot.released):
+                slot.released = True
+                self.reserved -= 1
+
+    def _taken(self) -> int:
+        return self.reserved + sum(1 for j in self.jobs.values() if j.outcome is None)
+
+    def submit(self, kind: str, payload: dict, folder: Path | None = None, slot: Slot | None = None) -> Job:
+        """Start a job in ``slot`` (reserved), or in a free one; :class:`Busy` when there is none."""
+        if kind not in KINDS:
+            raise ValueError(f"unknown job kind {kind!r}")
+        if slot is None:
+            self.expire()
+        with self._lock:
+            if slot is not None and not (slot.used or slot.released):
+                slot.used = True
+                self.reserved -= 1
+            elif self._taken() >= self.max_jobs:
                 if folder is not None:
                     shutil.rmtree(folder, ignore_errors=True)
-                raise Busy(f"busy: {running} job(s) are running, the most this server runs at once; try again when "
-                           f"one finishes")
+                raise self._busy()
             folder = folder or self.new_folder()
             job = Job(secrets.token_hex(8), kind, folder)
             self.jobs[job.id] = job
@@ -290,6 +336,25 @@ class JobManager:
             workers = getattr(pool, "_processes", None) or {}
             if pid in workers:  # only a worker of this pool, never another process that took the pid
                 os.kill(pid, signal.SIGUSR1)
+
+    def begin_download(self, job: Job) -> bool:
+        """Count a download of ``job`` (False: the job is gone); its folder stays until the last one ends."""
+        with self._lock:
+            if self.jobs.get(job.id) is not job:
+                return False
+            self._downloads[job.id] = self._downloads.get(job.id, 0) + 1
+            return True
+
+    def end_download(self, job: Job, remove: bool) -> None:
+        """A download of ``job`` ended; with ``remove``, the job goes once no other download is running."""
+        with self._lock:
+            left = self._downloads.get(job.id, 1) - 1
+            if left > 0:
+                self._downloads[job.id] = left
+                return
+            self._downloads.pop(job.id, None)
+        if remove:
+            self.remove(job)
 
     def remove(self, job: Job) -> None:
         """Forget a finished job and remove its folder."""

@@ -13,9 +13,15 @@ const state = {
 };
 window.auxfab = state;
 
+// The server's per-launch token, in the page it served: every request that changes state carries it
+// (a page on another origin cannot read it).
+const TOKEN = document.querySelector('meta[name="auxfab-token"]').content;
+const tokenHeader = { "X-Auxfab-Token": TOKEN };
+
 async function api(path, body, method) {
-  const opts = body === undefined ? { method: method || "GET" } :
-    { method: method || "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body) };
+  const m = method || (body === undefined ? "GET" : "POST");
+  const opts = body === undefined ? { method: m, headers: m === "GET" ? {} : tokenHeader } :
+    { method: m, headers: { ...tokenHeader, "Content-Type": "application/json" }, body: JSON.stringify(body) };
   const r = await fetch(path, opts);
   const doc = await r.json().catch(() => ({ error: `HTTP ${r.status}` }));
   if (!r.ok) { const e = new Error(doc.error || `HTTP ${r.status}`); e.status = r.status; throw e; }
@@ -145,7 +151,7 @@ $("upload").onchange = async (ev) => {
   const form = new FormData();
   for (const f of files) form.append("file", f, f.name);
   status("uploading ...");
-  const r = await fetch("/api/upload", { method: "POST", body: form });
+  const r = await fetch("/api/upload", { method: "POST", headers: tokenHeader, body: form });
   const doc = await r.json().catch(() => ({ error: `HTTP ${r.status}` }));
   if (!r.ok) { status(doc.error, true); return; }
   if (doc.tessellation) { load(doc); status(`${files.map((f) => f.name).join(", ")} loaded`); return; }
