@@ -1,4 +1,4 @@
-"""50 concurrent metric requests against a live ``auxfab serve`` on 127.0.0.1: none fails.
+"""A live ``auxfab serve`` on 127.0.0.1: 50 concurrent metric requests all answer; 10 maximal uploads fit in memory.
 
 The latency figures are the benchmark's (``benchmarks/bench_serve.py`` prints p50/p95); no time is asserted.
 """
@@ -25,3 +25,13 @@ def test_fifty_concurrent_metric_requests_all_answer(capsys):
         assert bench.main(["--url", url, "--requests", "50"]) == 0
     assert len(results) == 50 and all(status == 200 for status, _ in results)
     assert "failed 0" in capsys.readouterr().out
+
+
+def test_ten_concurrent_maximal_uploads_stay_under_the_memory_ceiling(capsys):
+    from auxfab.server import limits
+
+    assert _bench().main(["--requests", "5", "--uploads", "10"]) == 0  # 1 when the peak is over the ceiling
+    line = next(x for x in capsys.readouterr().out.splitlines() if "PNG uploads" in x)
+    peak_mib = float(line.split("server peak RSS ")[1].split()[0])
+    assert peak_mib * 2**20 < limits.MEMORY_CEILING_BYTES < 1.5e9
+    assert "202: " in line and "503: " in line  # two decoded in their job slots, the rest refused before

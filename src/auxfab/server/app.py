@@ -109,15 +109,16 @@ def _capped(receive, cap: int):
     return counted
 
 
-async def _body(request, cap: int) -> bytes:
-    """The request body, read until ``cap`` bytes and refused (413) past them."""
+async def _body(request, cap: int, keep: bool = True) -> bytes:
+    """The request body, read until ``cap`` bytes and refused (413) past them (``keep=False``: dropped)."""
     from starlette.requests import ClientDisconnect, Request
 
     _declared(request, cap)
     chunks = []
     try:
         async for chunk in Request(request.scope, _capped(request.receive, cap)).stream():
-            chunks.append(chunk)
+            if keep:
+                chunks.append(chunk)
     except ClientDisconnect:
         raise _HTTPError(400, "the client went away before the request ended", close=True) from None
     return b"".join(chunks)
@@ -324,7 +325,11 @@ async def _upload(request):
     manager = _jobs(request)
     _require_type(request, "multipart/form-data", "an upload")
     _declared(request, limits.MAX_UPLOAD_BYTES)
-    slot = manager.reserve()  # Busy (503) before a byte of the upload is read
+    try:
+        slot = manager.reserve()  # Busy (503) before the upload is stored or decoded
+    except Busy:
+        await _body(request, limits.MAX_UPLOAD_BYTES, keep=False)  # so that the client reads the answer
+        raise
     folder = manager.new_folder()
     try:
         names, shown = await _read_form(request, folder)
@@ -507,7 +512,7 @@ def _handlers() -> dict:
 
     async def on_auxfab(request, exc):
         if isinstance(exc, Busy):
-            return _error(503, str(exc), {"Retry-After": "5", "Connection": "close"})
+            return _error(503, str(exc), {"Retry-After": "5"})
         return _error(422, error_text(exc))
 
     async def on_http(request, exc):
