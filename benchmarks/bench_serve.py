@@ -20,8 +20,8 @@ import argparse
 import asyncio
 import contextlib
 import copy
-import statistics
 import re
+import statistics
 import subprocess
 import sys
 import threading
