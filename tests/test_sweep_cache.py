@@ -30,7 +30,8 @@ OTHER = {"inputs": ("other.json",), "joint": "bridge-pla", "grid": (2, 3), "cell
          "angle_deg": 10.0, "kerf_mm": 0.1, "bed_mm": (200.0, 200.0), "sheet_mm": (300.0, 300.0),
          "labels": "off", "step": True, "output": "elsewhere", "frame": "square", "rotation": "cw", "points": 80,
          "prefer": "auxetic", "merge": "edge", "fit": "none", "repair_target_deg": 20.0, "max_angle_deg": 40.0,
-         "progress": False, "joint_overrides": {"clearance_mm": 0.4}, "clean_stale": False, "jobs": 2}
+         "progress": False, "joint_overrides": {"clearance_mm": 0.4}, "clean_stale": False, "jobs": 2,
+         "pick": (1, 2)}
 
 
 def _without(row: dict, *keys: str) -> dict:

@@ -9,8 +9,14 @@ inputs                                                 tessellation
 =====================================================  ==========================================
 one tessellation file (``.json``, ``.txt``), ``example:``  read as it is
 one one-shape file or silhouette, or two of them       the anchor search's winner (an *input*
-(SVG, PNG/JPG, ``glyph:CHAR@FONT``)                    tessellation), with its optimize result
+(SVG, PNG/JPG, ``glyph:CHAR@FONT``); one SVG of two    tessellation), with its optimize result
+figures
+one SVG of two figures with 4 anchors marked on each   read as it is, like a tessellation file
 =====================================================  ==========================================
+
+A tessellation the anchor search built records its silhouettes
+(``metadata["silhouettes"]``: the two figures as the search placed them), so
+that optimizing it later, from its file too, fits it to them.
 
 The anchor search ranks its finalists by running the full optimize on each,
 so the winner's optimize result is known when the search ends.
@@ -66,46 +72,56 @@ def _spec_list(specs: Specs) -> list[str]:
     return [str(s) for s in ([specs] if isinstance(specs, (str, os.PathLike)) else specs)]
 
 
-def read(spec: str | os.PathLike, points: int | None = None) -> Tessellation | Shape:
+def read(spec: str | os.PathLike, points: int | None = None,
+         pick: tuple[int, ...] | None = None) -> Tessellation | Shape:
     """One input as it is in its file: a tessellation or a single shape (see :func:`auxfab.io.read`)."""
     from .io import read as read_file
 
-    return read_file(spec, points)
+    return read_file(spec, points, pick)
 
 
 def tessellate(specs: Specs, *, points: int | None = None, frame: str = "auto", rotation: str | None = "ccw",
                candidates: int = 24, optimize: bool = True, partner: str = "auto",
-               merge: str = "scalar") -> Tessellated:
+               merge: str = "scalar", pick: tuple[int, ...] | None = None) -> Tessellated:
     """Read one or two shapes or silhouettes and run the anchor search on them.
 
     Parameters
     ----------
     specs : one or two str
-        SVG, PNG/JPG, ``glyph:CHAR@FONT``, or a one-shape JSON/TXT file.
+        SVG, PNG/JPG, ``glyph:CHAR@FONT``, or a one-shape JSON/TXT file; or
+        one SVG of two figures (S1 and S2 in document order).
     points, frame, rotation, candidates, optimize, partner, merge
         Options of :func:`auxfab.tessellate.from_outlines` (``partner``:
         ``auto`` pairs a single shape with figures of the partner library;
         ``merge``: ``scalar``, the paper's single λ, or ``edge``, a λ per edge).
+    pick : tuple of int, optional
+        The figures of one SVG to use (numbered from 1 in document order).
 
     Returns
     -------
     Tessellated
         The winner, ``metadata["tessellate"]`` with ``inputs`` (the specs)
-        and ``seconds["read"]`` added, and its optimize result.
+        and ``seconds["read"]`` added, ``metadata["silhouettes"]`` for a pair
+        of figures, and its optimize result.
 
     Raises
     ------
     InputFormatError, InvalidShape, InvalidTessellation, OptimizationError
-        Bad options (checked before any file is read), unreadable inputs, a
-        shape too thin for any anchor frame, or no candidate survives.
+        Bad options (checked before any file is read), unreadable inputs, more
+        than two figures, a shape too thin for any anchor frame, or no
+        candidate survives.
     """
-    from .io import read_outline
+    from .io import check_pick, read_outlines
     from .tessellate import check_options, from_outlines
 
     names = _spec_list(specs)
     check_options(len(names), points, frame, rotation or "ccw", merge)
+    check_pick(names, pick)
     t0 = time.perf_counter()
-    outlines = [read_outline(s) for s in names]
+    outlines = [o for s in names for o in read_outlines(s, pick)]
+    if len(outlines) > 2:
+        raise InputFormatError(f"{' and '.join(names)} hold {len(outlines)} figures; auxfab tessellates one or two: "
+                               "give one drawing of a pair, or two drawings of one figure each (or --pick)")
     t_read = time.perf_counter() - t0
     found = from_outlines(outlines, points=points, frame=frame, rotation=rotation, candidates=candidates,
                           optimize=optimize, partner=partner, merge=merge)
@@ -113,39 +129,53 @@ def tessellate(specs: Specs, *, points: int | None = None, frame: str = "auto", 
     seconds = info["seconds"]
     info = {"inputs": names, **info,
             "seconds": {"read": t_read, **seconds, "total": t_read + seconds["total"]}}
-    tess = found.tessellation.replace(metadata={**found.tessellation.metadata, "tessellate": info})
-    return dataclasses.replace(found, tessellation=tess)
+    tess = found.tessellation
+    meta = {**tess.metadata, "tessellate": info}
+    if _figures(meta):  # what optimize fitted the winner to, and fits it to again when read from its file
+        meta["silhouettes"] = (tess.t1.points, tess.t2.points)
+    return dataclasses.replace(found, tessellation=tess.replace(metadata=meta))
 
 
-def resolve(specs: Specs, points: int | None = None) -> Resolved:
+def _figures(metadata) -> bool:
+    """True for the anchor search's pair of figures (two inputs, or one and a partner); not a single
+    shape's dual, which is only the swap of its outline."""
+    source = metadata.get("source")
+    return bool(metadata.get("labelled")) and isinstance(source, list) and len(source) == 2
+
+
+def resolve(specs: Specs, points: int | None = None, pick: tuple[int, ...] | None = None) -> Resolved:
     """The tessellation a command works on, from one or two inputs.
 
-    One tessellation file (or ``example:``) is read as it is (resampled to
-    ``points`` when given).  A single shape (one-shape JSON/TXT, or a
-    silhouette) or two of them go through :func:`tessellate` (``points``
-    per output shape).
+    One tessellation file (or ``example:``), or one SVG of two figures with
+    their anchors marked (:func:`auxfab.io.read_marked`), is read as it is
+    (resampled to ``points`` when given).  A single shape (one-shape
+    JSON/TXT, or a silhouette), two of them, or one SVG of two unmarked
+    figures go through :func:`tessellate` (``points`` per output shape).
+    ``pick`` chooses the figures of one SVG (numbered from 1 in document order).
 
     Raises
     ------
     InputFormatError
-        Not one or two inputs, or an input that cannot be read.
+        Not one or two inputs, an input that cannot be read, or an SVG of
+        more than two figures without ``pick``.
     """
-    from .io import is_silhouette
+    from .io import check_pick, is_silhouette, read_marked
 
     names = _spec_list(specs)
     if not 1 <= len(names) <= 2:
         raise InputFormatError(f"give one tessellation or one or two shapes, not {len(names)} inputs")
-    if len(names) == 1 and not is_silhouette(names[0]):
-        obj = read(names[0], points)
+    check_pick(names, pick)
+    if len(names) == 1 and (not is_silhouette(names[0]) or isinstance(read_marked(names[0], pick), Tessellation)):
+        obj = read(names[0], points, pick)
         if isinstance(obj, Tessellation):
             return Resolved(obj)
-    found = tessellate(names, points=points)
+    found = tessellate(names, points=points, pick=pick)
     return Resolved(found.tessellation, found)
 
 
-def load(specs: Specs, points: int | None = None) -> Tessellation:
-    """``resolve(specs, points).tessellation``: the input tessellation, not optimized."""
-    return resolve(specs, points).tessellation
+def load(specs: Specs, points: int | None = None, pick: tuple[int, ...] | None = None) -> Tessellation:
+    """``resolve(specs, points, pick).tessellation``: the input tessellation, not optimized."""
+    return resolve(specs, points, pick).tessellation
 
 
 def optimized(source: Resolved, *, frame: str = "auto", rotation: str | None = None, points: int | None = 100,

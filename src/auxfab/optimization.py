@@ -419,7 +419,8 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     if frame not in ("auto",) + FAMILIES:
         raise InvalidTessellation(f"frame {frame!r} is unknown; use auto or one of {', '.join(FAMILIES)}")
     check_merge(merge)
-    fitted = _fits(fit, tess.metadata)
+    known = silhouettes(tess)
+    _check_fit(fit)
     rotation, depdis_by_rotation = _resolve_rotation(tess, rotation, frame, tolerance)
     s1, s2 = tess.t1, tess.t2
     if points is not None:
@@ -435,6 +436,9 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     else:
         match = match_anchors(s1, s2, s2_anchor_shift)
     s2a = match.s2
+    # the figures T1 and T2 should read as: the silhouettes when known, else (fit="inputs") the shapes given
+    figures = known if known is not None else (s1.points, s2a.points)
+    fitted = fit == "inputs" or (fit == "auto" and known is not None)
 
     # 2. template frame
     f1, f2 = fdd(s1), fdd(s2a)
@@ -458,12 +462,13 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
 
     # 5. contour deployability (the paper's heuristic, then exact enforcement); 6. the fit, then step 5 again
     heur, iterations, final, blend, anchors, blended, (dt_contour, dt_fit) = _contour_and_fit(
-        merged, anchors, (rotation, corners, alpha0, max_iterations), (s1, s2a) if fitted else None, blended, total)
+        merged, anchors, (rotation, corners, alpha0, max_iterations), (s1, s2a, figures) if fitted else None, blended,
+        total)
     t1 = Shape(final, anchors, s1.name)
     t2 = swap_edges(t1, name=s2.name)
 
     # the merge can turn a tile away from its input's pose: the alignment starts from the best coarse rotation
-    iou = (posed_iou(s1.points, t1.points), posed_iou(s2a.points, t2.points))
+    iou = (posed_iou(figures[0], t1.points), posed_iou(figures[1], t2.points))
     cdd_after = [cdd(t1, rotation), cdd(t2, opposite(rotation))]
     if max(cdd_after) != 0.0:  # pragma: no cover - enforce_deployable guarantees it
         raise OptimizationError(f"internal error: CDD after optimization is {cdd_after}, expected 0")
@@ -536,14 +541,15 @@ def _deployable(points: np.ndarray, anchors, rotation: str, corners: np.ndarray,
     return heur, iterations, final, blend
 
 
-def _contour_and_fit(merged: np.ndarray, anchors, contour: tuple, inputs: tuple[Shape, Shape] | None, blended,
+def _contour_and_fit(merged: np.ndarray, anchors, contour: tuple, inputs: tuple | None, blended,
                      total: int) -> tuple:
     """Steps 5 and 6: ``(heuristic, iterations, final, blend, anchors, merge result, (seconds, seconds))``.
 
-    With ``inputs`` (S1, S2), T1's contour moves towards them from the
-    deployable contour (a valid tiling, which the merged contour need not
-    be), and step 5 runs again for the edges the fit moved; E_sim is then
-    the fitted contour's.
+    With ``inputs`` (S1, S2 and the figures ``((M1, 2), (M2, 2))`` they should
+    read as), T1's contour moves towards the figures from the deployable
+    contour (a valid tiling, which the merged contour need not be), and
+    step 5 runs again for the edges the fit moved; E_sim is then the fitted
+    contour's (against S1 and S2).
     """
     from .fit import fit_to_inputs
 
@@ -552,8 +558,7 @@ def _contour_and_fit(merged: np.ndarray, anchors, contour: tuple, inputs: tuple[
     t1 = time.perf_counter()
     if inputs is not None:
         corners = contour[1]
-        moved = fit_to_inputs(final, anchors, corners, inputs[0].points, inputs[1].points,
-                              count=FIT_POINTS_FACTOR * total)
+        moved = fit_to_inputs(final, anchors, corners, inputs[2][0], inputs[2][1], count=FIT_POINTS_FACTOR * total)
         anchors = moved.anchors
         blended = _rescored(blended, inputs[0], inputs[1], moved.points, anchors, corners)
         heur, iterations, final, blend = _deployable(moved.points, anchors, *contour)
@@ -565,15 +570,27 @@ def _contour_and_fit(merged: np.ndarray, anchors, contour: tuple, inputs: tuple[
 FIT_POINTS_FACTOR = 2
 
 
-def _fits(fit: str, metadata) -> bool:
-    """Whether optimize fits T1 to the inputs (:mod:`auxfab.fit`): ``auto`` does for ``tessellate``'s pairs."""
+def _check_fit(fit: str) -> None:
     from .fit import check_fit
 
     check_fit(fit)
-    # a single shape's S2 is only its own swap, not a figure to read as: auto fits pairs of figures
-    figures = metadata.get("source")
-    return fit == "inputs" or (fit == "auto" and _labelled(metadata) and isinstance(figures, list)
-                               and len(figures) == 2)
+
+
+def silhouettes(tess: Tessellation) -> tuple[np.ndarray, np.ndarray] | None:
+    """The two figures ``tess`` should read as, when known; ``fit="auto"`` fits to them.
+
+    Recorded by ``tessellate`` (``metadata["silhouettes"]``, also read from
+    a tessellation file), or an anchor-search candidate's own two shapes
+    (the silhouettes, anchors labelled).  None for a drawn tessellation and
+    for a single shape's dual, whose S2 is only its swap, not a figure.
+    """
+    recorded = _provenance(tess.metadata).get("silhouettes")
+    if recorded is not None and len(recorded) == 2:
+        return np.asarray(recorded[0], float), np.asarray(recorded[1], float)
+    figures = tess.metadata.get("source")
+    if _labelled(tess.metadata) and isinstance(figures, list) and len(figures) == 2:
+        return tess.t1.points, tess.t2.points
+    return None
 
 
 def _rescored(blended, s1: Shape, s2: Shape, points: np.ndarray, anchors, corners: np.ndarray):

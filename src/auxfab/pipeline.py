@@ -63,6 +63,9 @@ class RunConfig:
     ----------
     inputs : tuple of str
         One tessellation (or ``example:``), or one or two shapes/silhouettes.
+    pick : tuple of int or None
+        The figures of one SVG input to use (numbered from 1 in document
+        order; ``--pick``), for a drawing of more than two.
     joint : str
         Preset name (``snap-ring``, ``bridge-pla``, ``bridge-leather``) or a
         path to a preset TOML file.
@@ -103,6 +106,7 @@ class RunConfig:
     """
 
     inputs: tuple[str, ...] = ("example:",)
+    pick: tuple[int, ...] | None = None
     joint: str = DEFAULT_JOINT
     grid: tuple[int, int] = (4, 4)
     cell_mm: float = FabricationSpec.cell_mm
@@ -370,8 +374,8 @@ def _can_write(folder: Path) -> bool:
 #: The :class:`RunConfig` fields that :func:`prepare` reads, and so all that its result depends on (with
 #: the input's content): a sweep's cache key (:mod:`auxfab.sweep.cache`).  Joint keys and sizes are not
 #: among them: optimize, repair and the deploy check do not see the joint.
-PREPARE_FIELDS = ("inputs", "grid", "frame", "rotation", "points", "prefer", "merge", "fit", "repair_target_deg",
-                  "max_angle_deg")
+PREPARE_FIELDS = ("inputs", "pick", "grid", "frame", "rotation", "points", "prefer", "merge", "fit",
+                  "repair_target_deg", "max_angle_deg")
 
 
 @dataclass(frozen=True, eq=False)
@@ -431,7 +435,7 @@ def _prepare(config: RunConfig, progress: _Progress) -> Prepared:
     config = RunConfig(**{f: getattr(config, f) for f in PREPARE_FIELDS}, progress=config.progress)
     started = time.perf_counter()
     with progress.stage("load", "reading " + " ".join(config.inputs)):
-        source = inputs.resolve(list(config.inputs))
+        source = inputs.resolve(list(config.inputs), pick=config.pick)
     with progress.stage("optimize", "optimize"):
         tess = inputs.optimize(source, frame=config.frame, rotation=config.rotation, points=config.points,
                                prefer=config.prefer, merge=config.merge, fit=config.fit)

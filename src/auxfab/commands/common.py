@@ -88,6 +88,28 @@ def output_path(text: str) -> str:
     return text
 
 
+def figure_numbers(text: str) -> tuple[int, ...]:
+    """``--pick 1,3``: one or two figure numbers (from 1, in document order).
+
+    >>> figure_numbers("1,3")
+    (1, 3)
+    """
+    try:
+        numbers = tuple(int(x) for x in str(text).split(","))
+    except ValueError:
+        numbers = ()
+    if not 1 <= len(numbers) <= 2 or min(numbers) < 1 or len(set(numbers)) != len(numbers):
+        raise argparse.ArgumentTypeError(f"{text!r} is not one or two different figure numbers from 1, e.g. 1,3")
+    return numbers
+
+
+def add_pick_option(p: argparse.ArgumentParser) -> None:
+    """``--pick``, for the commands that read outlines from an SVG."""
+    p.add_argument("--pick", type=figure_numbers, default=None, metavar="K[,L]",
+                   help="the figures of an SVG drawing to use, numbered from 1 in document order (S1, S2); needed "
+                        "when the drawing holds more than two figures")
+
+
 def add_merge_fit_options(p: argparse.ArgumentParser) -> None:
     """``--merge`` and ``--fit``, the optimize options of ``auxfab optimize`` and ``auxfab run``."""
     p.add_argument("--merge", choices=("scalar", "edge"), default="scalar",
@@ -95,8 +117,9 @@ def add_merge_fit_options(p: argparse.ArgumentParser) -> None:
                         "per edge of T1, each chosen by E_sim")
     p.add_argument("--fit", choices=("auto", "inputs", "none"), default="auto",
                    help="after the merge, move T1's contour towards the inputs by their silhouette IoU: auto "
-                        "(default) for pairs of figures that tessellate built, inputs always, none never "
-                        "(the paper's pipeline)")
+                        "(default) when the figures are known (a pair that tessellate built, also read from its "
+                        "file), inputs always (to the shapes given when no figures are known), none never (the "
+                        "paper's pipeline)")
 
 
 def add_frame_options(p: argparse.ArgumentParser) -> None:

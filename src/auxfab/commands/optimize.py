@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import FRAME_CHOICES, add_merge_fit_options, finite_float, output_path, point_count
+from .common import FRAME_CHOICES, add_merge_fit_options, add_pick_option, finite_float, output_path, point_count
 
 NAME = "optimize"
 HELP = "frame template, bounding-box ARAP, merge with lambda and contour optimization"
@@ -30,6 +30,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="with --frame auto: the most regular frame family (default), or the one whose lattice "
                         "stays auxetic longest")
     add_merge_fit_options(p)
+    add_pick_option(p)
     p.add_argument("--plot", metavar="OUT.png", default=None, type=output_path,
                    help="draw the stages side by side: input, after ARAP, merged, final, closed patch")
     p.add_argument("--s2-anchor-shift", type=int, default=None, metavar="K",
@@ -122,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
     for target, suffixes in ((args.output, (".json",)), (args.plot, (".png",))):
         if target is not None and not str(target).lower().endswith(suffixes):
             raise ExportError(f"{target}: expected a {' or '.join(suffixes)} file name")
-    source = resolve(args.inputs)  # optimize resamples once, to --points
+    source = resolve(args.inputs, pick=args.pick)  # optimize resamples once, to --points
     result = optimized(source, frame=args.frame, rotation=args.rotation, points=args.points,
                              s2_anchor_shift=args.s2_anchor_shift, target_angle=args.target_angle,
                              prefer=args.prefer, merge=args.merge, fit=args.fit)

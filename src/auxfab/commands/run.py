@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..records import FabricationSpec
-from .common import add_frame_options, add_merge_fit_options, finite_float, grid_size, output_path
+from .common import add_frame_options, add_merge_fit_options, add_pick_option, finite_float, grid_size, output_path
 
 NAME = "run"
 HELP = "optimize, check deployment, build the joints and write STL/3MF/DXF/SVG/PNG (the whole pipeline)"
@@ -74,6 +74,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="with --frame auto: the most regular frame family (default), or the one whose lattice "
                         "stays auxetic longest")
     add_merge_fit_options(p)
+    add_pick_option(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -83,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
     given = {"cell_mm": args.cell, "height_mm": args.height, "bed_mm": args.bed}
     config = RunConfig(
         inputs=tuple(args.inputs) or ("example:",),
+        pick=args.pick,
         joint=args.joint,
         grid=tuple(args.grid),
         angle_deg=args.angle,

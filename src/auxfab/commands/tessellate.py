@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import FRAME_CHOICES, bounded_int, output_path, point_count
+from .common import FRAME_CHOICES, add_pick_option, bounded_int, output_path, point_count
 
 NAME = "tessellate"
 HELP = "choose anchors (and B's rotation and scale) for one or two silhouettes; write a tessellation"
@@ -12,7 +12,8 @@ HELP = "choose anchors (and B's rotation and scale) for one or two silhouettes; 
 
 def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("inputs", nargs="+", metavar="SHAPE",
-                   help="one or two silhouettes: .svg, .png/.jpg, glyph:CHAR@FONT, or a one-shape .json/.txt")
+                   help="one or two silhouettes: .svg, .png/.jpg, glyph:CHAR@FONT, or a one-shape .json/.txt; or "
+                        "one .svg of two figures")
     p.add_argument("-o", "--output", required=True, type=output_path, metavar="TESS.json",
                    help="the tessellation to write (auxfab.tessellation/1, input of auxfab optimize)")
     p.add_argument("--frame", choices=FRAME_CHOICES, default="auto", help="frame template family (default auto)")
@@ -26,6 +27,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                         "auxfab library), none keeps T2 whatever the edge swap leaves (default auto)")
     p.add_argument("--points", type=point_count, default=None, metavar="N",
                    help="points per output shape (default 160)")
+    add_pick_option(p)
     p.add_argument("--merge", choices=("scalar", "edge"), default="scalar",
                    help="the lambda merge of the full optimize: the paper's single lambda (default), or edge, a "
                         "lambda per edge of T1")
@@ -57,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputFormatError(f"give one or two shapes to tessellate, not {len(args.inputs)}")
     _check_output_folder(args.output)  # before the search, which takes seconds
     tess = tessellate(args.inputs, points=args.points, frame=args.frame, rotation=args.rotation,
-                      candidates=args.candidates, partner=args.partner, merge=args.merge).tessellation
+                      candidates=args.candidates, partner=args.partner, merge=args.merge,
+                      pick=args.pick).tessellation
     info = dict(tess.metadata["tessellate"])
     write(tess, args.output, report={"tessellate": info})
     anchors = "  ".join(f"{n}: {a}" for n, a in zip(("S1", "S2"), info["anchors"]))

@@ -2,9 +2,10 @@
 
 ``read("x.json")``, ``read("x.txt")``, ``read("x.svg")``, ``read("example:")``,
 ``read("glyph:♞")``: a :class:`~auxfab.model.Tessellation` or a
-:class:`~auxfab.model.Shape` (a silhouette gets provisional anchors).
-:func:`read_outline` gives the outline of one silhouette or one-shape file
-as an array, which is what :mod:`auxfab.tessellate` takes.  Composing reading
+:class:`~auxfab.model.Shape` (a silhouette gets provisional anchors; an SVG
+of two figures is a tessellation, with the anchors marked on them).
+:func:`read_outlines` gives the outlines of one input (an SVG may hold a
+pair) as arrays, which is what :mod:`auxfab.tessellate` takes.  Composing reading
 with tessellating and optimizing is :mod:`auxfab.inputs`' job, not this
 package's.
 
@@ -27,15 +28,15 @@ from ..geometry import resample
 from ..model import Shape, Tessellation
 from . import jsonfmt, limits, txtfmt
 from .atomic import atomic_path, atomic_write_text, ensure_dir
-from .contour import provisional_shape
+from .contour import anchored_shape, provisional_shape
 from .files import existing_file, read_text_file
 from .glyph import parse_glyph_spec, read_glyph
 from .image import IMAGE_SUFFIXES, read_image
-from .svg import read_svg
+from .svg import SvgFigure, read_svg, read_svg_figures
 
-__all__ = ["read", "read_text", "read_contour", "read_outline", "is_silhouette", "SILHOUETTE_SUFFIXES", "write",
-           "READERS", "CONTOUR_READERS", "atomic_path", "atomic_write_text", "ensure_dir", "existing_file",
-           "input_label", "limits"]
+__all__ = ["read", "read_text", "read_contour", "read_outline", "read_outlines", "read_marked", "is_silhouette",
+           "SILHOUETTE_SUFFIXES", "write", "READERS", "CONTOUR_READERS", "atomic_path", "atomic_write_text",
+           "ensure_dir", "existing_file", "input_label", "limits", "check_pick"]
 
 Reader = Callable[[str], "Tessellation | Shape"]
 
@@ -53,10 +54,100 @@ def _txt(path: str) -> Tessellation | Shape:
     return txtfmt.loads(text, str(p))
 
 
-def _drawing(spec: str) -> Shape:
-    """A silhouette as a :class:`Shape` with provisional anchors at quarter arc lengths."""
+def _drawing(spec: str) -> Shape | Tessellation:
+    """A silhouette as a :class:`Shape` with provisional anchors at quarter arc lengths; an SVG as
+    :func:`read_marked` reads it, or with provisional anchors on each figure when none are marked."""
+    if _is_svg(spec):
+        return _svg_drawing(spec)
     stem = "glyph" if spec.startswith("glyph:") else Path(spec).stem
     return provisional_shape(read_contour(spec), name=stem)
+
+
+def _is_svg(spec: str) -> bool:
+    return not spec.startswith(("glyph:", "example:")) and Path(spec).suffix.lower() == ".svg"
+
+
+def _named_figures(spec: str, pick: tuple[int, ...] | None) -> list[tuple[str, SvgFigure]]:
+    """The figures of an SVG with their names: the file's stem for one figure, ``stem-K`` (K its number in
+    document order) for each of a pair or a pick."""
+    figures = read_svg_figures(existing_file(spec, "a drawing"), pick=pick)
+    stem = Path(spec).stem or "shape"
+    if len(figures) == 1 and pick is None:
+        return [(stem, figures[0])]
+    return [(f"{stem}-{f.number}", f) for f in figures]
+
+
+def _svg_drawing(spec: str, pick: tuple[int, ...] | None = None) -> Shape | Tessellation:
+    marked = read_marked(spec, pick)
+    if marked is not None:
+        return marked
+    shapes = [provisional_shape(f.contour, name=name) for name, f in _named_figures(spec, pick)]
+    return shapes[0] if len(shapes) == 1 else Tessellation(shapes[0], shapes[1])
+
+
+def read_marked(spec: str | os.PathLike, pick: tuple[int, ...] | None = None) -> Shape | Tessellation | None:
+    """An SVG whose figures carry their anchors as marker dots: a :class:`Shape` for one figure, a
+    :class:`Tessellation` (S1 and S2 in document order) for two, as if read from a tessellation file.
+
+    Each figure needs exactly 4 markers on its outline (``P0`` the first in
+    document order, the others counter-clockwise after it,
+    :func:`~auxfab.io.contour.anchored_shape`), or none on every figure.
+
+    Returns
+    -------
+    Shape, Tessellation or None
+        None when no figure carries markers (a silhouette: the anchor search
+        chooses them) or ``spec`` is not an SVG.
+
+    Raises
+    ------
+    InputFormatError
+        A figure with markers but not 4, or marked figures beside unmarked ones.
+    """
+    spec = str(spec)
+    if not _is_svg(spec):
+        return None
+    named = _named_figures(spec, pick)
+    counts = [len(f.markers) for _, f in named]
+    if not any(counts):
+        return None
+    if any(c != 4 for c in counts):
+        told = ", ".join(f"figure {f.number} has {c}" for (_, f), c in zip(named, counts))
+        raise InputFormatError(f"{spec}: anchor markers on the outlines: {told}; mark exactly 4 anchors (P0..P3, "
+                               "small circles on the outline) on every figure, or none (auxfab then chooses them)")
+    try:
+        shapes = [anchored_shape(f.contour, f.markers, name) for name, f in named]
+    except InvalidShape as exc:
+        raise InputFormatError(f"{spec}: the anchor markers do not make a shape ({exc}); put the 4 markers on "
+                               "4 different points of the outline") from None
+    if len(shapes) == 1:
+        return shapes[0]
+    return Tessellation(shapes[0], shapes[1], metadata={"anchors": "marked"})
+
+
+def check_pick(specs: list[str], pick: tuple[int, ...] | None) -> None:
+    """Refuse ``--pick`` unless the inputs are one SVG drawing (its figures are what it picks)."""
+    if pick is not None and not (len(specs) == 1 and _is_svg(str(specs[0]))):
+        raise InputFormatError("--pick chooses figures of one SVG drawing by their order in it; give one .svg "
+                               "input, or leave --pick out")
+
+
+def read_outlines(spec: str | os.PathLike, pick: tuple[int, ...] | None = None) -> list[tuple[str, np.ndarray]]:
+    """The outlines of one input: one, or the pair an SVG of two figures holds (document order).
+
+    ``pick`` chooses figures of an SVG (numbered from 1 in document order); an
+    SVG of more than two figures needs it.  Marker dots are not part of an
+    outline.  Otherwise as :func:`read_outline`.
+
+    Returns
+    -------
+    list of 1 or 2 (name, (K, 2) float)
+    """
+    spec = str(spec)
+    check_pick([spec], pick)
+    if _is_svg(spec):
+        return [(name, f.contour) for name, f in _named_figures(spec, pick)]
+    return [read_outline(spec)]
 
 
 #: suffix -> reader of a silhouette drawing, ``(path) -> (K, 2)`` CCW contour; ``glyph:`` is a prefix.
@@ -83,21 +174,26 @@ def read_text(path: str) -> str:
     return read_text_file(Path(path))
 
 
-def read(spec: str | os.PathLike, points: int | None = None) -> Tessellation | Shape:
+def read(spec: str | os.PathLike, points: int | None = None,
+         pick: tuple[int, ...] | None = None) -> Tessellation | Shape:
     """Read a tessellation or single shape from a file, ``example:NAME`` or ``glyph:CHAR@FONT``.
 
     Parameters
     ----------
     spec : str or path
         A file (picked by suffix in :data:`READERS`), ``example:`` for the
-        built-in example, or a glyph.
+        built-in example, or a glyph.  An SVG of two figures is a
+        tessellation (see :func:`read_marked`).
     points : int, optional
         Resample every shape to this many points (at most
         :data:`limits.MAX_POINTS`).  Without it, a shape of more than
         ``MAX_POINTS`` points is resampled down to ``MAX_POINTS``.
+    pick : tuple of int, optional
+        The figures of an SVG to read (one or two, numbered from 1 in document order).
     """
     spec = str(spec)
-    obj = _read_one(spec)
+    check_pick([spec], pick)
+    obj = _svg_drawing(spec, pick) if pick is not None else _read_one(spec)
     if points is not None:
         if points > limits.MAX_POINTS:
             raise InvalidShape(f"cannot resample to {points} points; auxfab computes with at most "

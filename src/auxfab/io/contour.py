@@ -16,7 +16,7 @@ from ..errors import InputFormatError
 from ..geometry import resample_polyline, signed_area
 from ..model import Shape
 
-__all__ = ["clean_contour", "largest_contour", "provisional_shape"]
+__all__ = ["clean_contour", "largest_contour", "provisional_shape", "anchored_shape"]
 
 
 def clean_contour(points: np.ndarray, source: str, max_points: int = 2000) -> np.ndarray:
@@ -96,3 +96,50 @@ def provisional_shape(contour: np.ndarray, name: str = "S", n: int = 200) -> Sha
     a0, a1, a2, a3 = (int(i) for i in np.arange(4) * n // 4)
     return Shape(pts, (a0, a1, a2, a3), name)
 
+
+
+def anchored_shape(contour: np.ndarray, markers: np.ndarray, name: str = "S", spacing: int = 200) -> Shape:
+    """A :class:`~auxfab.model.Shape` of ``contour`` with its anchors where the ``markers`` sit.
+
+    ``P0`` is the first marker (in document order); ``P1..P3`` follow it
+    counter-clockwise along the outline.  Each marker is moved onto the
+    outline (its nearest point), which becomes a vertex; every vertex of the
+    contour is kept, and each segment is split into equal pieces at most a
+    ``spacing``-th of the perimeter long (at least two), so that every edge has
+    points between its anchors.
+
+    Parameters
+    ----------
+    contour : (K, 2) float
+        CCW, first point not repeated.
+    markers : (4, 2) float
+        The anchors' positions, ``P0`` first.
+
+    >>> sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    >>> s = anchored_shape(sq, np.array([[1, 1], [0, 1], [0, 0], [1, 0]], float), spacing=8)
+    >>> s.anchor_points.tolist(), s.n
+    ([[1.0, 1.0], [0.0, 1.0], [0.0, 0.0], [1.0, 0.0]], 8)
+    """
+    p = np.asarray(contour, float)
+    seg = np.roll(p, -1, axis=0) - p
+    length = np.hypot(*seg.T)
+    cum = np.concatenate([[0.0], np.cumsum(length)])
+    arcs = []
+    for m in np.asarray(markers, float):  # the nearest point of each segment, then the nearest of those
+        t = np.clip(np.einsum("ij,ij->i", m - p, seg) / np.maximum(length**2, 1e-300), 0.0, 1.0)
+        i = int(np.argmin(np.hypot(*(p + t[:, None] * seg - m).T)))
+        arcs.append(cum[i] + t[i] * length[i])
+    total = cum[-1]
+    order = np.argsort(np.mod(np.asarray(arcs) - arcs[0], total), kind="stable")  # P0, then the others CCW
+    stops = np.mod(np.asarray(arcs)[order], total)
+    h = total / max(spacing, 1)
+    knots = np.unique(np.concatenate([cum[:-1], stops]))  # the vertices and the anchors, by arc length
+    nxt = np.append(knots[1:], total)
+    pieces = np.maximum(2, np.ceil((nxt - knots) / h)).astype(int)
+    s = np.concatenate([k + (b - k) * np.arange(n) / n for k, b, n in zip(knots, nxt, pieces)])
+    start = np.concatenate([[0], np.cumsum(pieces)[:-1]])
+    at = {float(k): int(j) for k, j in zip(knots, start)}
+    closed = np.vstack([p, p[:1]])
+    xy = np.column_stack([np.interp(s, cum, closed[:, 0]), np.interp(s, cum, closed[:, 1])])
+    idx = [at[float(x)] for x in stops]
+    return Shape(xy, (idx[0], idx[1], idx[2], idx[3]), name)

@@ -1,4 +1,11 @@
-"""The ``auxfab.tessellation/1`` JSON format (read and write, round-trip exact)."""
+"""The ``auxfab.tessellation/1`` JSON format (read and write, round-trip exact).
+
+A tessellation that ``tessellate`` built also carries ``"silhouettes"``: the
+two figures it should read as, ``[{"name": ..., "points": [[x, y], ...]}, ...]``
+(``metadata["silhouettes"]`` in memory), so that optimizing the file fits it
+to them.  The key is optional: files without it (older ones, drawn
+tessellations) read as before, and readers that do not know it ignore it.
+"""
 
 from __future__ import annotations
 
@@ -60,10 +67,48 @@ def from_document(doc: Any, source: str = "<json>") -> Tessellation | Shape:
         except (KeyError, TypeError, ValueError):
             raise InputFormatError(f"{source}: 'frame' needs family, u [x, y] and v [x, y]") from None
     report = doc.get("report") or {}
-    meta = {"report": report} if report else {}
+    meta: dict[str, Any] = {"report": report} if report else {}
+    if doc.get("silhouettes") is not None:
+        meta["silhouettes"] = _silhouettes(doc["silhouettes"], source)
     rotation = doc.get("rotation", "ccw")
     return Tessellation(parsed[0], parsed[1], rotation=rotation, frame=frame, metadata=meta,
                         units=str(doc.get("units", "px")))
+
+
+def _silhouettes(doc: Any, source: str) -> tuple[np.ndarray, np.ndarray]:
+    """The two silhouettes of a document, checked as untrusted input: ``((K1, 2), (K2, 2))`` read-only.
+
+    Each needs 3 to :data:`limits.MAX_READ_POINTS` finite points within the
+    coordinate range, enclosing area without crossing itself; one of more
+    than :data:`limits.MAX_POINTS` points is resampled down to that many.
+    """
+    from ..geometry import is_simple, resample_polyline, signed_area
+    from ..model import MAX_COORDINATE
+
+    fix = "fix it, or delete 'silhouettes' (optimize then fits only with --fit inputs)"
+    if not isinstance(doc, list) or len(doc) != 2:
+        raise InputFormatError(f"{source}: 'silhouettes' must list two figures (S1's and S2's); {fix}")
+    out = []
+    for i, item in enumerate(doc):
+        pts = item.get("points") if isinstance(item, dict) else None
+        if not isinstance(pts, list) or not 3 <= len(pts) <= limits.MAX_READ_POINTS:
+            count = f"{len(pts)} points" if isinstance(pts, list) else "no 'points' list"
+            raise InputFormatError(f"{source}: silhouettes[{i}] has {count}; a silhouette needs 3 to "
+                                   f"{limits.MAX_READ_POINTS} [x, y] points; {fix}")
+        try:
+            p = np.array(pts, dtype=float)
+        except (TypeError, ValueError):
+            raise InputFormatError(f"{source}: silhouettes[{i}] points must be [x, y] numbers; {fix}") from None
+        if p.ndim != 2 or p.shape[1] != 2 or not np.isfinite(p).all() or np.abs(p).max() > MAX_COORDINATE:
+            raise InputFormatError(f"{source}: silhouettes[{i}] points must be finite [x, y] pairs within "
+                                   f"|x|, |y| <= {MAX_COORDINATE:g}; {fix}")
+        if abs(signed_area(p)) <= 0.0 or not is_simple(p):
+            raise InputFormatError(f"{source}: silhouettes[{i}] encloses no area or crosses itself; {fix}")
+        if len(p) > limits.MAX_POINTS:  # what auxfab computes with, as for the shapes
+            p = resample_polyline(np.vstack([p, p[:1]]), limits.MAX_POINTS + 1)[:-1]
+        p.setflags(write=False)
+        out.append(p)
+    return out[0], out[1]
 
 
 class _NumberError(Exception):
@@ -150,6 +195,10 @@ def to_document(obj: Tessellation | Shape, report: dict | None = None) -> dict:
     }
     if frame is not None:
         doc["frame"] = {"family": frame.family, "u": frame.u.tolist(), "v": frame.v.tolist()}
+    figures = obj.metadata.get("silhouettes") if isinstance(obj, Tessellation) else None
+    if figures is not None:  # beside the shapes, not in the report: the sweep cache's input hash counts it
+        doc["silhouettes"] = [{"name": s.name, "points": np.asarray(f, float).tolist()}
+                              for s, f in zip(shapes, figures)]
     doc["report"] = json_safe(rep)
     return doc
 

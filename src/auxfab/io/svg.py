@@ -1,10 +1,14 @@
-"""SVG drawings to one silhouette contour.
+"""SVG drawings to their figures: one silhouette, or a pair, with the anchors marked on them.
 
 ``path`` (lines, arcs, Béziers flattened to a tolerance), ``polygon``,
 ``polyline`` (closed when its ends meet), ``rect``, ``circle``, ``ellipse``;
 transforms applied.  ``<line>``, ``<polyline>`` and open path segments whose
 ends meet are joined into loops; shapes under :data:`MARKER_FRACTION` of the
-drawing (vertex markers) are never the outline.  The caps of
+drawing are markers, never an outline, and a marker on an outline is one of
+its anchors.  Outlines of at least :data:`FIGURE_FRACTION` of the largest's
+area that overlap no larger one are the figures (:func:`read_svg_figures`);
+a drawing of more than two is refused unless the figures are picked, so that
+none is dropped unseen.  The caps of
 :mod:`auxfab.io.limits` (file size and kind, SVG elements, ``<use>`` depth
 and segments) are checked before decoding.
 """
@@ -12,19 +16,27 @@ and segments) are checked before decoding.
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
+from typing import NoReturn
 
 import numpy as np
 
 from ..errors import InputFormatError
 from . import limits
-from .contour import largest_contour
 
-__all__ = ["read_svg", "MARKER_FRACTION", "JOIN_TOLERANCE"]
+__all__ = ["read_svg", "read_svg_figures", "SvgFigure", "pick_figures", "describe_figures", "MARKER_FRACTION",
+           "FIGURE_FRACTION", "OVERLAP", "JOIN_TOLERANCE"]
 
 
 #: A closed shape less than this fraction of the drawing across is a marker (a dot on a vertex),
 #: never the outline.
 MARKER_FRACTION = 0.1
+#: An outline is a figure when its area is at least this fraction of the largest outline's (a figure a
+#: quarter as wide as the largest is one; specks, eyes and other details are not).
+FIGURE_FRACTION = 0.05
+#: An outline that shares more than this fraction of its area with a larger figure is part of it (a hole,
+#: a detail drawn inside, a copy drawn over it, overlapping parts of one silhouette).
+OVERLAP = 0.01
 #: Ends of ``<line>``/``<polyline>``/open path segments closer than this fraction of the drawing
 #: are joined.
 JOIN_TOLERANCE = 1e-3
@@ -208,15 +220,17 @@ def _svg_paths(svg, source: str) -> tuple[list, list]:
     return subpaths, geo
 
 
-def _join_chains(chains: list[np.ndarray], tol: float) -> list[np.ndarray]:
-    """Closed loops made of open polylines whose ends meet (within ``tol``).
+def _join_chains(chains: list[np.ndarray], tol: float) -> list[tuple[int, np.ndarray]]:
+    """Closed loops made of open polylines whose ends meet (within ``tol``), each with the index of its
+    first chain in ``chains`` (its place in document order).
 
     Only components in which every junction joins exactly two ends form a
     loop; branching or open chains are left out.
     """
     from scipy.spatial import cKDTree
 
-    chains = [c for c in chains if len(c) >= 2]
+    keep = [i for i, c in enumerate(chains) if len(c) >= 2]
+    chains = [chains[i] for i in keep]
     if not chains:
         return []
     ends = np.array([c[i] for c in chains for i in (0, -1)])
@@ -256,7 +270,7 @@ def _join_chains(chains: list[np.ndarray], tol: float) -> list[np.ndarray]:
         if ok and len(parts) >= 1:
             loop = np.vstack([q[:-1] for q in parts])
             if len(loop) >= 3:
-                loops.append(loop)
+                loops.append((keep[start], loop))  # start is the loop's first chain in document order
     return loops
 
 
@@ -264,18 +278,96 @@ def _extent(p: np.ndarray) -> float:
     return float(np.ptp(p, axis=0).max()) if len(p) else 0.0
 
 
-def _pick_outline(closed: list[np.ndarray], chains: list[np.ndarray], size: float, source: str) -> np.ndarray:
-    """The drawing's outline: the largest closed shape or joined loop that is not marker-sized."""
-    loops = _join_chains(chains, JOIN_TOLERANCE * size)
-    cands = closed + loops
-    big = [c for c in cands if _extent(c) >= MARKER_FRACTION * size]
-    if big:
-        return largest_contour(big, source, "no closed shape found")
+@dataclass(frozen=True, eq=False)
+class SvgFigure:
+    """One figure of an SVG drawing (see :func:`read_svg_figures`).
+
+    Attributes
+    ----------
+    contour : (K, 2) float
+        The outline, CCW, ``y`` up, first point not repeated.
+    markers : (M, 2) float
+        Centres of the marker dots that sit on the outline, in document order
+        (the authors' export draws one ``<circle>`` on each anchor).
+    number : int
+        The outline's place among the drawing's figures in document order (1 first), as
+        ``--pick`` counts them.
+    """
+
+    contour: np.ndarray
+    markers: np.ndarray
+    number: int
+
+    def __post_init__(self) -> None:
+        for name in ("contour", "markers"):
+            a = np.array(getattr(self, name), float).reshape(-1, 2)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+
+
+def _figure_outlines(big: list[tuple[int, np.ndarray]], source: str) -> list[tuple[int, np.ndarray]]:
+    """The figure-sized outlines of ``big`` (``(document index, closed polyline)``), in document order.
+
+    An outline is a figure when its area is at least :data:`FIGURE_FRACTION` of the largest's and it does
+    not overlap a larger figure (a hole, a detail drawn inside, a copy drawn over it, overlapping parts
+    of one silhouette: the larger outline stands for them, as before).
+    """
+    import shapely
+    from shapely.strtree import STRtree
+
+    from ..geometry import signed_area
+    from .contour import clean_contour
+
+    areas = np.array([abs(signed_area(p)) if len(p) >= 3 else 0.0 for _, p in big])
+    if not len(areas) or areas.max() <= 0.0:
+        raise InputFormatError(f"{source}: no closed shape found; the SVG needs a closed path (ending in Z), "
+                               "polygon, rect, circle or ellipse")
+    ranked = [int(i) for i in np.argsort(-areas, kind="stable") if areas[i] >= FIGURE_FRACTION * areas.max()]
+    contours = [clean_contour(big[i][1], source) for i in ranked]
+    polygons = [shapely.Polygon(c) for c in contours]
+    tree = STRtree(polygons)
+    kept: list[int] = []  # positions in ranked, largest first
+    for k, poly in enumerate(polygons):
+        near = [int(j) for j in tree.query(poly) if j < k and int(j) in kept]
+        if not any(poly.intersection(polygons[j]).area > OVERLAP * poly.area for j in near):
+            kept.append(k)
+    return sorted((big[ranked[k]][0], contours[k]) for k in kept)
+
+
+def _markers_on(contour: np.ndarray, markers: list[tuple[int, np.ndarray]], tol: float) -> np.ndarray:
+    """``(M, 2)``: the centres of ``markers`` (document order) that sit on ``contour``'s outline."""
+    import shapely
+
+    ring = shapely.LinearRing(contour)
+    on = []
+    for _, m in markers:
+        centre = 0.5 * (m.min(axis=0) + m.max(axis=0))
+        if ring.distance(shapely.Point(centre)) <= max(0.5 * _extent(m), tol):
+            on.append(centre)
+    return np.array(on, float).reshape(-1, 2)
+
+
+def _figures(closed: list[tuple[int, np.ndarray]], chains: list[tuple[int, np.ndarray]], size: float,
+             source: str) -> list[SvgFigure]:
+    """The drawing's figures in document order, with the markers on each (see :func:`read_svg_figures`)."""
+    order = [i for i, _ in chains]
+    loops = [(order[i], loop) for i, loop in _join_chains([c for _, c in chains], JOIN_TOLERANCE * size)]
+    cands = sorted(closed + loops, key=lambda c: c[0])
+    big = [c for c in cands if _extent(c[1]) >= MARKER_FRACTION * size]
+    if not big:
+        _no_outline(cands, chains, size, source)
+    markers = [c for c in cands if _extent(c[1]) < MARKER_FRACTION * size]
+    outlines = _figure_outlines(big, source)
+    return [SvgFigure(c, _markers_on(c, markers, JOIN_TOLERANCE * size), k + 1) for k, (_, c) in enumerate(outlines)]
+
+
+def _no_outline(cands: list, chains: list, size: float, source: str) -> NoReturn:
+    """Refuse a drawing without a figure-sized outline, saying what it holds instead."""
     if cands:
         raise InputFormatError(
             f"{source}: no outline found: only {len(cands)} marker-sized shape(s), at most "
-            f"{max(_extent(c) for c in cands):.3g} across in a drawing {size:.3g} across; draw the outline as a "
-            "closed path, polygon or <line>/<polyline> segments whose ends meet")
+            f"{max(_extent(c) for _, c in cands):.3g} across in a drawing {size:.3g} across; draw the outline as "
+            "a closed path, polygon or <line>/<polyline> segments whose ends meet")
     if chains:
         raise InputFormatError(f"{source}: no closed shape found: the {len(chains)} open line(s) and path(s) do not "
                                "join into a closed loop; make their ends meet or close the path (Z)")
@@ -283,31 +375,47 @@ def _pick_outline(closed: list[np.ndarray], chains: list[np.ndarray], size: floa
                            "rect, circle or ellipse")
 
 
-def read_svg(path: str | os.PathLike, tolerance: float | None = None) -> np.ndarray:
-    """The outline of an SVG drawing.
+def describe_figures(figures: list[SvgFigure] | tuple[SvgFigure, ...]) -> str:
+    """``1 (120 across at 60, -60), 2 (...)``: the figures as an error message lists them."""
+    out = []
+    for f in figures:
+        lo, hi = f.contour.min(axis=0), f.contour.max(axis=0)
+        mid = 0.5 * (lo + hi)
+        out.append(f"{f.number} ({float(np.max(hi - lo)):.3g} across at {mid[0]:.4g}, {-mid[1]:.4g})")
+    return ", ".join(out)
 
-    The outline is the largest closed element, or loop of ``<line>``,
-    ``<polyline>`` and open path segments whose ends meet, that is at least
-    :data:`MARKER_FRACTION` of the drawing across: vertex markers (small
-    circles) are never taken.  Size caps (:mod:`auxfab.io.limits`) are
-    checked on the XML before the drawing is built.
 
-    Parameters
-    ----------
-    path : str or path
-    tolerance : float, optional
-        Curve flattening step in drawing units (default: 1/400 of the
-        drawing's size).
-
-    Returns
-    -------
-    (K, 2) float, CCW, ``y`` up.
+def pick_figures(figures: list[SvgFigure], pick: tuple[int, ...] | None, source: str) -> tuple[SvgFigure, ...]:
+    """The one or two figures a drawing gives: all of them, or those ``pick`` names (1-based, document order).
 
     Raises
     ------
     InputFormatError
-        Not an SVG, too large, geometry that overflows, or no plausible outline.
+        More than two figures and no ``pick``; a ``pick`` that names a figure the drawing lacks, names one
+        twice, or names more than two.
     """
+    if pick is None:
+        if len(figures) > 2:
+            raise InputFormatError(
+                f"{source}: the drawing holds {len(figures)} figures (outlines of at least "
+                f"{FIGURE_FRACTION:.0%} of the largest's area): {describe_figures(figures)}; auxfab reads one "
+                "figure or a pair (S1, S2); choose them with --pick, e.g. --pick 1,2 (document order), or save "
+                "one file per figure")
+        return tuple(figures)
+    picked = tuple(int(k) for k in pick)
+    if not 1 <= len(picked) <= 2 or len(set(picked)) != len(picked):
+        raise InputFormatError(f"{source}: --pick {','.join(map(str, picked))} must name one figure or two "
+                               "different ones (S1, S2), e.g. --pick 1,3")
+    bad = [k for k in picked if not 1 <= k <= len(figures)]
+    if bad:
+        raise InputFormatError(f"{source}: --pick {bad[0]}: the drawing holds {len(figures)} figure(s) "
+                               f"({describe_figures(figures)}); pick among 1..{len(figures)}")
+    return tuple(figures[k - 1] for k in picked)
+
+
+def _parsed(path: str | os.PathLike, tolerance: float | None) -> tuple[list, list, float, str]:
+    """``(closed, chains, size, source)``: the drawing's closed polylines and open ones, each with its
+    place in document order, and the drawing's size.  Size caps are checked on the XML first."""
     from io import BytesIO
 
     import svgelements as se
@@ -339,7 +447,7 @@ def read_svg(path: str | os.PathLike, tolerance: float | None = None) -> np.ndar
     tol = tolerance if tolerance is not None else size / 400.0
     per_curve = limits.MAX_FLATTEN_POINTS // max(1, sum(len(sub) for sub, _, _ in subpaths))
     closed_pts, chains = [], []
-    for sub, tag, always_closed in subpaths:
+    for order, (sub, tag, always_closed) in enumerate(subpaths):
         try:
             with np.errstate(all="ignore"):
                 pts, closed = _flatten_subpath(sub, tol, min(2000, per_curve))
@@ -349,9 +457,76 @@ def read_svg(path: str | os.PathLike, tolerance: float | None = None) -> np.ndar
             raise _overflow(source, tag)
         pts = pts * np.array([1.0, -1.0])  # SVG y runs down
         if (closed or always_closed) and len(pts) >= 3:
-            closed_pts.append(pts)
+            closed_pts.append((order, pts))
         elif len(pts) >= 2:
-            chains.append(pts)
-    return _pick_outline(closed_pts, chains, size, source)
+            chains.append((order, pts))
+    return closed_pts, chains, float(size), source
 
 
+def read_svg_figures(path: str | os.PathLike, tolerance: float | None = None,
+                     pick: tuple[int, ...] | None = None) -> tuple[SvgFigure, ...]:
+    """The figures of an SVG drawing, in document order, with the marker dots on each.
+
+    An *outline* is a closed element, or a loop of ``<line>``, ``<polyline>``
+    and open path segments whose ends meet (within :data:`JOIN_TOLERANCE` of
+    the drawing), that is at least :data:`MARKER_FRACTION` of the drawing
+    across; smaller closed shapes are *markers*.  An outline is a *figure*
+    when its area is at least :data:`FIGURE_FRACTION` of the largest
+    outline's and it does not overlap a larger figure (holes, details drawn
+    inside, copies drawn over it count as part of the larger one).  The
+    markers whose centre lies on a figure's outline are its anchors (the
+    paper authors' export draws a ``<circle>`` on each).  Size caps
+    (:mod:`auxfab.io.limits`) are checked on the XML before the drawing is
+    built.
+
+    Parameters
+    ----------
+    path : str or path
+    tolerance : float, optional
+        Curve flattening step in drawing units (default: 1/400 of the
+        drawing's size).
+    pick : tuple of int, optional
+        The figures to keep (one or two, numbered from 1 in document order);
+        needed when the drawing holds more than two.
+
+    Returns
+    -------
+    tuple of 1 or 2 SvgFigure
+
+    Raises
+    ------
+    InputFormatError
+        Not an SVG, too large, geometry that overflows, no plausible outline,
+        more than two figures without ``pick``, or a ``pick`` the drawing
+        cannot satisfy.
+    """
+    closed, chains, size, source = _parsed(path, tolerance)
+    return pick_figures(_figures(closed, chains, size, source), pick, source)
+
+
+def read_svg(path: str | os.PathLike, tolerance: float | None = None) -> np.ndarray:
+    """The outline of an SVG drawing of one figure (see :func:`read_svg_figures`).
+
+    Parameters
+    ----------
+    path : str or path
+    tolerance : float, optional
+        Curve flattening step in drawing units (default: 1/400 of the
+        drawing's size).
+
+    Returns
+    -------
+    (K, 2) float, CCW, ``y`` up.
+
+    Raises
+    ------
+    InputFormatError
+        As :func:`read_svg_figures`, and a drawing of two figures (a pair, which
+        :func:`auxfab.io.read_outlines` reads).
+    """
+    figures = read_svg_figures(path, tolerance)
+    if len(figures) != 1:
+        raise InputFormatError(f"{path}: the drawing holds {len(figures)} figures ({describe_figures(figures)}), "
+                               "here one is wanted; choose it with --pick, e.g. --pick 1, or save one file per "
+                               "figure")
+    return figures[0].contour
