@@ -41,8 +41,9 @@ from .tiling import t2_contour, tiling_is_valid
 
 __all__ = ["FitResult", "fit_to_inputs", "FITS", "check_fit"]
 
-#: ``fit`` options of :func:`auxfab.optimization.optimize`: ``auto`` fits the pairs of figures that
-#: ``tessellate`` built, and leaves a drawn tessellation (and a single shape's dual) as the merge made it.
+#: ``fit`` options of :func:`auxfab.optimization.optimize`: ``auto`` fits when the figures are known (the pairs
+#: that ``tessellate`` built, which record them, :func:`auxfab.optimization.silhouettes`), and leaves a drawn
+#: tessellation (and a single shape's dual) as the merge made it; ``inputs`` fits always.
 FITS = ("auto", "inputs", "none")
 
 

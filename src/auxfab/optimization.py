@@ -13,9 +13,10 @@ Steps, each a pure function:
    (:func:`enforce_deployable`) that makes the distance to the hinge strictly
    increasing along every edge with the least radial change, keeping T1 and
    T2 simple and the closed tiling free of overlaps;
-6. fit (:func:`auxfab.fit.fit_to_inputs`, ``fit="auto"`` for ``tessellate``'s
-   pairs of figures): T1's contour moved up the gradient of the two tiles'
-   silhouette IoUs with their inputs, where the merge cut into both figures;
+6. fit (:func:`auxfab.fit.fit_to_inputs`, ``fit="auto"`` when the figures are
+   known, :func:`silhouettes`: ``tessellate``'s pairs, from their files too):
+   T1's contour moved up the gradient of the two tiles'
+   silhouette IoUs with the figures, where the merge cut into both;
    then step 5 again.  Not in the paper: its λ blend leaves the pairs of
    ``benchmarks/bench_tessellate.py`` at a median IoU of 0.751, the fit at 0.80.
 
@@ -673,10 +674,10 @@ def optimize(tess: Tessellation, *, frame: str = "auto", rotation: str | None = 
         within the tolerance whose lattice stays auxetic longest), ``merge``
         (``"scalar"``: the paper's single λ, or ``"edge"``: a λ per edge of
         T1; :func:`auxfab.merge.search_lambda`), ``fit`` (``"auto"``: fit
-        T1 to the inputs after the merge, :mod:`auxfab.fit`, when they are
-        ``tessellate``'s silhouettes, and leave a drawn tessellation as the
-        merge made it; ``"inputs"``: always; ``"none"``: never, the paper's
-        pipeline), and ``target_angle``
+        T1 to the figures after the merge, :mod:`auxfab.fit`, when they are
+        known, :func:`silhouettes`, and leave a drawn tessellation as the
+        merge made it; ``"inputs"``: always, to the shapes given when no
+        figures are known; ``"none"``: never, the paper's pipeline), and ``target_angle``
         (degrees, default None): when given, the non-adjacent edge repair
         of :func:`auxfab.repair.repair` runs last so the closed patch
         deploys freely up to that per-tile angle; its report goes to
@@ -689,9 +690,9 @@ def optimize(tess: Tessellation, *, frame: str = "auto", rotation: str | None = 
         ``frame = Frame(family, u, v)``, CDD exactly 0 for both shapes (T1
         turning ``rotation``, T2 the other way), and ``metadata["report"]``
         with ``frame, fdd_before, fdd_after, lambda, lambda_edges, merge, fit, e_sim,
-        sim, cdd_before, cdd_after, iterations, seconds, iou`` (``e_sim`` and ``iou`` measured
-        against the inputs as given, the silhouettes when they come from
-        ``tessellate``).
+        sim, cdd_before, cdd_after, iterations, seconds, iou`` (``e_sim`` measured
+        against the inputs as given; ``iou`` against the figures when known,
+        else the inputs).
 
     Raises
     ------
