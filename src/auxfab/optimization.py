@@ -420,8 +420,6 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     if frame not in ("auto",) + FAMILIES:
         raise InvalidTessellation(f"frame {frame!r} is unknown; use auto or one of {', '.join(FAMILIES)}")
     check_merge(merge)
-    known = silhouettes(tess)
-    _check_fit(fit)
     rotation, depdis_by_rotation = _resolve_rotation(tess, rotation, frame, tolerance)
     s1, s2 = tess.t1, tess.t2
     if points is not None:
@@ -437,9 +435,7 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     else:
         match = match_anchors(s1, s2, s2_anchor_shift)
     s2a = match.s2
-    # the figures T1 and T2 should read as: the silhouettes when known, else (fit="inputs") the shapes given
-    figures = known if known is not None else (s1.points, s2a.points)
-    fitted = fit == "inputs" or (fit == "auto" and known is not None)
+    figures, fitting = _figures(fit, tess, s1, s2a)
 
     # 2. template frame
     f1, f2 = fdd(s1), fdd(s2a)
@@ -463,8 +459,7 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
 
     # 5. contour deployability (the paper's heuristic, then exact enforcement); 6. the fit, then step 5 again
     heur, iterations, final, blend, anchors, blended, (dt_contour, dt_fit) = _contour_and_fit(
-        merged, anchors, (rotation, corners, alpha0, max_iterations), (s1, s2a, figures) if fitted else None, blended,
-        total)
+        merged, anchors, (rotation, corners, alpha0, max_iterations), fitting, blended, total)
     t1 = Shape(final, anchors, s1.name)
     t2 = swap_edges(t1, name=s2.name)
 
@@ -482,7 +477,7 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
         seconds={"frame": t_frame - t_start, "merge": t_merge - t_frame, "contour": dt_contour, "fit": dt_fit,
                  "total": time.perf_counter() - t_start}, iou=iou, rotation=rotation,
         depdis_by_rotation=depdis_by_rotation, lam_edges=tuple(float(x) for x in blended.lams), merge=merge,
-        fit="inputs" if fitted else "none")
+        fit="inputs" if fitting else "none")
     ap = t1.anchor_points
     out = Tessellation(t1, t2, rotation=rotation, frame=Frame(family, ap[1] - ap[0], ap[3] - ap[0]),
                        metadata={**_provenance(tess.metadata), "report": report.to_dict()}, units=tess.units)
@@ -571,10 +566,17 @@ def _contour_and_fit(merged: np.ndarray, anchors, contour: tuple, inputs: tuple 
 FIT_POINTS_FACTOR = 2
 
 
-def _check_fit(fit: str) -> None:
+def _figures(fit: str, tess: Tessellation, s1: Shape, s2: Shape) -> tuple[tuple[np.ndarray, np.ndarray], tuple | None]:
+    """The figures T1 and T2 should read as (the silhouettes when known, else the shapes ``s1``, ``s2``
+    given), and what the fit takes, ``(s1, s2, figures)``, when optimize fits (``fit="auto"``: when the
+    figures are known), else None."""
     from .fit import check_fit
 
-    check_fit(fit)
+    check_fit(fit)  # before the deformation, the merge and the fit (the steps that take the time)
+    known = silhouettes(tess)
+    figures = known if known is not None else (s1.points, s2.points)
+    fitted = fit == "inputs" or (fit == "auto" and known is not None)
+    return figures, ((s1, s2, figures) if fitted else None)
 
 
 def silhouettes(tess: Tessellation) -> tuple[np.ndarray, np.ndarray] | None:
