@@ -13,9 +13,10 @@ Steps, each a pure function:
    (:func:`enforce_deployable`) that makes the distance to the hinge strictly
    increasing along every edge with the least radial change, keeping T1 and
    T2 simple and the closed tiling free of overlaps;
-6. fit (:func:`auxfab.fit.fit_to_inputs`, ``fit="auto"`` for ``tessellate``'s
-   pairs of figures): T1's contour moved up the gradient of the two tiles'
-   silhouette IoUs with their inputs, where the merge cut into both figures;
+6. fit (:func:`auxfab.fit.fit_to_inputs`, ``fit="auto"`` when the figures are
+   known, :func:`silhouettes`: ``tessellate``'s pairs, from their files too):
+   T1's contour moved up the gradient of the two tiles'
+   silhouette IoUs with the figures, where the merge cut into both;
    then step 5 again.  Not in the paper: its λ blend leaves the pairs of
    ``benchmarks/bench_tessellate.py`` at a median IoU of 0.751, the fit at 0.80.
 
@@ -419,7 +420,6 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     if frame not in ("auto",) + FAMILIES:
         raise InvalidTessellation(f"frame {frame!r} is unknown; use auto or one of {', '.join(FAMILIES)}")
     check_merge(merge)
-    fitted = _fits(fit, tess.metadata)
     rotation, depdis_by_rotation = _resolve_rotation(tess, rotation, frame, tolerance)
     s1, s2 = tess.t1, tess.t2
     if points is not None:
@@ -435,6 +435,7 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     else:
         match = match_anchors(s1, s2, s2_anchor_shift)
     s2a = match.s2
+    figures, fitting = _figures(fit, tess, s1, s2a)
 
     # 2. template frame
     f1, f2 = fdd(s1), fdd(s2a)
@@ -458,12 +459,12 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
 
     # 5. contour deployability (the paper's heuristic, then exact enforcement); 6. the fit, then step 5 again
     heur, iterations, final, blend, anchors, blended, (dt_contour, dt_fit) = _contour_and_fit(
-        merged, anchors, (rotation, corners, alpha0, max_iterations), (s1, s2a) if fitted else None, blended, total)
+        merged, anchors, (rotation, corners, alpha0, max_iterations), fitting, blended, total)
     t1 = Shape(final, anchors, s1.name)
     t2 = swap_edges(t1, name=s2.name)
 
     # the merge can turn a tile away from its input's pose: the alignment starts from the best coarse rotation
-    iou = (posed_iou(s1.points, t1.points), posed_iou(s2a.points, t2.points))
+    iou = (posed_iou(figures[0], t1.points), posed_iou(figures[1], t2.points))
     cdd_after = [cdd(t1, rotation), cdd(t2, opposite(rotation))]
     if max(cdd_after) != 0.0:  # pragma: no cover - enforce_deployable guarantees it
         raise OptimizationError(f"internal error: CDD after optimization is {cdd_after}, expected 0")
@@ -476,7 +477,7 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
         seconds={"frame": t_frame - t_start, "merge": t_merge - t_frame, "contour": dt_contour, "fit": dt_fit,
                  "total": time.perf_counter() - t_start}, iou=iou, rotation=rotation,
         depdis_by_rotation=depdis_by_rotation, lam_edges=tuple(float(x) for x in blended.lams), merge=merge,
-        fit="inputs" if fitted else "none")
+        fit="inputs" if fitting else "none")
     ap = t1.anchor_points
     out = Tessellation(t1, t2, rotation=rotation, frame=Frame(family, ap[1] - ap[0], ap[3] - ap[0]),
                        metadata={**_provenance(tess.metadata), "report": report.to_dict()}, units=tess.units)
@@ -536,14 +537,15 @@ def _deployable(points: np.ndarray, anchors, rotation: str, corners: np.ndarray,
     return heur, iterations, final, blend
 
 
-def _contour_and_fit(merged: np.ndarray, anchors, contour: tuple, inputs: tuple[Shape, Shape] | None, blended,
+def _contour_and_fit(merged: np.ndarray, anchors, contour: tuple, inputs: tuple | None, blended,
                      total: int) -> tuple:
     """Steps 5 and 6: ``(heuristic, iterations, final, blend, anchors, merge result, (seconds, seconds))``.
 
-    With ``inputs`` (S1, S2), T1's contour moves towards them from the
-    deployable contour (a valid tiling, which the merged contour need not
-    be), and step 5 runs again for the edges the fit moved; E_sim is then
-    the fitted contour's.
+    With ``inputs`` (S1, S2 and the figures ``((M1, 2), (M2, 2))`` they should
+    read as), T1's contour moves towards the figures from the deployable
+    contour (a valid tiling, which the merged contour need not be), and
+    step 5 runs again for the edges the fit moved; E_sim is then the fitted
+    contour's (against S1 and S2).
     """
     from .fit import fit_to_inputs
 
@@ -552,8 +554,7 @@ def _contour_and_fit(merged: np.ndarray, anchors, contour: tuple, inputs: tuple[
     t1 = time.perf_counter()
     if inputs is not None:
         corners = contour[1]
-        moved = fit_to_inputs(final, anchors, corners, inputs[0].points, inputs[1].points,
-                              count=FIT_POINTS_FACTOR * total)
+        moved = fit_to_inputs(final, anchors, corners, inputs[2][0], inputs[2][1], count=FIT_POINTS_FACTOR * total)
         anchors = moved.anchors
         blended = _rescored(blended, inputs[0], inputs[1], moved.points, anchors, corners)
         heur, iterations, final, blend = _deployable(moved.points, anchors, *contour)
@@ -565,15 +566,34 @@ def _contour_and_fit(merged: np.ndarray, anchors, contour: tuple, inputs: tuple[
 FIT_POINTS_FACTOR = 2
 
 
-def _fits(fit: str, metadata) -> bool:
-    """Whether optimize fits T1 to the inputs (:mod:`auxfab.fit`): ``auto`` does for ``tessellate``'s pairs."""
+def _figures(fit: str, tess: Tessellation, s1: Shape, s2: Shape) -> tuple[tuple[np.ndarray, np.ndarray], tuple | None]:
+    """The figures T1 and T2 should read as (the silhouettes when known, else the shapes ``s1``, ``s2``
+    given), and what the fit takes, ``(s1, s2, figures)``, when optimize fits (``fit="auto"``: when the
+    figures are known), else None."""
     from .fit import check_fit
 
-    check_fit(fit)
-    # a single shape's S2 is only its own swap, not a figure to read as: auto fits pairs of figures
-    figures = metadata.get("source")
-    return fit == "inputs" or (fit == "auto" and _labelled(metadata) and isinstance(figures, list)
-                               and len(figures) == 2)
+    check_fit(fit)  # before the deformation, the merge and the fit (the steps that take the time)
+    known = silhouettes(tess)
+    figures = known if known is not None else (s1.points, s2.points)
+    fitted = fit == "inputs" or (fit == "auto" and known is not None)
+    return figures, ((s1, s2, figures) if fitted else None)
+
+
+def silhouettes(tess: Tessellation) -> tuple[np.ndarray, np.ndarray] | None:
+    """The two figures ``tess`` should read as, when known; ``fit="auto"`` fits to them.
+
+    Recorded by ``tessellate`` (``metadata["silhouettes"]``, also read from
+    a tessellation file), or an anchor-search candidate's own two shapes
+    (the silhouettes, anchors labelled).  None for a drawn tessellation and
+    for a single shape's dual, whose S2 is only its swap, not a figure.
+    """
+    recorded = _provenance(tess.metadata).get("silhouettes")
+    if recorded is not None and len(recorded) == 2:
+        return np.asarray(recorded[0], float), np.asarray(recorded[1], float)
+    figures = tess.metadata.get("source")
+    if _labelled(tess.metadata) and isinstance(figures, list) and len(figures) == 2:
+        return tess.t1.points, tess.t2.points
+    return None
 
 
 def _rescored(blended, s1: Shape, s2: Shape, points: np.ndarray, anchors, corners: np.ndarray):
@@ -656,10 +676,10 @@ def optimize(tess: Tessellation, *, frame: str = "auto", rotation: str | None = 
         within the tolerance whose lattice stays auxetic longest), ``merge``
         (``"scalar"``: the paper's single λ, or ``"edge"``: a λ per edge of
         T1; :func:`auxfab.merge.search_lambda`), ``fit`` (``"auto"``: fit
-        T1 to the inputs after the merge, :mod:`auxfab.fit`, when they are
-        ``tessellate``'s silhouettes, and leave a drawn tessellation as the
-        merge made it; ``"inputs"``: always; ``"none"``: never, the paper's
-        pipeline), and ``target_angle``
+        T1 to the figures after the merge, :mod:`auxfab.fit`, when they are
+        known, :func:`silhouettes`, and leave a drawn tessellation as the
+        merge made it; ``"inputs"``: always, to the shapes given when no
+        figures are known; ``"none"``: never, the paper's pipeline), and ``target_angle``
         (degrees, default None): when given, the non-adjacent edge repair
         of :func:`auxfab.repair.repair` runs last so the closed patch
         deploys freely up to that per-tile angle; its report goes to
@@ -672,9 +692,9 @@ def optimize(tess: Tessellation, *, frame: str = "auto", rotation: str | None = 
         ``frame = Frame(family, u, v)``, CDD exactly 0 for both shapes (T1
         turning ``rotation``, T2 the other way), and ``metadata["report"]``
         with ``frame, fdd_before, fdd_after, lambda, lambda_edges, merge, fit, e_sim,
-        sim, cdd_before, cdd_after, iterations, seconds, iou`` (``e_sim`` and ``iou`` measured
-        against the inputs as given, the silhouettes when they come from
-        ``tessellate``).
+        sim, cdd_before, cdd_after, iterations, seconds, iou`` (``e_sim`` measured
+        against the inputs as given; ``iou`` against the figures when known,
+        else the inputs).
 
     Raises
     ------
