@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,10 +29,12 @@ from auxfab.metric import (
     fdd_batch,
     nearest_frame,
     opposite,
+    point_weights,
     rank,
     shape_metric,
 )
 from auxfab.model import Shape, Tessellation
+from auxfab.tiling import dual_tessellation
 
 # Which families contain a template of each family (the nesting of docs/geometry.md).
 CONTAINS = {
@@ -252,13 +259,23 @@ def test_hooked_shape_is_as_constructed():
     np.testing.assert_array_equal(HOOKED.edge(0), np.array(HOOK))
 
 
+def _weight(points, j) -> float:
+    """CDD weight of point ``j`` of a closed contour: 100 times its half-segments' share of the perimeter."""
+    pts = [tuple(p) for p in np.asarray(points).tolist()]
+    n = len(pts)
+    perimeter = sum(math.dist(pts[i], pts[(i + 1) % n]) for i in range(n))
+    share = 0.5 * (math.dist(pts[j - 1], pts[j]) + math.dist(pts[j], pts[(j + 1) % n]))
+    return 100 * share / perimeter
+
+
 def test_cdd_by_hand_ccw_turn():
     # CCW turn: hinged at the start, c = p0. Distances from c: p1 = 2, p2 = sqrt(10), p3 = 1.3.
     p0, p1, p2, p3 = HOOK
     c = p0
     assert math.dist(c, p3) < math.dist(c, p1) < math.dist(c, p2)
-    # p1 is obstructed by p3 only (p2 is farther), p2 by p3 only: N_1 = N_2 = 1
-    expected = _theta(c, p1, p3) / (math.pi * 1) + _theta(c, p2, p3) / (math.pi * 1)
+    # p1 is obstructed by p3 only (p2 is farther), p2 by p3 only: the mean of one angle is that angle
+    w = [_weight(HOOKED.points, j) for j in range(4)]
+    expected = (w[1] * _theta(c, p1, p3) + w[2] * _theta(c, p2, p3)) / math.pi
     e = cdd_edges(HOOKED, "ccw")
     assert e[0] == pytest.approx(expected, rel=1e-12)
     assert expected > 0.1
@@ -273,8 +290,11 @@ def test_cdd_by_hand_cw_turn():
     c = q0
     d1, d2, d3 = math.dist(c, q1), math.dist(c, q2), math.dist(c, q3)
     assert d2 < d3 < d1
-    # q1 is obstructed by q2 and q3 (N = 2); q2 is not (q3 is farther)
-    expected = (_theta(c, q1, q2) + _theta(c, q1, q3)) / (math.pi * 2)
+    # q1 is obstructed by q2 and q3: the mean of their angles weighted by their length shares
+    # (the contour points p1 and p0); q2 is not obstructed (q3 is farther)
+    w = [_weight(HOOKED.points, j) for j in range(4)]
+    mean = (w[1] * _theta(c, q1, q2) + w[0] * _theta(c, q1, q3)) / (w[1] + w[0])
+    expected = w[2] * mean / math.pi
     e = cdd_edges(HOOKED, "cw")
     assert e[0] == pytest.approx(expected, rel=1e-12)
     np.testing.assert_array_equal(e[1:], 0.0)
@@ -282,8 +302,108 @@ def test_cdd_by_hand_cw_turn():
     assert abs(e[0] - cdd_edges(HOOKED, "ccw")[0]) > 1e-3
 
 
+def _paper_cdd_edge(walk: np.ndarray) -> float:
+    """Paper Eq. 3 for one walked edge, written out: sum over points of the mean angle / pi."""
+    c = walk[0]
+    # squared distances from the differences, as metric.py rounds them: a regular polygon has
+    # pairs at equal distance from the hinge, and both sides must break those ties alike
+    r2 = [(x - c[0]) * (x - c[0]) + (y - c[1]) * (y - c[1]) for x, y in walk.tolist()]
+    total = 0.0
+    for i in range(1, len(walk)):
+        angles = [_theta(c, walk[i], walk[k]) for k in range(i + 1, len(walk)) if r2[k] < r2[i]]
+        if angles:
+            total += sum(angles) / (math.pi * len(angles))
+    return total
+
+
+def test_cdd_on_100_evenly_spaced_points_is_the_papers_sum():
+    # a regular 100-gon: every segment has the same length, so every weight is 1; edge 0 runs
+    # over 60 % of the circle and comes back towards its hinge after the antipode
+    t = 2 * np.pi * np.arange(100) / 100
+    s = Shape(np.column_stack([np.cos(t), np.sin(t)]), (0, 60, 75, 90), "ring")
+    np.testing.assert_allclose(point_weights(s.points[None]), 1.0, rtol=1e-12)
+    for turn in ("ccw", "cw"):
+        e = cdd_edges(s, turn)
+        for k in range(4):
+            walk = s.edge(k) if turn == "ccw" else s.edge(k)[::-1]
+            assert e[k] == pytest.approx(_paper_cdd_edge(walk), rel=1e-12, abs=0)
+        assert e[0] > 1.0
+
+
 @pytest.mark.parametrize("fixture", ["square_tessellation", "rectangle_tessellation", "rhombus_tessellation",
                                      "parallelogram_tessellation"])
+def zigzag_tile(per_edge: int) -> Shape:
+    """A unit-square tile whose bottom edge is a Z walking back towards its hinge (from either end).
+
+    The same smooth curve at every ``per_edge``; about a third of the bottom
+    edge is obstructed, the other edges are radially monotone.
+    """
+    t = np.arange(per_edge) / per_edge
+    s = np.sin(2 * np.pi * t)
+    edges = [np.column_stack([t + 0.3 * s, 0.12 * s]), np.column_stack([1 + 0.08 * np.sin(np.pi * t), t]),
+             np.column_stack([1 - t, 1 + 0.05 * s]), np.column_stack([np.zeros(per_edge), 1 - t])]
+    k = per_edge
+    return Shape(np.vstack(edges), (0, k, 2 * k, 3 * k), "zigzag")
+
+
+# Resolution independence (docs/geometry.md): CDD weighs each point by its share of the
+# contour length, so resamplings of one curve estimate one value. What is left is the error
+# of sampling the curve: at 100 points a point is 1 % of the contour and the obstructed
+# stretch of the zigzag holds 8 of them, so the onset and the end of the obstruction fall
+# anywhere in a point's share; from 1,000 points on the values settle.
+RESOLUTION_TOL = {100: 0.15, 1000: 0.01}
+
+
+@pytest.mark.parametrize("rotation", ["ccw", "cw"])
+def test_depdis_does_not_depend_on_the_sampling(rotation):
+    tess = dual_tessellation(zigzag_tile(5000), rotation=rotation)
+    at = {n: evaluate(tess.replace(t1=resample(tess.t1, n), t2=resample(tess.t2, n))).depdis
+          for n in (100, 1000, 5000)}
+    assert at[5000] > 1.0  # obstructed: there is something to agree on
+    for n, tol in RESOLUTION_TOL.items():
+        assert at[n] == pytest.approx(at[5000], rel=tol), at
+    # the paper's plain sum grows with the point count (50 times from 100 to 5,000 points):
+    # each point of the 5,000 weighs 1/50 of a point of the 100
+    w = point_weights(resample(tess.t1, 5000).points[None])
+    assert w.mean() == pytest.approx(100 / 5000, rel=1e-12)
+
+
+# Peak memory of a 10,000-point `auxfab metric` (the issue's case: 4 GB of pair indices and a
+# MemoryError before). VmHWM is the child's own peak since exec.
+_CHILD = """
+import contextlib, io, json, sys
+from auxfab.cli import main
+buf = io.StringIO()
+with contextlib.redirect_stdout(buf):
+    code = main(sys.argv[1:])
+with open("/proc/self/status") as f:
+    peak_kb = next(int(x.split()[1]) for x in f if x.startswith("VmHWM:"))
+print(json.dumps({"code": code, "peak_mb": peak_kb / 1024, "doc": json.loads(buf.getvalue())}))
+"""
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads VmHWM from /proc")
+def test_metric_of_a_10000_point_pair_in_bounded_memory(tmp_path, example_tessellation):
+    from auxfab import io
+
+    ex = example_tessellation
+    big = ex.replace(t1=resample(ex.t1, 10_000), t2=resample(ex.t2, 10_000))
+    path = io.write(big, tmp_path / "big.json")
+    p = subprocess.run([sys.executable, "-c", _CHILD, "metric", str(path), "--rotation", "auto", "--json"],
+                       capture_output=True, text=True, timeout=600,
+                       env=dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1"))
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout)
+    assert r["code"] == 0
+    assert r["peak_mb"] < 500, r["peak_mb"]
+    (res,) = r["doc"]["results"]
+    assert res["rotation"] == "cw"  # as at the example's own 100 points
+    # the same geometry at half the points gives the same DepDis (RESOLUTION_TOL at 1,000 and up)
+    half = evaluate(ex.replace(t1=resample(ex.t1, 5000), t2=resample(ex.t2, 5000), rotation=res["rotation"]))
+    assert res["depdis"] == pytest.approx(half.depdis, rel=RESOLUTION_TOL[1000])
+    assert res["depdis"] > 0.1
+
+
 def test_cdd_is_zero_for_radially_monotone_edges(request, fixture):
     tess = request.getfixturevalue(fixture)
     for s in tess.shapes:

@@ -32,6 +32,8 @@ __all__ = [
     "cdd_edges_batch",
     "cdd",
     "edge_walk",
+    "point_weights",
+    "CDD_POINTS",
     "ShapeMetric",
     "TessellationMetric",
     "shape_metric",
@@ -182,11 +184,36 @@ def choose_family(fdds: dict[str, float], tolerance: float = 0.01, forced: str |
 
 # -- CDD ----------------------------------------------------------------------
 
+#: The paper's point count (§4.1: "N is 100"). CDD is the paper's sum over points, each point
+#: weighted by its share of the contour length times ``CDD_POINTS``: on ``CDD_POINTS`` evenly
+#: spaced points every weight is 1 and the value is the paper's; on any other sampling of the
+#: same curve it estimates the same value (the sum is a Riemann sum of a line integral).
+CDD_POINTS = 100
+
+#: Entries of the pairwise obstruction table of one block of ``cdd_edges_batch``. It bounds the
+#: memory (under 100 bytes per obstructed pair of a block, so about 100 MB at worst) whatever
+#: the contour's length, and a block still holds a hundred or more 100-point shapes.
+_BLOCK = 1 << 20
+
+
 def _turn_sign(turn: np.ndarray | str, bsz: int) -> np.ndarray:
     """``(B,)`` +1 (CCW) / -1 (CW) from ``"ccw"``, ``"cw"`` or a per-shape array."""
     if isinstance(turn, str):
         return np.full(bsz, 1 if turn == "ccw" else -1)
     return np.asarray(turn).reshape(bsz)
+
+
+def _walk_indices(anchors: np.ndarray, n: int, sign: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(B, 4, M)`` point indices of each edge from its hinge end (padded with the last) and validity."""
+    start, end = anchors, np.roll(anchors, -1, axis=1)
+    length = (end - start) % n + 1  # (B, 4)
+    m = int(length.max())
+    j = np.arange(m)[None, None, :]
+    valid = j < length[..., None]
+    jj = np.minimum(j, length[..., None] - 1)
+    fwd = (start[..., None] + jj) % n
+    bwd = (end[..., None] - jj) % n
+    return np.where((sign > 0)[:, None, None], fwd, bwd), valid
 
 
 def edge_walk(points: np.ndarray, anchors: np.ndarray, turn: np.ndarray | str) -> tuple[np.ndarray, np.ndarray]:
@@ -204,26 +231,49 @@ def edge_walk(points: np.ndarray, anchors: np.ndarray, turn: np.ndarray | str) -
     -------
     walk : (B, 4, M, 2) float, padded with the last point
     valid : (B, 4, M) bool
+
+    >>> sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    >>> walk, valid = edge_walk(sq[None], np.array([[0, 1, 2, 3]]), "cw")
+    >>> walk[0, 0].tolist(), bool(valid.all())
+    ([[1.0, 0.0], [0.0, 0.0]], True)
     """
     pts = np.asarray(points, float)
     anc = np.asarray(anchors, dtype=np.int64)
-    bsz, n = pts.shape[:2]
-    sign = _turn_sign(turn, bsz)
-    start, end = anc, np.roll(anc, -1, axis=1)
-    length = (end - start) % n + 1  # (B, 4)
-    m = int(length.max())
-    j = np.arange(m)[None, None, :]
-    valid = j < length[..., None]
-    jj = np.minimum(j, length[..., None] - 1)
-    fwd = (start[..., None] + jj) % n
-    bwd = (end[..., None] - jj) % n
-    idx = np.where((sign > 0)[:, None, None], fwd, bwd)
+    idx, valid = _walk_indices(anc, pts.shape[1], _turn_sign(turn, len(pts)))
     walk = np.take_along_axis(pts[:, None, :, :], idx[..., None], axis=2)
     return walk, valid
 
 
+def point_weights(points: np.ndarray) -> np.ndarray:
+    """Weight of each contour point in CDD: ``CDD_POINTS`` times its share of the perimeter.
+
+    A point's share is half of each of its two segments, so evenly spaced
+    points all weigh ``CDD_POINTS / N``.
+
+    Parameters
+    ----------
+    points : (B, N, 2) float
+
+    Returns
+    -------
+    (B, N) float, summing to ``CDD_POINTS`` per shape.
+
+    >>> sq = np.array([[[0, 0], [1, 0], [1, 1], [0, 1]]], float)
+    >>> point_weights(sq).tolist()
+    [[25.0, 25.0, 25.0, 25.0]]
+    """
+    p = np.asarray(points, float)
+    seg = np.linalg.norm(np.roll(p, -1, axis=1) - p, axis=-1)  # seg[j]: p_j -> p_j+1
+    share = 0.5 * (seg + np.roll(seg, 1, axis=1))
+    return CDD_POINTS * share / seg.sum(axis=1, keepdims=True)
+
+
 def cdd_edges_batch(points: np.ndarray, anchors: np.ndarray, turn: np.ndarray | str, chunk: int = 256) -> np.ndarray:
     """CDD of every edge of a batch of shapes.
+
+    The pairs of points are visited in blocks of at most ``2**20`` pairs,
+    so memory stays bounded for any contour length (10,000 points take
+    about 1 s and under 200 MB); ``chunk`` caps the shapes per block.
 
     Parameters
     ----------
@@ -233,50 +283,84 @@ def cdd_edges_batch(points: np.ndarray, anchors: np.ndarray, turn: np.ndarray | 
 
     Returns
     -------
-    (B, 4) float
+    (B, 4) float: per edge, the sum over its obstructed points of
+    ``weight_i * (weighted mean of theta_k) / pi`` (docs/geometry.md).
+
+    >>> sq = np.array([[[0, 0], [1, 0], [1, 1], [0, 1]]], float)
+    >>> cdd_edges_batch(sq, np.array([[0, 1, 2, 3]]), "ccw").tolist()
+    [[0.0, 0.0, 0.0, 0.0]]
     """
     pts = np.asarray(points, float)
-    bsz = len(pts)
+    bsz, n = pts.shape[:2]
     sign = _turn_sign(turn, bsz)
     anc = np.asarray(anchors, dtype=np.int64)
     out = np.zeros((bsz, 4))
     if bsz == 0:
         return out
-    # the pairwise tables are (chunk, 4, M, M): keep them near 2**24 entries for long edges
-    m = int(((np.roll(anc, -1, axis=1) - anc) % pts.shape[1] + 1).max())
-    chunk = max(1, min(int(chunk), (1 << 24) // (4 * m * m)))
+    wts = point_weights(pts)
+    m = int(((np.roll(anc, -1, axis=1) - anc) % n + 1).max())
+    chunk = max(1, min(int(chunk), _BLOCK // (4 * m * m)))
     for s in range(0, bsz, chunk):
         sl = slice(s, s + chunk)
-        walk, valid = edge_walk(pts[sl], anc[sl], sign[sl])
-        out[sl] = _cdd_walk(walk, valid)
+        idx, valid = _walk_indices(anc[sl], n, sign[sl])
+        walk = np.take_along_axis(pts[sl, None, :, :], idx[..., None], axis=2)
+        w = np.take_along_axis(wts[sl, None, :], idx, axis=2)
+        out[sl] = _cdd_walk(walk, valid, w)
     return out
 
 
-def _cdd_walk(walk: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    rel = walk - walk[:, :, :1, :]
-    r2 = (rel**2).sum(-1)  # (b, 4, m)
-    m = walk.shape[2]
-    later = np.triu(np.ones((m, m), bool), 1)  # k > i
-    obst = later & (r2[..., None, :] < r2[..., :, None]) & valid[..., :, None] & valid[..., None, :]
-    bi, ei, ii, kk = np.nonzero(obst)
-    res = np.zeros(walk.shape[:2])
-    if len(bi) == 0:
-        return res
-    pi = walk[bi, ei, ii]
-    d = walk[bi, ei, kk] - pi
-    t = rel[bi, ei, ii]
-    t = np.stack([-t[:, 1], t[:, 0]], axis=1)  # tangent of the circle about the hinge
-    dot = np.abs((d * t).sum(1))
-    cross = np.abs(d[:, 0] * t[:, 1] - d[:, 1] * t[:, 0])
-    theta = np.arctan2(cross, dot)  # in [0, pi/2]
-    # per obstructed point: mean angle / pi, then sum over points of the edge
-    flat = (bi * walk.shape[1] + ei) * m + ii
-    sums = np.bincount(flat, weights=theta, minlength=res.size * m)
-    counts = np.bincount(flat, minlength=res.size * m)
+def _cdd_walk(walk: np.ndarray, valid: np.ndarray, weight: np.ndarray) -> np.ndarray:
+    """``(b, 4)`` CDD of walked edges ``(b, 4, m, 2)``, a block of rows ``i`` at a time."""
+    b, _, m, _ = walk.shape
+    rel = (walk - walk[:, :, :1, :]).reshape(-1, m, 2)  # from the hinge
+    r2 = (rel**2).sum(-1)
+    valid = valid.reshape(-1, m)
+    # padding never obstructs (+inf) nor is obstructed (-inf)
+    r2_k = np.where(valid, r2, np.inf)
+    r2_i = np.where(valid, r2, -np.inf)
+    rx, ry, w = rel[..., 0].ravel(), rel[..., 1].ravel(), weight.reshape(-1)
+    n_edges = len(r2)
+    res = np.zeros(n_edges)
+    # row 0 is the hinge (never obstructed); row i only looks at the columns k > i
+    rows = max(1, _BLOCK // (n_edges * m))
+    for i0 in range(1, m - 1, rows):
+        i1 = min(i0 + rows, m - 1)
+        res += _cdd_rows(r2_i[:, i0:i1], r2_k[:, i0 + 1:], i0, m, rx, ry, w)
+    return res.reshape(b, 4)
+
+
+def _cdd_rows(r2_i: np.ndarray, r2_k: np.ndarray, i0: int, m: int,
+              rx: np.ndarray, ry: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``(E,)`` CDD of rows ``i0 .. i0 + R - 1`` of ``E`` edges against their columns ``k > i0``."""
+    n_edges, nr = r2_i.shape
+    later = np.arange(i0 + 1, m)[None, :] > np.arange(i0, i0 + nr)[:, None]
+    obst = later & (r2_k[:, None, :] < r2_i[:, :, None])  # (E, R, W)
+    counts = obst.sum(axis=2).ravel()
+    out = np.zeros(n_edges)
     has = counts > 0
-    per_point = np.zeros_like(sums)
-    per_point[has] = sums[has] / (np.pi * counts[has])
-    return per_point.reshape(walk.shape[0], walk.shape[1], m).sum(-1)
+    if not has.any():
+        return out
+    e, r, c = np.nonzero(obst)  # row-major: the pairs of one row i are consecutive
+    del obst
+    e *= m
+    e += i0
+    pi, pk = e + r, e + 1 + c  # flat indices e * m + i and e * m + k
+    del e, r, c
+    ax, ay = rx[pi], ry[pi]
+    dx, dy = rx[pk] - ax, ry[pk] - ay
+    # the tangent of the circle about the hinge is rel turned by 90 degrees: (-ay, ax)
+    theta = np.arctan2(np.abs(dx * ax + dy * ay), np.abs(dy * ax - dx * ay))  # in [0, pi/2]
+    del ax, ay, dx, dy, pi
+    wk = w[pk]
+    starts = (np.cumsum(counts) - counts)[has]
+    mass = np.add.reduceat(wk, starts)
+    theta *= wk
+    sums = np.add.reduceat(theta, starts)
+    # a point's mean angle over its obstructions, weighted by their length shares
+    mean = np.divide(sums, np.pi * mass, out=np.zeros_like(sums), where=mass > 0)
+    w_i = w.reshape(n_edges, m)[:, i0:i0 + nr].ravel()[has]
+    edge = np.flatnonzero(has) // nr
+    return np.bincount(edge, weights=mean * w_i, minlength=n_edges)
 
 
 def cdd_edges(shape: Shape, turn: str = "ccw") -> np.ndarray:
