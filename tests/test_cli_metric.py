@@ -8,10 +8,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from auxfab import io
-from auxfab.metric import evaluate, shape_metric
+from auxfab.metric import EXACT_TOL, choose_rotation, evaluate, is_exact, pick_rotation, shape_metric
+from auxfab.model import Shape
 from conftest import run_main, run_process
 
 DATA = Path(__file__).parent / "data"
@@ -149,7 +151,7 @@ def test_rotation_auto_picks_the_lower_depdis(capsys, tmp_path, example_tessella
 
     exact = optimize(example_tessellation, rotation="ccw", points=60)
     for own in ("ccw", "cw"):
-        assert evaluate(exact.replace(rotation=own)).depdis == 0.0
+        assert is_exact(evaluate(exact.replace(rotation=own)).depdis)
         path = io.write(exact.replace(rotation=own), tmp_path / f"{own}.json")
         code, out, _ = run_main(capsys, "metric", path, "--rotation", "auto", "--json")
         assert code == 0 and json.loads(out)["results"][0]["rotation"] == own
@@ -160,6 +162,97 @@ def test_rotation_auto_picks_the_lower_depdis(capsys, tmp_path, example_tessella
     assert code == 0, err
     assert doc["rotation"] == "cw" and doc["report"]["rotation"] == "cw"
     assert doc["report"]["rotation_auto"] == pytest.approx({"ccw": ccw, "cw": cw}, rel=0.05)
+
+
+@pytest.fixture(scope="module")
+def exact_pair():
+    """An exact tessellation (optimize's output: FDD within EXACT_TOL, CDD 0 both ways)."""
+    from auxfab.optimization import optimize
+
+    return optimize(io.read("example:"), rotation="ccw", points=60)
+
+
+def _nudged(tess, seed: int):
+    """``tess`` with every coordinate moved by +-1e-15 of the tile's extent (a few rounding steps)."""
+    rng = np.random.default_rng(seed)
+    extent = float(np.ptp(tess.t1.points))
+    shapes = [Shape(s.points + 1e-15 * extent * rng.choice([-1.0, 1.0], s.points.shape), s.anchors, s.name)
+              for s in tess.shapes]
+    return tess.replace(t1=shapes[0], t2=shapes[1])
+
+
+def _report(capsys, path, *opts):
+    code, out, err = run_main(capsys, "metric", str(path), "--json", *opts)
+    assert code == 0, err
+    return json.loads(out)["results"]
+
+
+def _table(capsys, path, *opts) -> str:
+    code, out, err = run_main(capsys, "metric", str(path), *opts)
+    assert code == 0, err
+    from auxfab.commands.metric import _fit
+
+    return out.replace(_fit(str(path), 28), "INPUT")
+
+
+def _same_report(got, ref) -> None:
+    """Equal documents: the zeros (exact figures) exactly, the other figures within EXACT_TOL."""
+    if isinstance(ref, dict):
+        assert set(got) == set(ref)
+        for k in ref:
+            if k != "input":
+                _same_report(got[k], ref[k])
+    elif isinstance(ref, list):
+        assert len(got) == len(ref)
+        for a, b in zip(got, ref):
+            _same_report(a, b)
+    elif isinstance(ref, float):
+        # a figure within EXACT_TOL of 0 is reported as 0 (metric.snap), so the nudge cannot show there
+        assert (got == 0.0) if ref == 0.0 else (got == pytest.approx(ref, abs=EXACT_TOL))
+    else:
+        assert got == ref
+
+
+def test_exact_results_do_not_move_under_1e15_perturbations(capsys, tmp_path, exact_pair):
+    """Issue 26: another OpenBLAS kernel gave DepDis 3.2e-17 for an exact tessellation, and ties
+    were broken by ``==``. Nudged copies must give the same reports, ties and choices."""
+    for own in ("ccw", "cw"):
+        base = exact_pair.replace(rotation=own)
+        ref_path = io.write(base, tmp_path / f"ref_{own}.json")
+        ref_auto = _report(capsys, ref_path, "--rotation", "auto")
+        ref_plain = _report(capsys, ref_path)
+        ref_table = _table(capsys, ref_path, "--rotation", "auto")
+        assert all(s["depdis"] == 0.0 for r in ref_auto + ref_plain for s in r["shapes"])
+        assert ref_auto[0]["rotation"] == own  # an exact pair deploys both ways: a tie keeps the file's own
+        for seed in range(4):
+            nudged = _nudged(base, seed)
+            assert any(not np.array_equal(a.points, b.points) for a, b in zip(nudged.shapes, base.shapes))
+            turn, scores = choose_rotation(nudged)
+            assert turn == own and scores == {"ccw": 0.0, "cw": 0.0}  # reported as 0: no rounding left
+            path = io.write(nudged, tmp_path / f"n_{own}_{seed}.json")
+            # the reports are the same, figure for figure, apart from the file name
+            for opts, ref in ((("--rotation", "auto"), ref_auto), ((), ref_plain)):
+                _same_report(_report(capsys, path, *opts), ref)
+            assert _table(capsys, path, "--rotation", "auto") == ref_table
+    # optimize --rotation auto keeps the input's direction on a tie as well
+    for own in ("ccw", "cw"):
+        src = io.write(_nudged(exact_pair.replace(rotation=own), 9), tmp_path / f"opt_{own}.json")
+        out_json = tmp_path / f"o_{own}.json"
+        code, _, err = run_main(capsys, "optimize", src, "--rotation", "auto", "-o", out_json)
+        assert code == 0, err
+        doc = json.loads(out_json.read_text())
+        assert doc["rotation"] == own and doc["report"]["rotation_auto"] == {"ccw": 0.0, "cw": 0.0}
+
+
+@pytest.mark.parametrize("value", [0.0, 0.3, 2.5])
+def test_ties_hold_under_1e15_perturbations_of_the_values(value):
+    for own in ("ccw", "cw"):
+        other = "cw" if own == "ccw" else "ccw"
+        for d in (-1e-15, 0.0, 1e-15, -EXACT_TOL, EXACT_TOL):
+            assert pick_rotation({own: value, other: value + d}, own) == own
+        # a real difference decides
+        assert pick_rotation({own: value + 1e-6, other: value}, own) == other
+        assert pick_rotation({own: value, other: value + 1e-6}, own) == own
 
 
 def _clockwise_txt(shapes) -> str:

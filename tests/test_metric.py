@@ -330,8 +330,6 @@ def test_cdd_on_100_evenly_spaced_points_is_the_papers_sum():
         assert e[0] > 1.0
 
 
-@pytest.mark.parametrize("fixture", ["square_tessellation", "rectangle_tessellation", "rhombus_tessellation",
-                                     "parallelogram_tessellation"])
 def zigzag_tile(per_edge: int) -> Shape:
     """A unit-square tile whose bottom edge is a Z walking back towards its hinge (from either end).
 
@@ -404,6 +402,8 @@ def test_metric_of_a_10000_point_pair_in_bounded_memory(tmp_path, example_tessel
     assert res["depdis"] > 0.1
 
 
+@pytest.mark.parametrize("fixture", ["square_tessellation", "rectangle_tessellation", "rhombus_tessellation",
+                                     "parallelogram_tessellation"])
 def test_cdd_is_zero_for_radially_monotone_edges(request, fixture):
     tess = request.getfixturevalue(fixture)
     for s in tess.shapes:

@@ -23,6 +23,12 @@ from .model import FAMILIES, Shape, Tessellation
 
 __all__ = [
     "choose_rotation",
+    "EXACT_TOL",
+    "is_exact",
+    "lower",
+    "metric_by_rotation",
+    "pick_rotation",
+    "snap",
     "FAMILIES",
     "fdd",
     "fdd_batch",
@@ -48,6 +54,42 @@ __all__ = [
 _RECT = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
 _RHOMB = np.array([[-1.0, 0.0], [0.0, -1.0], [1.0, 0.0], [0.0, 1.0]])
 _PAR = np.array([1.0, -1.0, 1.0, -1.0])
+
+#: The one tolerance of "exact" (docs/geometry.md). An FDD or CDD value at most this is
+#: rounding, not geometry: it is reported as 0, so an exact tessellation has DepDis 0 on every
+#: machine (one OpenBLAS kernel gives 0, another 3e-17). Two DepDis that differ by at most this
+#: are a tie (:func:`choose_rotation`). The values are relative (FDD is divided by the
+#: perimeter, CDD is a sum of angles over pi), so 1e-12 is some 10,000 rounding steps above
+#: the noise of one evaluation and far below any shape change that matters.
+EXACT_TOL = 1e-12
+
+
+def snap(values: np.ndarray) -> np.ndarray:
+    """``values`` with every entry within :data:`EXACT_TOL` of 0 set to exactly 0.
+
+    >>> snap(np.array([3.2e-17, -1e-13, 0.25])).tolist()
+    [0.0, 0.0, 0.25]
+    """
+    v = np.asarray(values, dtype=float)
+    return np.where(np.abs(v) <= EXACT_TOL, 0.0, v)
+
+
+def is_exact(value: float) -> bool:
+    """Whether a DepDis, FDD or CDD value is 0 up to :data:`EXACT_TOL`.
+
+    >>> is_exact(3.2e-17), is_exact(1e-6)
+    (True, False)
+    """
+    return abs(float(value)) <= EXACT_TOL
+
+
+def lower(a: float, b: float) -> bool:
+    """Whether DepDis ``a`` is lower than ``b`` by more than :data:`EXACT_TOL` (else a tie or higher).
+
+    >>> lower(0.0, 3.2e-17), lower(0.1, 0.2)
+    (False, True)
+    """
+    return float(a) < float(b) - EXACT_TOL
 
 
 def opposite(turn: str) -> str:
@@ -133,7 +175,8 @@ def fdd_batch(anchor_points: np.ndarray, families: Sequence[str] = FAMILIES) -> 
 
     Returns
     -------
-    dict family -> (B,) float: ``sqrt(sum |P_k - Q_k|^2) / perimeter(P)``.
+    dict family -> (B,) float: ``sqrt(sum |P_k - Q_k|^2) / perimeter(P)``,
+    0 within :data:`EXACT_TOL`.
     """
     p, _ = _as_batch(anchor_points)
     # FDD is translation-invariant: centre first, or a small frame far from the origin loses
@@ -143,7 +186,7 @@ def fdd_batch(anchor_points: np.ndarray, families: Sequence[str] = FAMILIES) -> 
     out = {}
     for fam in families:
         q = nearest_frame(p, fam)
-        out[fam] = np.sqrt(((p - q) ** 2).sum(axis=(1, 2))) / per
+        out[fam] = snap(np.sqrt(((p - q) ** 2).sum(axis=(1, 2))) / per)
     return out
 
 
@@ -284,7 +327,8 @@ def cdd_edges_batch(points: np.ndarray, anchors: np.ndarray, turn: np.ndarray | 
     Returns
     -------
     (B, 4) float: per edge, the sum over its obstructed points of
-    ``weight_i * (weighted mean of theta_k) / pi`` (docs/geometry.md).
+    ``weight_i * (weighted mean of theta_k) / pi`` (docs/geometry.md), 0
+    within :data:`EXACT_TOL`.
 
     >>> sq = np.array([[[0, 0], [1, 0], [1, 1], [0, 1]]], float)
     >>> cdd_edges_batch(sq, np.array([[0, 1, 2, 3]]), "ccw").tolist()
@@ -306,7 +350,7 @@ def cdd_edges_batch(points: np.ndarray, anchors: np.ndarray, turn: np.ndarray | 
         walk = np.take_along_axis(pts[sl, None, :, :], idx[..., None], axis=2)
         w = np.take_along_axis(wts[sl, None, :], idx, axis=2)
         out[sl] = _cdd_walk(walk, valid, w)
-    return out
+    return snap(out)
 
 
 def _cdd_walk(walk: np.ndarray, valid: np.ndarray, weight: np.ndarray) -> np.ndarray:
@@ -460,25 +504,46 @@ def depdis_batch(points: np.ndarray, anchors: np.ndarray, turn: np.ndarray | str
     return chosen + cdd_edges_batch(pts, anc, turn).sum(axis=1)
 
 
+def metric_by_rotation(tess: Tessellation, frame: str = "auto",
+                       tolerance: float = 0.01) -> dict[str, TessellationMetric]:
+    """:func:`evaluate` with T1 turning each way: ``{"ccw": ..., "cw": ...}``."""
+    from .model import ROTATIONS
+
+    return {r: evaluate(tess.replace(rotation=r), frame, tolerance) for r in ROTATIONS}
+
+
+def pick_rotation(scores: dict[str, float], own: str = "ccw") -> str:
+    """The direction with the lower DepDis; a tie within :data:`EXACT_TOL` keeps ``own``.
+
+    >>> pick_rotation({"ccw": 3.2e-17, "cw": 0.0}, own="ccw")
+    'ccw'
+    >>> pick_rotation({"ccw": 0.5, "cw": 0.2}, own="ccw")
+    'cw'
+    """
+    other = opposite(own)
+    return other if lower(scores[other], scores[own]) else own
+
+
 def choose_rotation(tess: Tessellation, frame: str = "auto", tolerance: float = 0.01) -> tuple[str, dict[str, float]]:
     """The turn direction of T1 (``--rotation auto``): the one with the lower DepDis.
 
-    Returns the direction and the DepDis of each; a tie keeps the
-    tessellation's own.
+    Returns the direction and the DepDis of each; a tie (within
+    :data:`EXACT_TOL`) keeps the tessellation's own.
 
     >>> from auxfab.examples import example
     >>> turn, scores = choose_rotation(example())
     >>> turn, scores["cw"] < scores["ccw"]
     ('cw', True)
     """
-    from .model import ROTATIONS
-
-    scores = {r: evaluate(tess.replace(rotation=r), frame, tolerance).depdis for r in ROTATIONS}
-    return min(ROTATIONS, key=lambda r: (scores[r], r != tess.rotation)), scores
+    scores = {r: m.depdis for r, m in metric_by_rotation(tess, frame, tolerance).items()}
+    return pick_rotation(scores, tess.rotation), scores
 
 
 def rank(items: Iterable[tuple[str, Tessellation]], frame: str = "auto",
          tolerance: float = 0.01) -> list[tuple[str, TessellationMetric]]:
-    """Evaluate labelled tessellations and sort them by DepDis, best first."""
+    """Evaluate labelled tessellations and sort them by DepDis, best first.
+
+    The sort is stable: exact tessellations (DepDis 0) keep their input order.
+    """
     scored = [(label, evaluate(t, frame, tolerance)) for label, t in items]
     return sorted(scored, key=lambda x: x[1].depdis)

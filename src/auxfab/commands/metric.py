@@ -19,16 +19,19 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def _entry(spec, obj, args):
-    from ..metric import choose_rotation, evaluate, shape_metric
+    from ..metric import evaluate, metric_by_rotation, pick_rotation, shape_metric
     from ..model import Shape
 
     if isinstance(obj, Shape):
         rots = ("ccw", "cw") if args.rotation == "auto" else (args.rotation or "ccw",)
-        rot, m = min(((r, shape_metric(obj, r, args.frame, args.tolerance)) for r in rots), key=lambda x: x[1].depdis)
-        return {"input": spec, "rotation": rot, "depdis": m.depdis, "shapes": [m.to_dict()]}
-    if args.rotation == "auto":
-        obj = obj.replace(rotation=choose_rotation(obj, args.frame, args.tolerance)[0])
-    elif args.rotation:
+        by = {r: shape_metric(obj, r, args.frame, args.tolerance) for r in rots}
+        rot = pick_rotation({r: m.depdis for r, m in by.items()}) if len(rots) == 2 else rots[0]
+        return {"input": spec, "rotation": rot, "depdis": by[rot].depdis, "shapes": [by[rot].to_dict()]}
+    if args.rotation == "auto":  # as metric.choose_rotation, keeping the metric of the winner
+        by_rot = metric_by_rotation(obj, args.frame, args.tolerance)
+        rot = pick_rotation({r: m.depdis for r, m in by_rot.items()}, obj.rotation)
+        return {"input": spec, **by_rot[rot].to_dict()}
+    if args.rotation:
         obj = obj.replace(rotation=args.rotation)
     return {"input": spec, **evaluate(obj, args.frame, args.tolerance).to_dict()}
 
@@ -57,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     from ..inputs import read
 
     results = [_entry(spec, read(spec, args.points), args) for spec in args.inputs]
-    results.sort(key=lambda r: r["depdis"])
+    results.sort(key=lambda r: r["depdis"])  # stable: exact inputs (DepDis 0, metric.EXACT_TOL) keep their order
     if args.json:
         print(json.dumps({"results": results}, indent=1))
         return 0
