@@ -315,8 +315,9 @@ def cdd_edges_batch(points: np.ndarray, anchors: np.ndarray, turn: np.ndarray | 
     """CDD of every edge of a batch of shapes.
 
     The pairs of points are visited in blocks of at most ``2**20`` pairs,
-    so memory stays bounded for any contour length (10,000 points take
-    about 1 s and under 200 MB); ``chunk`` caps the shapes per block.
+    so memory stays bounded for any contour length (a 10,000-point shape
+    takes about a second and some 10 MB above the input, see
+    ``benchmarks/bench_metric.py``); ``chunk`` caps the shapes per block.
 
     Parameters
     ----------
