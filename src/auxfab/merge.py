@@ -31,6 +31,7 @@ __all__ = [
     "edge_deviation",
     "AnchorMatch",
     "match_anchors",
+    "frame_misfit",
     "correspond_edges",
     "merge_edges",
     "align_edges",
@@ -81,6 +82,23 @@ def edge_deviation(s1: Shape, s2: Shape, count: int = 48) -> np.ndarray:
     return out
 
 
+def frame_misfit(s1: Shape, s2: Shape) -> float:
+    """RMS distance of S2's anchor frame, similarity-aligned onto S1's, from S1's, over S1's frame perimeter.
+
+    0 for an exact dual (T2's frame is a translate of T1's), and for every
+    labelling of a square's; the wrong labellings of any other frame are
+    off by the difference of its sides or angles.
+
+    >>> sq = np.array([[0, 0], [1, 0], [2, 0], [2, 1], [1, 1], [0, 1], [0, 0.5], [0, 0.25]], float)
+    >>> s = Shape(sq, (0, 2, 4, 5))
+    >>> frame_misfit(s, s), round(frame_misfit(s, relabel(s, 1)), 3)
+    (0.0, 0.107)
+    """
+    a, b = s1.anchor_points, s2.anchor_points
+    m, o = similarity_transform(b, a)
+    return float(np.sqrt(((b @ m.T + o - a) ** 2).sum(axis=1).mean()) / max(perimeter(a), 1e-300))
+
+
 @dataclass(frozen=True, eq=False)
 class AnchorMatch:
     """How S2 corresponds to S1.
@@ -126,7 +144,11 @@ def match_anchors(s1: Shape, s2: Shape, shift: int | None = None, limit: float =
     """
     costs = np.array([edge_deviation(s1, relabel(s2, k)).mean() for k in range(4)])
     if shift is None:
-        best = int(np.argmin(costs))
+        # the edges alone cannot tell the labellings of straight or smooth edges apart (every edge is the
+        # same segment in its chord frame), and then a labelling that maps S1's long sides onto S2's short
+        # ones wins by rounding: its frame, aligned onto S1's, is another quadrilateral, and the template
+        # and the deformation onto it are far off.  The frames' misfit under each labelling decides those.
+        best = int(np.argmin(costs + np.array([frame_misfit(s1, relabel(s2, k)) for k in range(4)])))
     else:
         if int(shift) != shift:
             raise InvalidTessellation(f"S2 anchor shift {shift!r} is not an integer; use 0, 1, 2 or 3")
@@ -244,8 +266,31 @@ def merge_edges(ea: list[np.ndarray], eb: list[np.ndarray], lam: float | Sequenc
     for k in range(4):
         e = lams[k] * ea[k] + (1.0 - lams[k]) * eb[k]
         e[0], e[-1] = corners[k], corners[(k + 1) % 4]
-        out.append(e)
+        out.append(_without_repeats(e))
     return out
+
+
+def _without_repeats(edge: np.ndarray) -> np.ndarray:
+    """``edge (M, 2)`` with each repeated point moved to the middle of the longest segment; same curve, same M.
+
+    An elastic alignment (:func:`align_edges`) dwells on one curve where a
+    stretch of the other matches one of its points, so at λ = 0 or 1 the
+    merged edge repeats points (often its anchor, where the two curves'
+    corners meet at different paces).  A repeated point is a segment of
+    length 0: removing it and splitting the longest segment in two leaves
+    the polyline, its ends and its point count as they were, so the anchor
+    indices and the dual stay exact and the contour is a valid shape.
+    """
+    seg = np.hypot(*np.diff(edge, axis=0).T)
+    if np.all(seg > 0) or not np.any(seg > 0):
+        return edge
+    # keep each point that starts a segment of non-zero length, and the end
+    pts = list(edge[np.concatenate([seg > 0, [True]])])
+    while len(pts) < len(edge):
+        p = np.array(pts)
+        i = int(np.argmax(np.hypot(*np.diff(p, axis=0).T)))
+        pts.insert(i + 1, 0.5 * (p[i] + p[i + 1]))
+    return np.array(pts)
 
 
 def contour_of(edges: list[np.ndarray]) -> tuple[np.ndarray, tuple[int, int, int, int]]:
