@@ -14,7 +14,7 @@ import importlib
 import sys
 from collections.abc import Iterator, Sequence
 
-from .errors import AuxfabError
+from .errors import AuxfabError, InternalError
 
 __all__ = ["main", "COMMANDS", "ArgumentError", "error_text"]
 
@@ -142,7 +142,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             import traceback
 
             traceback.print_exc()
-        print(f"auxfab: internal error: {type(exc).__name__}: {_one_line(exc)} (a bug in auxfab; rerun with "
+        # an InternalError is auxfab's own check of an invariant: its message is the whole story
+        what = "" if isinstance(exc, InternalError) else f"{type(exc).__name__}: "
+        print(f"auxfab: internal error: {what}{_one_line(exc)} (a bug in auxfab; rerun with "
               f"--debug for the traceback and report it)", file=sys.stderr)
         return 1
 

@@ -2,9 +2,17 @@
 
 Every error caused by bad input is an :class:`AuxfabError`; its message says
 what is wrong and how to fix it.  The CLI prints it on one line and exits 2.
+
+An :class:`InternalError` is the opposite: an invariant auxfab itself broke
+(a contour it computed is not a valid shape, a CDD it guarantees is not 0).
+It is not an :class:`AuxfabError`, so nothing reports it as the user's
+mistake: the CLI calls it a bug, exits 1 and offers ``--debug``.
 """
 
 from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
 
 __all__ = [
     "AuxfabError",
@@ -17,6 +25,8 @@ __all__ = [
     "FabricationError",
     "ExportError",
     "SweepError",
+    "InternalError",
+    "internal",
 ]
 
 
@@ -67,3 +77,28 @@ class ExportError(AuxfabError, OSError):
 
 class SweepError(AuxfabError, ValueError):
     """A parameter sweep is malformed (empty or too large a grid, bad key)."""
+
+
+class InternalError(RuntimeError):
+    """auxfab broke one of its own invariants: a bug, whatever the input (not an :class:`AuxfabError`)."""
+
+
+@contextlib.contextmanager
+def internal(what: str) -> Iterator[None]:
+    """Turn a refusal of values auxfab computed itself into an :class:`InternalError` about ``what``.
+
+    A :class:`~auxfab.model.Shape` built from computed points validates them
+    as it would a user's, and its message ("remove duplicate consecutive
+    points") would send the user to fix a file that has nothing wrong with it.
+
+    >>> try:
+    ...     with internal("T1 after the contour step"):
+    ...         raise InvalidShape("shape 'S1': points 50 and 51 are the same")
+    ... except InternalError as exc:
+    ...     print(exc)
+    auxfab built an invalid T1 after the contour step (shape 'S1': points 50 and 51 are the same)
+    """
+    try:
+        yield
+    except (InvalidShape, InvalidTessellation) as exc:
+        raise InternalError(f"auxfab built an invalid {what} ({exc})") from exc

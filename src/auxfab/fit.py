@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidTessellation
+from .errors import InvalidTessellation, internal
 from .geometry import is_simple, resample_polyline
 from .similarity import align, valid_polygon
 from .tiling import t2_contour, tiling_is_valid
@@ -284,5 +284,6 @@ def _start(points: np.ndarray, anchors, count: int | None) -> tuple[np.ndarray, 
     p = np.asarray(points, float)
     if count is None or count == len(p):
         return p.copy(), tuple(int(a) for a in anchors)  # type: ignore[return-value]
-    shape = resample(Shape(p, tuple(anchors)), int(count))
+    with internal("T1 before the fit"):  # the contour step's output, resampled: auxfab's points, not the user's
+        shape = resample(Shape(p, tuple(anchors)), int(count))
     return np.array(shape.points), tuple(int(a) for a in shape.anchors)  # type: ignore[return-value]

@@ -33,7 +33,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from .errors import InvalidTessellation, OptimizationError
+from .errors import InternalError, InvalidTessellation, OptimizationError, internal
 from .geometry import is_simple, perimeter, signed_area
 from .metric import cdd, choose_family, choose_rotation, fdd, nearest_frame, opposite
 from .model import FAMILIES, Frame, Shape, Tessellation
@@ -237,8 +237,13 @@ def _outward_radii(r: np.ndarray, angles: np.ndarray, margin: float) -> np.ndarr
     g = np.log1p(margin) - np.log(cosd)  # (m - 1,)
     big_g = np.concatenate([[0.0], np.cumsum(g)])  # (m,) offsets of points 1..m
     tiny = 1e-300
-    z0 = np.log(np.maximum(r[1:], tiny)) - big_g
-    # a point on the hinge itself has weight 0 (and tiny ** 2 underflows to 0): floor the squared radius
+    # a point on the hinge itself has no radius to keep (log 0, weight 0): it takes the radius of the next
+    # point off the hinge (the far anchor is one), so the fit puts it just inside that point, never back on
+    # the hinge as a repeated point
+    off = r[1:] > 0
+    nxt = np.minimum.accumulate(np.where(off, np.arange(m), m - 1)[::-1])[::-1]
+    z0 = np.log(np.where(off, r[1:], 1.0))[nxt] - big_g
+    # the squared radius is floored: it underflows to 0 (an invalid isotonic weight) below 1e-150
     iso = isotonic_regression(z0[:-1], weights=np.maximum(r[1:m] ** 2, tiny)).x
     iso = np.minimum(iso, z0[-1])
     rho[1:m] = np.exp(iso + big_g[:-1])
@@ -459,14 +464,15 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     # 5. contour deployability (the paper's heuristic, then exact enforcement); 6. the fit, then step 5 again
     heur, iterations, final, blend, anchors, blended, (dt_contour, dt_fit) = _contour_and_fit(
         merged, anchors, (rotation, corners, alpha0, max_iterations), (s1, s2a) if fitted else None, blended, total)
-    t1 = Shape(final, anchors, s1.name)
-    t2 = swap_edges(t1, name=s2.name)
+    with internal("T1 or T2 after the contour step"):
+        t1 = Shape(final, anchors, s1.name)
+        t2 = swap_edges(t1, name=s2.name)
 
     # the merge can turn a tile away from its input's pose: the alignment starts from the best coarse rotation
     iou = (posed_iou(s1.points, t1.points), posed_iou(s2a.points, t2.points))
     cdd_after = [cdd(t1, rotation), cdd(t2, opposite(rotation))]
     if max(cdd_after) != 0.0:  # pragma: no cover - enforce_deployable guarantees it
-        raise OptimizationError(f"internal error: CDD after optimization is {cdd_after}, expected 0")
+        raise InternalError(f"CDD after optimization is {cdd_after}, expected 0")
     report = OptimizeReport(
         frame=family, fdd_before=(f1[family], f2[family]), fdd_after=(fdd(t1, family), fdd(t2, family)),
         lam=blended.lam, e_sim=blended.e_sim, sim={"S1": blended.sim1.to_dict(), "S2": blended.sim2.to_dict()},
@@ -610,9 +616,10 @@ def _repair(out: Tessellation, target_angle: float, reference: tuple[Shape, Shap
 
     repaired, info = repair(out, target_angle, reference=reference)
     t1 = repaired.t1
-    t2 = swap_edges(t1, name=out.t2.name)
+    with internal("T2 after the collision repair"):
+        t2 = swap_edges(t1, name=out.t2.name)
     if cdd(t1, out.rotation) != 0.0 or cdd(t2, opposite(out.rotation)) != 0.0:  # pragma: no cover
-        raise OptimizationError("internal error: the collision repair broke contour deployability")
+        raise InternalError("the collision repair broke contour deployability")
     meta = dict(out.metadata)
     meta["repair"] = info
     return out.replace(t1=t1, t2=t2, metadata=meta)
@@ -624,7 +631,8 @@ def _shape_or_error(points: np.ndarray, anchors, name: str, when: str) -> Shape:
             f"shape {name!r} intersects itself {when}: its anchor frame is too far from a template frame "
             f"for this contour; force another --frame or fix the anchors"
         )
-    return Shape(points, anchors, name)
+    with internal(f"contour {when}"):  # simple, so only a point the deformation repeated is refused
+        return Shape(points, anchors, name)
 
 
 def optimize(tess: Tessellation, *, frame: str = "auto", rotation: str | None = None, points: int | None = 100,
