@@ -22,15 +22,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from generators import PairCase, make_pair, pair_document, pair_from_document, pairs
 from hypothesis import HealthCheck, given, settings
-from test_fuzz import check_optimized, check_shape_metric
 
 from auxfab.errors import AuxfabError
 from auxfab.geometry import is_simple, resample
 from auxfab.metric import FAMILIES, evaluate, fdd, opposite
 from auxfab.model import Tessellation
 from auxfab.optimization import optimize
+from generators import PairCase, make_pair, pair_document, pair_from_document, pairs
+from test_fuzz import check_optimized, check_shape_metric
 
 REGRESSIONS = Path(__file__).parent / "data" / "regressions"
 #: optimize's default family tolerance, and the FDD below which a frame is "at" its template: the generator's
