@@ -247,3 +247,43 @@ def test_a_refused_computed_shape_is_an_internal_error():
         with internal("T1 after the contour step"):
             Shape(pts, (0, 3, 5, 7), "S1")
     assert not isinstance(info.value, AuxfabError)
+
+
+# -- silhouettes and joint requests ------------------------------------------------------------------------
+
+
+def _roundness(p: np.ndarray) -> float:
+    """Area over perimeter squared: the same for any pose and size of an outline."""
+    from auxfab.geometry import perimeter, signed_area
+
+    return abs(signed_area(p)) / perimeter(p) ** 2
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_silhouettes_read_back_as_their_outline(seed, tmp_path):
+    from auxfab.geometry import signed_area
+    from auxfab.io import read_contour
+    from generators import make_silhouette, partner_outlines, write_png, write_svg
+
+    names = sorted(partner_outlines())
+    outline = partner_outlines()[names[seed * 37 % len(names)]] if seed % 2 else make_silhouette(seed)
+    files = [write_png(outline, tmp_path / f"s{size}.png", size) for size in (64, 256, 900)]
+    files.append(write_svg(outline, tmp_path / "s.svg", seed))  # arcs, a group transform and a hole
+    for path in files:
+        c = read_contour(str(path))
+        assert is_simple(c) and signed_area(c) > 0, path.name
+        # the outer outline, whatever the pose, the pixels or the hole; at 64 px the reader's smoothing
+        # fills the partners' narrow gaps between limbs (about 25 % rounder), at 256 px and up a few %
+        assert _roundness(c) == pytest.approx(_roundness(outline), rel=0.4 if "64" in path.name else 0.08), path.name
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_joint_requests_are_valid_specs(seed):
+    from auxfab.joints import load_preset
+    from auxfab.pipeline import RunConfig
+    from generators import make_joint_config
+
+    req = make_joint_config(seed)
+    load_preset(req["joint"])
+    spec = RunConfig(joint=req["joint"], grid=req["grid"], cell_mm=req["cell_mm"], height_mm=req["height_mm"]).spec
+    assert 4.0 <= spec.height_mm <= 12.0 and spec.cell_mm == req["cell_mm"]
