@@ -120,7 +120,7 @@ def test_generated_pairs_are_valid_and_read_back_exactly(seed):
     tess = case.tessellation
     assert case.family in FAMILIES and tess.rotation in ("ccw", "cw")
     for s in tess.shapes:  # the model's own validation accepted them; check the promises it makes
-        assert is_simple(s.points) and s.area > 0 and len(set(s.anchors)) == 4 and s.n >= 20 - 4
+        assert is_simple(s.points) and s.area > 0 and len(set(s.anchors)) == 4 and 20 <= s.n <= 400
     back = pair_from_document(json.loads(json.dumps(pair_document(tess))))
     assert back.isclose(tess, atol=0.0)
 
