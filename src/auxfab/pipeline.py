@@ -319,7 +319,7 @@ def _check_output(out: Path, protected: Sequence[str] = (), shown: str | None = 
     marker (:mod:`auxfab.io.ownership`); its foreign files are kept, but none
     may sit where the run writes.
     """
-    from .io.ownership import MARKER, name_list, read_marker, survey
+    from .io.ownership import MARKER, check_marker, name_list, read_marker, survey
 
     shown = str(out) if shown is None else shown
     if out.is_symlink() and not out.exists():
@@ -327,6 +327,7 @@ def _check_output(out: Path, protected: Sequence[str] = (), shown: str | None = 
     if out.exists():
         if not out.is_dir():
             raise ExportError(f"output {shown!r} is a file; give a folder with -o")
+        check_marker(out, shown)
         marker = read_marker(out)
         if marker is None:
             entries = sorted(os.listdir(out))

@@ -17,6 +17,16 @@ Temporary folders (``.<name>.tmp-XXXXXXXX`` beside a run output,
 ``.<name>.XXXXXXXX.part`` from :func:`auxfab.io.atomic.atomic_path`) hold a
 marker of kind ``temporary``; :func:`clean_stale` removes those older than a
 day, and nothing else.
+
+Every name a marker lists, and every name auxfab removes or writes through
+it, must be a plain relative path inside the folder
+(:func:`unsafe_reason`, :func:`resolve_inside`): no ``..``, ``.`` or empty
+component, not absolute, no drive letter, backslash or NUL, and no symbolic
+link on the way.  A marker arrives with any folder a user downloads or is
+handed, so its names are never trusted: :func:`read_marker` drops the
+records of unsafe names (no caller can act on them), and the commands refuse
+a folder whose marker lists one (:func:`check_marker`), since auxfab never
+writes such a name and the rest of that marker is suspect too.
 """
 
 from __future__ import annotations
@@ -36,7 +46,8 @@ from typing import Any
 from ..errors import ExportError
 from .atomic import FORMAT, MARKER, mark_temporary
 
-__all__ = ["MARKER", "FORMAT", "STALE_SECONDS", "file_record", "read_marker", "write_marker", "survey",
+__all__ = ["MARKER", "FORMAT", "STALE_SECONDS", "unsafe_reason", "resolve_inside", "is_inside", "file_record",
+           "read_marker", "refused_names", "check_marker", "write_marker", "survey",
            "conflicts", "name_list", "locked", "signals_deferred", "mark_temporary", "is_temporary", "clean_stale",
            "write_files", "remove_files"]
 
@@ -44,6 +55,77 @@ __all__ = ["MARKER", "FORMAT", "STALE_SECONDS", "file_record", "read_marker", "w
 STALE_SECONDS = 24 * 3600
 #: Names of auxfab's temporaries (``tempfile.mkdtemp`` appends 8 of ``[a-z0-9_]``).
 _TEMP_NAME = re.compile(r"\..+\.(tmp-[a-z0-9_]{8}|[a-z0-9_]{8}\.part)")
+#: A Windows drive (``C:``), which would make a name absolute there.
+_DRIVE = re.compile(r"[A-Za-z]:")
+
+
+def unsafe_reason(name: Any) -> str | None:
+    """Why ``name`` is not a plain relative path (``a/b.stl``) that stays inside its folder; None when it is.
+
+    Only the text is checked; :func:`resolve_inside` also checks the symbolic links on the way.
+
+    >>> unsafe_reason("parts/t1.stl") is None
+    True
+    >>> unsafe_reason(".cache/../../v/data.csv")
+    "has a '..' component"
+    """
+    if not isinstance(name, str) or not name:
+        return "is empty"
+    if "\0" in name:
+        return "holds a NUL byte"
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        return "is not valid UTF-8"
+    if "\\" in name:
+        return "holds a backslash"
+    if name.startswith("/"):
+        return "is an absolute path"
+    if _DRIVE.match(name):
+        return "starts with a drive letter"
+    parts = name.split("/")
+    for bad, what in (("..", "'..'"), (".", "'.'"), ("", "empty")):
+        if bad in parts:
+            return f"has a{'n' if bad == '' else ''} {what} component"
+    return None
+
+
+def resolve_inside(folder: str | os.PathLike, name: str) -> Path:
+    """``folder / name``, refused unless it stays inside ``folder``.
+
+    ``name`` must pass :func:`unsafe_reason`; none of its parent folders may be
+    a symbolic link (auxfab never writes through one), and the path the name
+    reaches, links followed, must lie inside ``folder`` (so a final link
+    pointing out is refused too).
+
+    Raises
+    ------
+    ExportError
+        Saying which name was refused and why.
+    """
+    reason = unsafe_reason(name)
+    if reason is not None:
+        raise ExportError(f"{name!r} {reason}, so it is not a file inside {str(folder)!r}; auxfab refuses it")
+    root = Path(folder)
+    path = root
+    for part in name.split("/")[:-1]:
+        path = path / part
+        if os.path.islink(path):
+            raise ExportError(f"{str(path)!r} is a symbolic link; auxfab does not write or delete through one")
+    full = root / name
+    real_root = os.path.realpath(root)
+    if os.path.commonpath([real_root, os.path.realpath(full)]) != real_root:
+        raise ExportError(f"{str(full)!r} leads outside {str(folder)!r} (through a symbolic link); auxfab refuses it")
+    return full
+
+
+def is_inside(folder: str | os.PathLike, name: str) -> bool:
+    """:func:`resolve_inside` as a test."""
+    try:
+        resolve_inside(folder, name)
+    except ExportError:
+        return False
+    return True
 
 
 def file_record(path: str | os.PathLike) -> list:
@@ -58,19 +140,56 @@ def file_record(path: str | os.PathLike) -> list:
 
 
 def read_marker(folder: str | os.PathLike) -> dict[str, Any] | None:
-    """The marker document of ``folder``, or None when there is none (or it is not auxfab's)."""
+    """The marker document of ``folder``, or None when there is none (or it is not auxfab's).
+
+    Records of unsafe names (:func:`unsafe_reason`) are dropped, so that no
+    caller can remove or write through them; :func:`refused_names` lists them.
+    """
+    return _load_marker(folder)[0]
+
+
+def refused_names(folder: str | os.PathLike) -> list[str]:
+    """The names ``folder``'s marker lists that :func:`read_marker` drops as unsafe."""
+    return _load_marker(folder)[1]
+
+
+def check_marker(folder: str | os.PathLike, shown: str | None = None, flag: str = "-o") -> None:
+    """Refuse ``folder`` when its marker lists a name outside it (:func:`refused_names`).
+
+    auxfab never writes such a name: the marker was crafted or corrupted, so
+    none of it is trusted, and the folder is not used at all.
+
+    Raises
+    ------
+    ExportError
+        One line naming the first refused name and why.
+    """
+    bad = refused_names(folder)
+    if bad:
+        shown = str(folder) if shown is None else shown
+        more = f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""
+        raise ExportError(f"{str(Path(shown) / MARKER)!r} lists {bad[0]!r}{more}, which {unsafe_reason(bad[0])}: "
+                          f"not a file inside the folder; auxfab never writes such a marker, so it refuses to "
+                          f"remove or write anything there: choose another folder with {flag}")
+
+
+def _load_marker(folder: str | os.PathLike) -> tuple[dict[str, Any] | None, list[str]]:
+    """The marker with its safe records only, and the names dropped."""
     path = Path(folder) / MARKER
     try:
         if not stat.S_ISREG(os.lstat(path).st_mode) or os.path.getsize(path) > 64 << 20:
-            return None
+            return None, []
         doc = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
-        return None
+        return None, []
     if not isinstance(doc, dict) or doc.get("format") != FORMAT or not isinstance(doc.get("files"), dict):
-        return None
+        return None, []
     files = doc["files"]
     ok = all(isinstance(k, str) and isinstance(v, list) and all(_is_record(r) for r in v) for k, v in files.items())
-    return doc if ok else None
+    if not ok:
+        return None, []
+    refused = sorted(k for k in files if unsafe_reason(k) is not None)
+    return {**doc, "files": {k: v for k, v in files.items() if k not in refused}}, refused
 
 
 def _is_record(r: Any) -> bool:
@@ -249,6 +368,8 @@ def write_files(folder: str | os.PathLike, files: Mapping[str, bytes], kind: str
     from .atomic import atomic_path
 
     root = Path(folder)
+    for n in files:
+        resolve_inside(root, n)  # before anything is written
     with locked(root):
         doc = read_marker(root) or {"kind": kind, "files": {}}
         listed = {k: list(v) for k, v in doc["files"].items()}
@@ -274,8 +395,10 @@ def remove_files(folder: str | os.PathLike, names: Iterable[str]) -> list[str]:
 
     A name whose file is listed but gone is dropped from the marker too; a
     file auxfab did not write, or that changed since, is kept (and stays
-    listed, so that it is still never taken for auxfab's).  Returns the
-    names deleted or dropped.
+    listed, so that it is still never taken for auxfab's).  A name that is
+    not inside ``folder`` (:func:`resolve_inside`: ``..``, an absolute path,
+    a symbolic link on the way...) is never touched.  Returns the names
+    deleted or dropped.
     """
     root = Path(folder)
     with locked(root):
@@ -285,9 +408,9 @@ def remove_files(folder: str | os.PathLike, names: Iterable[str]) -> list[str]:
         listed = {k: list(v) for k, v in doc["files"].items()}
         gone = []
         for n in names:
-            path = root / n
-            if n not in listed:
+            if n not in listed or not is_inside(root, n):
                 continue
+            path = root / n
             if not os.path.lexists(path):
                 gone.append(n)
             elif path.is_file() and not path.is_symlink() and file_record(path) in listed[n]:

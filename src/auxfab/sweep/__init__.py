@@ -172,12 +172,13 @@ _PART_NAMES = {"input": "input tessellation", "grid": "--grid", "options": "run 
 def _check_folder(out: Path, identity: Mapping[str, Any], points: Sequence[SweepPoint],
                   keys: Sequence[str]) -> dict[str, dict]:
     """Refuse a folder that holds another sweep or foreign files at the sweep's names; the rows done."""
-    from ..io.ownership import file_record, name_list, read_marker
+    from ..io.ownership import check_marker, file_record, name_list, read_marker
 
     if not out.exists():
         return {}
     if not out.is_dir():
         raise SweepError(f"output {str(out)!r} is a file; give a folder with -o")
+    check_marker(out)  # a crafted marker that names files outside the folder: nothing there is touched
     marker = read_marker(out)
     if marker is not None and marker.get("kind") != "sweep":
         raise SweepError(f"{str(out)!r} holds an auxfab {marker.get('kind')} output, not a sweep; choose another "

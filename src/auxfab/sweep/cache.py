@@ -130,12 +130,12 @@ def write_entry(out: Path, key: str, value: Prepared) -> None:
 
 def read_entry(out: Path, key: str) -> Prepared | None:
     """The entry ``key`` of sweep folder ``out``; None when absent, not auxfab's, changed or not readable."""
-    from ..io.ownership import read_marker
+    from ..io.ownership import is_inside, read_marker
 
     name = entry_name(key)
     path = out / name
     marker = read_marker(out)
-    if marker is None or marker.get("kind") != "sweep" or path.is_symlink():
+    if marker is None or marker.get("kind") != "sweep" or path.is_symlink() or not is_inside(out, name):
         return None
     try:
         data = path.read_bytes()
@@ -205,7 +205,8 @@ def prune(out: Path) -> list[str]:
     An entry is deleted when it is auxfab's (listed in the marker, unchanged)
     and its ``format`` or ``versions`` differ from this installation's, or
     it does not parse; a listed entry that is gone leaves the marker; a
-    file auxfab did not write, or changed since, is kept.  Returns the
+    file auxfab did not write, or changed since, is kept, and so is anything
+    a name reaches outside ``out`` (:func:`auxfab.io.ownership.resolve_inside`).  Returns the
     names deleted, relative to ``out``.
 
     >>> import tempfile
@@ -213,7 +214,7 @@ def prune(out: Path) -> list[str]:
     ...     prune(Path(d))
     []
     """
-    from ..io.ownership import locked, read_marker, remove_files
+    from ..io.ownership import is_inside, locked, read_marker, remove_files
     from ..provenance import library_versions
 
     folder = out / FOLDER
@@ -224,9 +225,10 @@ def prune(out: Path) -> list[str]:
         now = library_versions()
         stale = []
         for name, records in listed.items():
-            path = out / name
-            if not name.startswith(FOLDER + "/"):
+            # the prefix alone is not enough: ".cache/../../v/data.csv" starts with it
+            if not name.startswith(FOLDER + "/") or not is_inside(out, name):
                 continue
+            path = out / name
             if not os.path.lexists(path):
                 stale.append(name)  # listed but gone: only the marker's line goes
                 continue
