@@ -70,7 +70,8 @@ def test_text_report_and_pictures(tmp_path, capsys):
     assert code == 0, err
     assert "non-adjacent" in out and "max collision-free angle" in out
     names = sorted(p.name for p in out_dir.iterdir())
-    assert names == ["deploy.gif", "patch.png", "poisson.png"]  # nothing half-written left behind
+    # nothing half-written left behind; the marker lists the three (issue 25)
+    assert names == [".auxfab.json", "deploy.gif", "patch.png", "poisson.png"]
     for name in ("patch.png", "poisson.png"):
         with Image.open(out_dir / name) as im:
             assert im.format == "PNG" and im.size[0] > 300

@@ -232,3 +232,93 @@ def test_no_clean_up_changes_anything_outside_its_folder(names, kind, links):
                 pass  # a refusal is fine; a change outside is not
             shutil.rmtree(staged, ignore_errors=True)
         assert tree(outside) == before
+
+
+# -- finding 2: commands overwrite user files silently ---------------------------------------------
+
+@pytest.fixture
+def square(tmp_path) -> Path:
+    from auxfab.io import write
+    from conftest import exact
+
+    return write(exact((1.0, 0.0), (0.0, 1.0)), tmp_path / "s.json")
+
+
+@pytest.fixture
+def no_deploy_check(monkeypatch):
+    """Fail the test if deploy gets as far as its collision search."""
+    import auxfab.kinematics
+
+    def boom(*a, **k):
+        raise AssertionError("deploy ran instead of refusing its --out folder up front")
+
+    monkeypatch.setattr(auxfab.kinematics, "max_free_angle", boom)
+
+
+def test_finding_2_deploy_out_into_a_user_folder_keeps_their_patch_png(square, tmp_path, capsys, no_deploy_check):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "patch.png").write_bytes(b"my own drawing")
+    (mine / "notes.txt").write_text("notes")
+    before = tree(mine)
+    code, out, err = run_main(capsys, "deploy", square, "--max-angle", "5", "--out", mine)
+    one_line_error(code, err, str(mine), "patch.png", "not written by auxfab", "--out")
+    assert out == "" and tree(mine) == before
+
+
+def test_finding_2_a_second_deploy_into_its_own_folder_replaces_its_pictures(square, tmp_path, capsys):
+    pics = tmp_path / "pics"
+    code, _, err = run_main(capsys, "deploy", square, "--max-angle", "5", "--grid", "2x2", "--out", pics)
+    assert code == 0, err
+    assert read_marker(pics)["kind"] == "deploy"
+    assert set(read_marker(pics)["files"]) == {"patch.png", "poisson.png", "deploy.gif"}
+    (pics / "notes.txt").write_text("mine")  # a user's file beside them is kept, not in the way
+    first = (pics / "patch.png").read_bytes()
+    code, _, err = run_main(capsys, "deploy", square, "--max-angle", "8", "--grid", "2x2", "--out", pics)
+    assert code == 0, err
+    assert (pics / "patch.png").read_bytes() != first  # drawn to 8 degrees now
+    assert (pics / "notes.txt").read_text() == "mine"
+    assert sorted(p.name for p in pics.iterdir()) == [MARKER, "deploy.gif", "notes.txt", "patch.png",
+                                                      "poisson.png"]
+
+
+@pytest.mark.parametrize("case", ["changed", "run-folder"])
+def test_finding_2_deploy_refuses_a_changed_picture_or_another_commands_folder(case, square, tmp_path, capsys,
+                                                                              no_deploy_check):
+    pics = tmp_path / "pics"
+    pics.mkdir()
+    if case == "changed":  # deploy wrote it, then the user edited it: theirs now
+        (pics / "patch.png").write_bytes(b"deploy's")
+        write_marker_doc(pics, "deploy", {"patch.png": [file_record(pics / "patch.png")]})
+        (pics / "patch.png").write_bytes(b"edited by the user")
+        words = ("patch.png", "did not write (or which changed since)")
+    else:
+        write_marker_doc(pics, "run", {})
+        words = ("auxfab run output, not a deploy one",)
+    before = tree(pics)
+    code, _, err = run_main(capsys, "deploy", square, "--out", pics)
+    one_line_error(code, err, *words, "--out")
+    assert tree(pics) == before
+
+
+def test_finding_2_optimize_does_not_replace_its_own_input_without_force(tmp_path, capsys):
+    from auxfab.io import read, write
+
+    x = write(read("example:"), tmp_path / "x.json")
+    os.link(x, tmp_path / "hard.json")
+    before = x.read_bytes()
+    for target in (x, tmp_path / "." / "x.json", tmp_path / "hard.json"):
+        code, out, err = run_main(capsys, "optimize", x, "-o", target, "--points", "40")
+        one_line_error(code, err, "is the input", "--force")
+        assert x.read_bytes() == before and out == ""
+    code, out, err = run_main(capsys, "optimize", x, "-o", x, "--points", "40", "--force")
+    assert code == 0, err
+    assert x.read_bytes() != before and "report" in json.loads(x.read_text())
+
+
+def test_a_file_the_user_names_may_be_replaced(tmp_path, capsys):
+    mine = tmp_path / "mine.json"
+    mine.write_text("{}")
+    code, _, err = run_main(capsys, "optimize", "example:", "-o", mine, "--points", "40")
+    assert code == 0, err
+    assert "report" in json.loads(mine.read_text())

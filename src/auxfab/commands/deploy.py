@@ -26,7 +26,8 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="direction in which T1 turns (default: the input's)")
     p.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     p.add_argument("--out", metavar="DIR", default=None, type=output_path,
-                   help="write pictures: patch.png, poisson.png, deploy.gif")
+                   help="write pictures: patch.png, poisson.png, deploy.gif (a new or empty folder, or one an "
+                        "earlier deploy --out wrote; files auxfab did not write are never replaced)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -34,11 +35,14 @@ def run(args: argparse.Namespace) -> int:
 
     from ..errors import NotDeployable
     from ..inputs import load
+    from ..io.ownership import check_folder
     from ..kinematics import deploy_summary, max_free_angle, require_exact_dual
 
     rows, cols = args.grid
     if not 0.0 < args.max_angle <= 90.0:
         raise NotDeployable(f"--max-angle {args.max_angle:g} is out of range; give a per-tile angle in (0, 90] degrees")
+    if args.out:  # before the deploy check: the folder follows run's ownership rule
+        check_folder(args.out, KIND, PICTURES, flag="--out")
     tess = load(args.input)
     if args.rotation:
         tess = tess.replace(rotation=args.rotation)
@@ -72,6 +76,11 @@ def run(args: argparse.Namespace) -> int:
 
 # -- pictures -----------------------------------------------------------------
 
+#: The names ``--out`` writes, and the kind of the folder's marker (:mod:`auxfab.io.ownership`).
+PICTURES = ("patch.png", "poisson.png", "deploy.gif")
+KIND = "deploy"
+
+
 def _draw_patch(ax, tess, rows, cols, theta, limit, show_overlaps=True):
     import numpy as np
     from matplotlib.collections import PolyCollection
@@ -101,27 +110,39 @@ def _draw_patch(ax, tess, rows, cols, theta, limit, show_overlaps=True):
 
 
 def write_pictures(tess, doc: dict, free, out_dir, rows: int, cols: int) -> list:
-    """Write ``patch.png``, ``poisson.png`` and ``deploy.gif`` into ``out_dir`` (atomically).
+    """Write ``patch.png``, ``poisson.png`` and ``deploy.gif`` into ``out_dir``.
 
+    The three are drawn first and then written each atomically and recorded
+    in the folder's marker (:func:`auxfab.io.ownership.write_files`): a
+    later ``deploy --out`` replaces them, and a file of those names that
+    auxfab did not write is never replaced (nothing is written then).
     Returns the written paths.
     """
     from ..io.atomic import ensure_dir
+    from ..io.ownership import write_files
 
+    data = dict(zip(PICTURES, (_patch_png(tess, doc, free, rows, cols), _poisson_png(tess, free.angle),
+                               _deploy_gif(tess, doc, free.angle, rows, cols))))
     out = ensure_dir(out_dir, flag="--out")
-    return [_patch_png(tess, doc, free, out / "patch.png", rows, cols),
-            _poisson_png(tess, free.angle, out / "poisson.png"),
-            _deploy_gif(tess, doc, free.angle, out / "deploy.gif", rows, cols)]
+    write_files(out, data, kind=KIND)
+    return [out / n for n in PICTURES]
 
 
-def _patch_png(tess, doc: dict, free, path, rows: int, cols: int):
+def _png(fig) -> bytes:
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    return buf.getvalue()
+
+
+def _patch_png(tess, doc: dict, free, rows: int, cols: int) -> bytes:
     """The patch at several angles; past the limit the overlap is drawn in red."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
-
-    from ..io.atomic import atomic_path
 
     limit = doc["limit"]
     top = free.angle
@@ -136,13 +157,12 @@ def _patch_png(tess, doc: dict, free, path, rows: int, cols: int):
                      f"collision of cells {tuple(limit['cells'][0])} and {tuple(limit['cells'][1])} (red)", fontsize=10)
     else:
         fig.suptitle(f"no collision up to {math.degrees(free.max_angle):.1f}° per tile", fontsize=10)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+    data = _png(fig)
     plt.close(fig)
-    return path
+    return data
 
 
-def _poisson_png(tess, top: float, path):
+def _poisson_png(tess, top: float) -> bytes:
     """nu(theta) up to ``top`` radians: numeric markers against the closed form (cf. the paper's Fig. 11)."""
     import matplotlib
 
@@ -150,7 +170,6 @@ def _poisson_png(tess, top: float, path):
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from ..io.atomic import atomic_path
     from ..poisson import closed_form, poisson_ratio
 
     deg = np.linspace(0.5, max(math.degrees(top), 1.0), 90)
@@ -173,22 +192,22 @@ def _poisson_png(tess, top: float, path):
     ax.set_ylabel("Poisson's ratio")
     ax.legend(fontsize=8)
     ax.set_title("incremental Poisson's ratio while deploying")
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+    data = _png(fig)
     plt.close(fig)
-    return path
+    return data
 
 
-def _deploy_gif(tess, doc: dict, top: float, path, rows: int, cols: int):
+def _deploy_gif(tess, doc: dict, top: float, rows: int, cols: int) -> bytes:
     """The deployment as an animated GIF, closed -> ``top`` radians and back."""
     import matplotlib
 
     matplotlib.use("Agg")
+    import io
+
     import matplotlib.pyplot as plt
     import numpy as np
     from PIL import Image
 
-    from ..io.atomic import atomic_path
     from ..kinematics import deployed_patch
 
     far = deployed_patch(tess, rows, cols, top)
@@ -207,6 +226,6 @@ def _deploy_gif(tess, doc: dict, top: float, path, rows: int, cols: int):
         rgba = fig.canvas.buffer_rgba()  # type: ignore[attr-defined]  # the Agg canvas has it
         frames.append(Image.fromarray(np.asarray(rgba)[..., :3].copy()))
     plt.close(fig)
-    with atomic_path(path) as tmp:
-        frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], duration=90, loop=0)
-    return path
+    buf = io.BytesIO()
+    frames[0].save(buf, format="GIF", save_all=True, append_images=frames[1:], duration=90, loop=0)
+    return buf.getvalue()

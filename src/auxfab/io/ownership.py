@@ -47,7 +47,7 @@ from ..errors import ExportError
 from .atomic import FORMAT, MARKER, mark_temporary
 
 __all__ = ["MARKER", "FORMAT", "STALE_SECONDS", "unsafe_reason", "resolve_inside", "is_inside", "file_record",
-           "read_marker", "refused_names", "check_marker", "write_marker", "survey",
+           "read_marker", "refused_names", "check_marker", "check_folder", "replaces_input", "write_marker", "survey",
            "conflicts", "name_list", "locked", "signals_deferred", "mark_temporary", "is_temporary", "clean_stale",
            "write_files", "remove_files"]
 
@@ -356,6 +356,78 @@ def clean_stale(parent: str | os.PathLike, older_than: float = STALE_SECONDS) ->
             shutil.rmtree(p, ignore_errors=True)
             removed.append(p)
     return removed
+
+
+def check_folder(folder: str | os.PathLike, kind: str, names: Iterable[str], *, shown: str | None = None,
+                 flag: str = "-o") -> None:
+    """Refuse, before any work, a folder that a command of ``kind`` may not write ``names`` into.
+
+    ``run``'s rule for a command that writes fixed names into a folder: the
+    folder is new, empty, or holds auxfab's marker of the same ``kind``
+    (:func:`check_marker` first), and each name is new or replaces a file
+    that marker lists, unchanged since.  Creates nothing;
+    :func:`write_files` checks again while it writes.
+
+    Raises
+    ------
+    ExportError
+        One line naming the folder, what is in the way and the flag to change.
+    """
+    root = Path(folder)
+    shown = str(folder) if shown is None else shown
+    if not os.path.lexists(root):
+        parent = root.parent
+        while not os.path.lexists(parent) and parent != parent.parent:
+            parent = parent.parent
+        if not parent.is_dir():
+            raise ExportError(f"cannot create output folder {shown!r}: {str(parent)!r} is a file; give a folder "
+                              f"path with {flag}")
+        return
+    if not root.is_dir():
+        raise ExportError(f"output {shown!r} is a file; give a folder path with {flag}")
+    check_marker(root, shown, flag)
+    marker = read_marker(root)
+    if marker is None:
+        entries = sorted(os.listdir(root))
+        if entries:
+            raise ExportError(f"output folder {shown!r} is not empty and was not written by auxfab (it has no "
+                              f"{MARKER} marker): it holds {name_list(entries)}; auxfab overwrites nothing it did "
+                              f"not write, so choose another (new or empty) folder with {flag}")
+        return
+    if marker.get("kind") != kind:
+        raise ExportError(f"output folder {shown!r} holds an auxfab {marker.get('kind')} output, not a {kind} one; "
+                          f"choose another folder with {flag}")
+    names = list(names)
+    listed = marker["files"]
+    owned = [n for n in names if n in listed and os.path.isfile(root / n) and not os.path.islink(root / n)
+             and file_record(root / n) in listed[n]]
+    bad = conflicts(root, names, owned)
+    if bad:
+        raise ExportError(f"output folder {shown!r} holds {name_list(bad)}, which auxfab would overwrite but did "
+                          f"not write (or which changed since); move it away or choose another folder with {flag}")
+
+
+def replaces_input(target: str | os.PathLike, inputs: Iterable[str | os.PathLike]) -> str | None:
+    """The input among ``inputs`` that writing ``target`` would replace (the same file), or None.
+
+    Compared as files (:func:`os.path.samefile`: hard links and ``./x`` too),
+    or by resolved path when ``target`` does not exist yet; specs that are
+    not files (``example:``, ``glyph:...``) never match.
+
+    >>> replaces_input("/tmp/auxfab-doctest-none.json", ["example:"]) is None
+    True
+    """
+    real = os.path.realpath(target)
+    for spec in inputs:
+        if not os.path.isfile(spec):
+            continue
+        try:
+            if os.path.samefile(spec, target):
+                return str(spec)
+        except OSError:  # target does not exist yet (or cannot be reached)
+            if os.path.realpath(spec) == real:
+                return str(spec)
+    return None
 
 
 def write_files(folder: str | os.PathLike, files: Mapping[str, bytes], kind: str) -> None:
