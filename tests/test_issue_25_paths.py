@@ -211,17 +211,21 @@ def record_for(box: Path, outside: Path, name: str) -> list:
        links=st.tuples(st.booleans(), st.booleans()))
 def test_no_clean_up_changes_anything_outside_its_folder(names, kind, links):
     from auxfab.pipeline import _install
+    from auxfab.sweep import _clear_stale
     from auxfab.sweep.cache import prune
 
     with tempfile.TemporaryDirectory() as d:
         base = Path(d)
         outside, box = plant(base, links)
         write_marker_doc(box, kind, {n: [record_for(box, outside, n)] for n in names},
-                         points=[n.split("/")[0] for n in names])
+                         points=[n.split("/")[0] for n in names] + ["p=1"])
+        (box / "p=1").mkdir()  # a stale point folder whose own marker is crafted too
+        write_marker_doc(box / "p=1", "run", {n: [record_for(box / "p=1", outside, n)] for n in names})
         before = tree(outside)
         prune(box)
         remove_files(box, names)
         clean_stale(box, older_than=-1)
+        _clear_stale(box, set(), [])
         if kind == "run":
             staged = base / ".box.tmp-00000000"
             staged.mkdir()
@@ -322,3 +326,85 @@ def test_a_file_the_user_names_may_be_replaced(tmp_path, capsys):
     code, _, err = run_main(capsys, "optimize", "example:", "-o", mine, "--points", "40")
     assert code == 0, err
     assert "report" in json.loads(mine.read_text())
+
+
+# -- finding 3: a resume trusts row.json; another key's points and plots stay ---------------------
+
+CLEARANCE = [("clearance_mm", [0.3, 0.4])]
+
+
+def run_sweep(out: Path, varies=CLEARANCE) -> tuple[list[dict], list[str]]:
+    """Sweep the example on a 1x2 patch in this process: ``(rows, ids of the points that ran)``."""
+    from auxfab.sweep import sweep
+
+    ran: list[str] = []
+    rows = sweep(["example:"], "snap-ring", varies, out, grid_size=(1, 2), workers=1, progress=False,
+                 on_row=lambda row: ran.append(row["point"]))
+    return rows, ran
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory) -> Path:
+    """A finished two-point sweep, written once; tests copy it."""
+    out = tmp_path_factory.mktemp("swept") / "s"
+    rows, ran = run_sweep(out)
+    assert [r["status"] for r in rows] == ["ok", "ok"] and len(ran) == 2
+    return out
+
+
+@pytest.fixture
+def sweep_copy(swept, tmp_path) -> Path:
+    return Path(shutil.copytree(swept, tmp_path / "s", symlinks=True))
+
+
+def test_finding_3_an_untouched_resume_runs_nothing(sweep_copy):
+    rows, ran = run_sweep(sweep_copy)
+    assert ran == [] and [r["status"] for r in rows] == ["ok", "ok"]
+
+
+def test_finding_3_resume_reruns_a_point_whose_file_was_deleted(sweep_copy):
+    gone = sweep_copy / "clearance_mm=0.3" / "plate1.stl"
+    data = gone.read_bytes()
+    gone.unlink()
+    rows, ran = run_sweep(sweep_copy)
+    assert ran == ["clearance_mm=0.3"] and [r["status"] for r in rows] == ["ok", "ok"]
+    assert gone.read_bytes() == data  # the same point, built again
+
+
+def test_finding_3_resume_reruns_a_point_whose_file_changed_and_keeps_the_change(sweep_copy):
+    edited = sweep_copy / "clearance_mm=0.4" / "layout.svg"
+    edited.write_text("<svg>my annotations</svg>")
+    rows, ran = run_sweep(sweep_copy)
+    assert ran == ["clearance_mm=0.4"]
+    # the changed file is the user's now: the run refuses to overwrite it, and the point's status says so
+    assert rows[0]["status"] == "ok" and "layout.svg" in rows[1]["status"]
+    assert edited.read_text() == "<svg>my annotations</svg>"
+
+
+def test_finding_3_an_edited_row_json_is_the_users_and_the_resume_is_refused(sweep_copy, capsys, no_long_stages):
+    row = sweep_copy / "clearance_mm=0.3" / "row.json"
+    row.write_text(row.read_text().replace('"ok"', '"ok, checked by hand"'))
+    before = tree(sweep_copy)
+    code, _, err = run_main(capsys, "sweep", "--vary", "clearance_mm=0.3,0.4", "--grid", "1x2", "-o", sweep_copy)
+    one_line_error(code, err, "clearance_mm=0.3/", "did not write")
+    assert tree(sweep_copy) == before
+
+
+def test_finding_3_a_sweep_over_another_key_clears_what_auxfab_wrote_for_the_old_one(sweep_copy):
+    (sweep_copy / "clearance_mm=0.3" / "notes.txt").write_text("my print notes")
+    (sweep_copy / "plot_mine.png").write_bytes(b"my plot")
+    (sweep_copy / "clearance_mm=0.3" / "parts" / "mine.stl").write_bytes(b"my part")
+    rows, ran = run_sweep(sweep_copy, [("ring_height_mm", [2.5])])
+    assert ran == ["ring_height_mm=2.5"] and [r["status"] for r in rows] == ["ok"]
+    assert not (sweep_copy / "clearance_mm=0.4").exists()
+    assert not (sweep_copy / "plot_clearance_mm.png").exists()
+    # the user's files stay, and only they (and the folders that hold them)
+    kept = sweep_copy / "clearance_mm=0.3"
+    assert sorted(p.relative_to(kept).as_posix() for p in kept.rglob("*")) == [
+        MARKER, "notes.txt", "parts", "parts/mine.stl"]
+    assert (kept / "notes.txt").read_text() == "my print notes" and (kept / "parts" / "mine.stl").read_bytes() \
+        == b"my part"
+    assert (sweep_copy / "plot_mine.png").read_bytes() == b"my plot"
+    assert read_marker(sweep_copy)["points"] == ["ring_height_mm=2.5"]
+    listed = (sweep_copy / "results.csv").read_text()
+    assert "ring_height_mm=2.5" in listed and "clearance_mm" not in listed

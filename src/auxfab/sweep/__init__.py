@@ -12,6 +12,11 @@ sweep's identity: hashes of the input tessellation, the grid, the run options
 and the preset contents (:func:`sweep_identity`).  A rerun with another
 configuration is refused instead of mixing the two; every ``row.json``
 carries the same hash.  The sweep never overwrites a file it did not write.
+A resume trusts a point's ``row.json`` only while the files the point's
+marker lists are unchanged (:func:`~auxfab.sweep.results.done_row`); the
+sweep's marker lists the point folders (``points``), so that a sweep over
+other keys or values in the same folder removes the old points' folders and
+plots, as far as auxfab wrote them (a user's file there stays).
 
 Optimize, repair and the deploy check do not depend on the varied joint keys
 and sizes: they run once per sweep and are kept in ``DIR/.cache/``
@@ -26,9 +31,11 @@ checks a sweep folder and runs the points.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
+import re
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -115,6 +122,7 @@ def sweep(inputs: Sequence[str], joint: str, varies: Sequence[tuple[str, list]],
     try:
         out = ensure_dir(out_dir)
         _mark_sweep(out, identity)
+        _clear_stale(out, {p.id for p in points}, keys)  # another grid's points and plots, as auxfab wrote them
         clean_stale(out)
         if (out / CACHE).is_dir() and not (out / CACHE).is_symlink():
             clean_stale(out / CACHE)  # entries half written by a killed worker
@@ -206,13 +214,76 @@ def _check_folder(out: Path, identity: Mapping[str, Any], points: Sequence[Sweep
         done = done_row(p)
         if done is not None:
             rows[p.id] = done
-        elif (folder.is_symlink() or not folder.is_dir() or os.path.lexists(folder / "row.json")
+        elif (folder.is_symlink() or not folder.is_dir() or not _row_is_ours(folder)
               or (any(folder.iterdir()) and (read_marker(folder) or {}).get("kind") != "run")):
             foreign.append(p.id + ("/" if folder.is_dir() else ""))
     if foreign:
         raise SweepError(f"{str(out)!r} holds {name_list(foreign)}, which this sweep would overwrite but did not "
                          f"write; move it away or choose another folder with -o")
     return rows
+
+
+def _row_is_ours(folder: Path) -> bool:
+    """``folder`` has no ``row.json``, or the one its marker lists, unchanged (a rerun may replace it)."""
+    from ..io.ownership import file_record, read_marker
+
+    path = folder / "row.json"
+    if not os.path.lexists(path):
+        return True
+    listed = (read_marker(folder) or {}).get("files", {}).get("row.json", [])
+    return path.is_file() and not path.is_symlink() and file_record(path) in listed
+
+
+def _clear_stale(out: Path, ids: set[str], keys: Sequence[str]) -> None:
+    """Remove what an earlier sweep in ``out`` wrote for points and keys this one no longer has; record ``ids``.
+
+    The sweep's marker lists the point folders its sweeps made (``points``)
+    and the plots.  Of a point folder that is not among ``ids``, only the
+    files its own marker lists, unchanged, are removed (then the marker and
+    the folders left empty); a user's file keeps the folder.  A plot of a
+    key not in ``keys`` goes the same way.  Names that do not stay inside
+    ``out`` are never touched (:func:`auxfab.io.ownership.resolve_inside`).
+    """
+    from ..io.ownership import is_inside, locked, read_marker, remove_files, write_marker
+
+    marker = read_marker(out)
+    if marker is None:
+        return
+    old = marker.get("points")
+    for pid in old if isinstance(old, list) else []:
+        if isinstance(pid, str) and pid not in ids and "/" not in pid and pid != CACHE and is_inside(out, pid):
+            _remove_point_folder(out / pid)
+    plots = [n for n in marker["files"] if re.fullmatch(r"plot_.+\.png", n) and n not in
+             {f"plot_{k}.png" for k in keys}]
+    if plots:
+        remove_files(out, plots)
+    with locked(out):
+        doc = read_marker(out) or marker
+        extra = {k: v for k, v in doc.items() if k not in ("format", "kind", "note", "files", "points")}
+        write_marker(out, doc.get("kind", "sweep"), doc["files"], **extra, points=sorted(ids))
+
+
+def _remove_point_folder(folder: Path) -> None:
+    """Remove the files a point's marker lists, unchanged; then the marker and the folders, if nothing else is left."""
+    from ..io.ownership import MARKER, read_marker, remove_files
+
+    if folder.is_symlink() or not folder.is_dir():
+        return
+    marker = read_marker(folder)
+    if marker is None or marker.get("kind") != "run":
+        return  # not a folder auxfab wrote
+    remove_files(folder, list(marker["files"]))
+    left = read_marker(folder)
+    dirs, others = [], []
+    for root, subdirs, files in os.walk(folder):  # links are listed, never followed
+        dirs.append(Path(root))
+        others += [Path(root) / f for f in files] + [Path(root) / d for d in subdirs if os.path.islink(Path(root) / d)]
+    if left is None or left["files"] or others != [folder / MARKER]:
+        return  # a user's file (or one auxfab wrote that changed since) keeps the folder and its marker
+    (folder / MARKER).unlink()
+    with contextlib.suppress(OSError):  # a file that appeared meanwhile keeps its folder
+        for d in sorted(dirs, key=lambda p: -len(p.parts)):
+            d.rmdir()
 
 
 def _mark_sweep(out: Path, identity: Mapping[str, Any]) -> None:

@@ -68,14 +68,14 @@ def run_point(point: SweepPoint, jobs: int | str = 1) -> dict[str, Any]:
     (:mod:`auxfab.parallel`): the serial executor's points use the CPUs the
     sweep's workers would, pools and Dask run one job per point.
 
-    Writes ``<out_dir>/<id>/`` through the pipeline and ``row.json`` last;
+    Writes ``<out_dir>/<id>/`` through the pipeline and ``row.json`` last (recorded in the folder's marker);
     the stages before fabricate come through the sweep's cache
     (:mod:`auxfab.sweep.cache`) unless ``point.cache`` is false, and the
     row's ``cache`` says ``hit``, ``miss`` or ``off``.  An interrupt
     (Ctrl-C) raises ``KeyboardInterrupt`` and records nothing, so that a
     rerun runs the point again.
     """
-    from ..io.atomic import atomic_write_text
+    from ..io.ownership import write_files
     from ..pipeline import RunConfig, run
 
     folder = Path(point.out_dir) / point.id
@@ -109,7 +109,8 @@ def run_point(point: SweepPoint, jobs: int | str = 1) -> dict[str, Any]:
     row["folder"] = str(folder)
     row["config"] = point.config
     folder.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(folder / "row.json", json.dumps(row, indent=1))
+    # recorded in the point's marker: a resume checks it with the run's files, a later sweep may remove it
+    write_files(folder, {"row.json": json.dumps(row, indent=1).encode()}, kind="run")
     return row
 
 

@@ -20,7 +20,8 @@ from typing import Any
 from ..parts import geometry_hash
 from .grid import SweepPoint
 
-__all__ = ["METRIC_COLUMNS", "geometry_hash", "write_results", "plot_results", "done_row", "record_interrupted"]
+__all__ = ["METRIC_COLUMNS", "geometry_hash", "write_results", "plot_results", "read_row", "done_row", "files_intact",
+           "record_interrupted"]
 
 #: Metric columns of a result row, in order.
 METRIC_COLUMNS = (
@@ -29,10 +30,10 @@ METRIC_COLUMNS = (
 )
 
 
-def done_row(point: SweepPoint) -> dict[str, Any] | None:
-    """The row of a point done earlier by this very sweep, or None."""
+def read_row(point: SweepPoint) -> dict[str, Any] | None:
+    """The ``row.json`` of ``point``'s folder when it is a row of this very sweep and point, else None."""
     path = Path(point.out_dir) / point.id / "row.json"
-    if not path.is_file():
+    if not path.is_file() or path.is_symlink():
         return None
     try:
         row = json.loads(path.read_text())
@@ -40,6 +41,40 @@ def done_row(point: SweepPoint) -> dict[str, Any] | None:
         return None
     return row if isinstance(row, dict) and row.get("point") == point.id and row.get("config") == point.config \
         else None
+
+
+def done_row(point: SweepPoint) -> dict[str, Any] | None:
+    """The row of a point done earlier by this very sweep, or None: then the point runs (again).
+
+    A row counts only while the point's files are as auxfab wrote them: every
+    file its folder's marker lists (the run's files and ``row.json``) is still
+    there with the size and SHA-256 recorded, and an ``ok`` row's folder holds
+    its ``manifest.json``.  A point whose files were deleted or changed thus
+    runs again (a changed file is then the user's, and the run refuses to
+    overwrite it: the point's status says so).
+    """
+    row = read_row(point)
+    return row if row is not None and files_intact(Path(point.out_dir) / point.id, row.get("status") == "ok") \
+        else None
+
+
+def files_intact(folder: Path, complete: bool) -> bool:
+    """Every file ``folder``'s marker lists is there as recorded; ``complete``: a run's manifest among them."""
+    from ..io.ownership import file_record, is_inside, read_marker
+
+    marker = read_marker(folder)
+    if marker is None or marker.get("kind") != "run":
+        return not complete
+    listed = marker["files"]
+    if complete and "manifest.json" not in listed:
+        return False
+    for name, records in listed.items():
+        path = folder / name
+        if not is_inside(folder, name) or path.is_symlink() or not path.is_file():
+            return False
+        if not any(r[0] == os.path.getsize(path) for r in records) or file_record(path) not in records:
+            return False
+    return True
 
 
 def write_results(out_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]], keys: Sequence[str], *,
