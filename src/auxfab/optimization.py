@@ -458,13 +458,12 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
 
     # 4. merge
     blended = search_lambda(s1, s2a, s1p, s2p, corners, total, merge=merge)
-    merged, anchors = contour_of(blended.edges)
-    merged_anchors = anchors
+    merged, merged_anchors = contour_of(blended.edges)
     t_merge = time.perf_counter()
 
     # 5. contour deployability (the paper's heuristic, then exact enforcement); 6. the fit, then step 5 again
     heur, iterations, final, blend, anchors, blended, (dt_contour, dt_fit) = _contour_and_fit(
-        merged, anchors, (rotation, corners, alpha0, max_iterations), fitting, blended, total)
+        merged, merged_anchors, (rotation, corners, alpha0, max_iterations), fitting, blended, total)
     with internal("T1 or T2 after the contour step"):
         t1 = Shape(final, anchors, s1.name)
         t2 = swap_edges(t1, name=s2.name)
