@@ -78,7 +78,8 @@ def test_pair_candidates_whose_cheap_blend_crosses_still_reach_the_full_pipeline
     monkeypatch.setattr(se, "_merged", lambda *args: None)  # every cheap blend "crosses"
     cands = se.tessellate_two(a, b, keep=3)
     assert cands and all(c.proxy == se.FALLBACK and c.iou == () for c in cands)
-    best = se._best_optimized(cands, "auto", [a, b])
+    best, spent = se._best_optimized(cands, "auto", [a, b])
+    assert spent == min(len(cands), se.BUDGET)
     out = best.result.tessellation
     assert cdd(out.t1, out.rotation) == 0.0 and cdd(out.t2, opposite(out.rotation)) == 0.0
     assert min(best.final_iou) > 0.5
@@ -86,7 +87,7 @@ def test_pair_candidates_whose_cheap_blend_crosses_still_reach_the_full_pipeline
 
 def test_placement_refinement_moves_one_anchor_and_never_loses_to_the_winner():
     a, b = (Outline(*read_outline(f"glyph:{c}@DejaVu Sans")) for c in "♥★")
-    best = se._best_optimized(se.tessellate_two(a, b, keep=2), "auto", [a, b])
+    best, _ = se._best_optimized(se.tessellate_two(a, b, keep=2), "auto", [a, b])
     near = se._nudged(best, [a, b], 160, "auto")
     assert len(near) >= 8
     here = np.concatenate([best.sa, best.sb])
@@ -96,9 +97,30 @@ def test_placement_refinement_moves_one_anchor_and_never_loses_to_the_winner():
         # exactly one anchor moved, by NUDGE grid steps; B's similarity fitted again
         assert np.sum(moved > 1e-12) == 1 and np.isclose(moved.max(), se.NUDGE / se.GRID)
         assert c.sim is not None and c.tess is not None
-    chosen, tried = se._refine_placement(best, [a, b], 160, "auto", budget=0.3)
-    assert tried and all(c.e_sim is not None or c.result is None for c in tried)
+    chosen, tried = se._refine_placement(best, [a, b], 160, "auto", budget=2)
+    assert len(tried) == 2 and all(c.e_sim is not None or c.result is None for c in tried)
     assert se._rank(chosen) >= se._rank(best)
     assert se._rank(chosen) == max(se._rank(c) for c in [best] + tried if c.e_sim is not None)
-    none, nothing = se._refine_placement(best, [a, b], 160, "auto", budget=0.0)
+    none, nothing = se._refine_placement(best, [a, b], 160, "auto", budget=0)
     assert none is best and nothing == []
+
+
+def test_the_finalists_budget_counts_optimizes_and_runs_on_while_every_one_failed(monkeypatch):
+    """The budget is work (full optimizes), not seconds: any machine reaches the same finalists."""
+    calls: list[int] = []
+
+    def optimize_one(c, frame, merge="scalar", fit="none"):
+        calls.append(1)
+        if len(calls) <= 3:  # the first three fail (optimize refuses their placement)
+            return "OptimizationError: refused"
+        c.e_sim, c.final_iou = 1.0, (0.5 + 0.01 * len(calls),)  # each later one a little better
+        return None
+
+    monkeypatch.setattr(se, "_optimize_one", optimize_one)
+    for budget, spent_expected in ((2, 4), (6, 6), (20, 8)):
+        calls.clear()
+        cands = [_candidate([0, 0.25, 0.5, 0.75], [0, 0.25, 0.5, 0.75], 30.0 * k, 1.0 - 0.01 * k)
+                 for k in range(8)]
+        best, spent = se._best_optimized(cands, "auto", [], budget=budget)
+        # past a budget of 2 until one succeeded; then exactly the budget, or every finalist
+        assert spent == len(calls) == spent_expected and best is cands[spent - 1]

@@ -29,7 +29,8 @@ The package holds the batch scores (:mod:`.batch`), the shape helpers
 
 The best ``candidates`` then go through the full :func:`auxfab.optimization.optimize`
 (near twins dropped, the best candidate of each rotation of ``B`` first, within a
-budget of CPU time) and the one whose tiles look most like the silhouettes wins
+budget counted in full optimizes, so the same outlines give the same winner on any
+machine and under any load) and the one whose tiles look most like the silhouettes wins
 (the highest worst :func:`~auxfab.similarity.posed_iou`); its placement is then
 refined the same way (one anchor moved a few grid steps, each neighbour through the
 full optimize).  :func:`from_outlines` returns the winner as

@@ -16,8 +16,9 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from shapely.errors import GEOSException
 
-from ..errors import InputFormatError, InvalidShape, InvalidTessellation, OptimizationError
+from ..errors import AuxfabError, InputFormatError, InvalidShape, InvalidTessellation, OptimizationError
 from ..metric import FAMILIES
 from ..model import ROTATIONS, Shape, Tessellation
 from ..similarity import closed_resample, iou, similarity
@@ -53,11 +54,13 @@ DEFAULT_POINTS = 160
 PARTNERS = 3
 #: Finalists that go through the full optimize by default (as many as :data:`BUDGET` allows).
 CANDIDATES = 24
-#: CPU seconds of full optimizes the search may spend on its finalists (at least one always runs).
-BUDGET = 4.5
-#: CPU seconds of full optimizes on the winner's neighbours (its placement refined), with what the
-#: finalists left of :data:`BUDGET`; with the cheap search, a pair takes 9-12 s on one core.
-REFINE = 2.5
+#: Full optimizes the search may run on its finalists (more while none has succeeded).  The budget is
+#: counted in work, not in seconds, so the same inputs choose the same winner on any machine and under
+#: any load; 10 is what 4.5 CPU s reached on one idle core (8-13 on the benchmark's pairs).
+BUDGET = 10
+#: Full optimizes of the winner's neighbours (its placement refined), with what the finalists left of
+#: :data:`BUDGET`; with the cheap search and the winner's fit, a pair takes 10-15 CPU s on one core.
+REFINE = 5
 #: Grid steps (of :data:`~auxfab.tessellate.batch.GRID` per outline) an anchor moves in the refinement.
 NUDGE = 3
 #: ``metadata`` key of a candidate whose S2 anchors are labelled to match S1 (optimize keeps the labelling).
@@ -356,7 +359,7 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
         Direction in which T1 turns; ``auto`` tries both.
     candidates : int
         How many of the best candidates go through the full optimize (as
-        many as :data:`BUDGET` CPU seconds allow, at least one; near twins
+        many as the :data:`BUDGET` of full optimizes allows, at least one; near twins
         dropped, the best of each rotation of B first: :func:`_diverse`).
         A single shape with ``partner="auto"`` keeps ``candidates // PARTNERS``
         finalists out of its :data:`PARTNERS` pair searches, so that it costs
@@ -366,9 +369,11 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
         silhouette with its tile after the full optimize
         (:func:`~auxfab.similarity.posed_iou`), then refine the winner's
         placement the same way (:func:`_refine_placement`, with what the
-        finalists left of :data:`BUDGET` + :data:`REFINE` CPU seconds, a share
-        of it for fewer ``candidates``; not with partners); otherwise by the
-        cheap estimate.
+        finalists left of :data:`BUDGET` + :data:`REFINE` full optimizes, a
+        share of it for fewer ``candidates``; not with partners); otherwise by
+        the cheap estimate.  Every budget counts work, so the same outlines
+        and options give the same tessellation on any machine and under any
+        load (``seconds`` in the metadata only reports the time taken).
     partner : "auto" or "none"
         For one outline: ``auto`` pairs it with the best figures of the
         partner library (:mod:`auxfab.tessellate.partners`) and keeps the
@@ -474,7 +479,7 @@ def _turn_gap(a: _Candidate, b: _Candidate) -> float:
 
 def _diverse(cands: list[_Candidate], keep: int, spread: float = SPREAD, turn_deg: float = TURN_DEG
              ) -> list[_Candidate]:
-    """The ``keep`` finalists to optimize, in the order the time budget reaches them.
+    """The ``keep`` finalists to optimize, in the order the budget reaches them.
 
     Near twins (:func:`_near`) give near twin tiles, so only the better of
     them is kept.  B's rotation is searched: the best candidate of every
@@ -541,10 +546,9 @@ def _alternatives(frame: str, rotation: str) -> str:
 def _choose(finalists: list[_Candidate], outlines: list[Outline], n: int, frame: str,
             share: float, merge: str = "scalar") -> tuple[_Candidate, list[_Candidate]]:
     """The winner of the finalists (:func:`_best_optimized`), its placement refined with what they left of
-    ``share`` of :data:`BUDGET` + :data:`REFINE` CPU seconds; and every candidate optimized."""
-    c0 = time.process_time()
-    best = _best_optimized(finalists, frame, outlines, merge=merge)
-    left = share * (BUDGET + REFINE) - (time.process_time() - c0)
+    ``share`` of :data:`BUDGET` + :data:`REFINE` full optimizes; and every candidate optimized."""
+    best, spent = _best_optimized(finalists, frame, outlines, merge=merge)
+    left = int(round(share * (BUDGET + REFINE))) - spent
     best, nudged = _refine_placement(best, outlines, n, frame, budget=left, merge=merge)
     # ranked as the merge leaves them (a fit for every finalist would cost their budget twice over), the
     # winner is fitted to its inputs (auxfab.fit), as optimize with its default fit="auto" fits it
@@ -554,25 +558,27 @@ def _choose(finalists: list[_Candidate], outlines: list[Outline], n: int, frame:
 
 
 def _best_optimized(finalists: list[_Candidate], frame: str, outlines: list[Outline],
-                    budget: float = BUDGET, merge: str = "scalar") -> _Candidate:
-    """Run the full optimize on the finalists (best cheap score first, within ``budget`` CPU seconds) and
-    keep the one whose tiles look most like the input silhouettes: the highest worst silhouette IoU.
+                    budget: int = BUDGET, merge: str = "scalar") -> tuple[_Candidate, int]:
+    """Run the full optimize on the finalists (best cheap score first, ``budget`` of them, more while every
+    one has failed) and keep the one whose tiles look most like the input silhouettes: the highest worst
+    silhouette IoU; and how many were optimized.
 
     Each candidate's E_sim against the inputs (paper Eq. 8) and its silhouette IoUs go to its report.
     """
     errors = []
-    start = time.process_time()  # CPU seconds: the same finalists on a busy machine
+    spent = 0
     for c in finalists:
         done = any(x.e_sim is not None for x in finalists)
-        if done and time.process_time() - start > budget:
+        if done and spent >= budget:
             break
         error = _optimize_one(c, frame, merge)
+        spent += 1
         if error:
             errors.append(error)
     scored = [c for c in finalists if c.e_sim is not None and np.isfinite(c.e_sim)]
     if not scored:
         raise OptimizationError(f"optimize failed on every candidate ({'; '.join(errors[:2])})")
-    return max(scored, key=_rank)
+    return max(scored, key=_rank), spent
 
 
 def _rank(c: _Candidate) -> tuple[float, float]:
@@ -591,7 +597,9 @@ def _optimize_one(c: _Candidate, frame: str, merge: str = "scalar", fit: str = "
     try:
         c.result = optimize_stages(tess, frame=frame, rotation=tess.rotation, points=OPTIMIZE_POINTS, merge=merge,
                                    fit=fit)
-    except Exception as exc:  # an AuxfabError or a numerical failure of one candidate  # noqa: BLE001
+    except (AuxfabError, np.linalg.LinAlgError, GEOSException) as exc:  # this candidate cannot be built
+        # (a bad placement, a singular ARAP fit, a GEOS topology error); any other exception is a bug
+        # and goes up, not a silently different winner
         return f"{type(exc).__name__}: {exc}"
     out = c.result.tessellation
     rep = dict(out.metadata.get("report", {}))
@@ -644,16 +652,13 @@ def _nudged(best: _Candidate, outlines: list[Outline], n: int, frame: str,
 
 
 def _refine_placement(best: _Candidate, outlines: list[Outline], n: int, frame: str,
-                      budget: float = REFINE, merge: str = "scalar") -> tuple[_Candidate, list[_Candidate]]:
+                      budget: int = REFINE, merge: str = "scalar") -> tuple[_Candidate, list[_Candidate]]:
     """Search the winner's placement by what the user sees: its neighbours (:func:`_nudged`) through the
-    full optimize, best cheap score first, within ``budget`` CPU seconds; the best of them and the winner,
-    and the neighbours optimized."""
-    near = _nudged(best, outlines, n, frame) if budget > 0 else []
-    start = time.process_time()  # the budget is for the full optimizes
+    full optimize, best cheap score first, ``budget`` of them; the best of them and the winner, and the
+    neighbours optimized."""
+    near = _nudged(best, outlines, n, frame)[:budget] if budget > 0 else []
     tried: list[_Candidate] = []
     for c in near:
-        if time.process_time() - start > budget:
-            break
         _optimize_one(c, frame, merge)
         tried.append(c)
     scored = [c for c in [best] + tried if c.e_sim is not None and np.isfinite(c.e_sim)]
