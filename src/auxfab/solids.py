@@ -316,14 +316,19 @@ def _status_name(solid) -> str:
     return str(getattr(status, "name", status))
 
 
+def _manifold_error() -> type[Exception] | tuple[()]:
+    """manifold3d's ``ManifoldError`` (4.x raises it where 3.x reported a status); ``()`` where there is none."""
+    import manifold3d
+
+    return getattr(manifold3d, "ManifoldError", ())
+
+
 def is_valid(solid) -> bool:
     """True when manifold3d reports no error for the solid."""
     try:
         return _status_name(solid) == "NoError"
-    except Exception as exc:  # 4.x raises ManifoldError where 3.x reported a status
-        if type(exc).__name__ == "ManifoldError":
-            return False
-        raise
+    except _manifold_error():  # 4.x raises where 3.x reported a status
+        return False
 
 
 def section(solid, z: float):
@@ -652,7 +657,7 @@ def check_solid(solid, *, name: str = "part", expected_volume: float | None = No
     if not is_valid(solid):
         try:
             return _invalid(name, _status_name(solid))
-        except Exception:  # 4.x: evaluating an invalid solid raises
+        except _manifold_error():  # 4.x: evaluating an invalid solid raises
             return _invalid(name, "ManifoldError")
     problems = []
     vol = volume(solid)

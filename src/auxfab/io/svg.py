@@ -12,6 +12,7 @@ and segments) are checked before decoding.
 from __future__ import annotations
 
 import os
+from xml.etree import ElementTree
 
 import numpy as np
 
@@ -93,6 +94,13 @@ def _scan_svg(data: bytes, source: str) -> list[tuple[list[int], int | None, int
         href = node[1]
         node[1] = ids.get(href[1:]) if isinstance(href, str) and href.startswith("#") else None
     return [tuple(n) for n in nodes]
+
+
+#: How svgelements fails on a malformed file: the XML parser's ParseError, and the errors of its value
+#: parsing (a bad number, a missing attribute or reference, a degenerate transform).  Any other exception is
+#: a bug and goes up as one.
+_PARSE_ERRORS = (ElementTree.ParseError, ValueError, TypeError, LookupError, AttributeError, ArithmeticError,
+                 RecursionError)
 
 
 def _svg_budget(data: bytes, source: str) -> None:
@@ -321,7 +329,7 @@ def read_svg(path: str | os.PathLike, tolerance: float | None = None) -> np.ndar
     _svg_budget(data, source)
     try:
         svg = se.SVG.parse(BytesIO(data), reify=True)
-    except Exception as exc:  # svgelements raises ParseError, ValueError, ...  # noqa: BLE001
+    except _PARSE_ERRORS as exc:
         raise InputFormatError(f"{source}: not a readable SVG ({type(exc).__name__}: {exc})") from None
     if not isinstance(svg, se.SVG):  # no <svg> root in the SVG namespace (an HTML page, a typo in xmlns)
         raise InputFormatError(f"{source}: not an SVG drawing: no <svg> root element in the SVG namespace "
