@@ -22,10 +22,18 @@ stacked ring discs; their drawing lays each whole footprint flat as on the
 print plates (plates side by side), so no two CUT outlines overlap, and says
 so in a MARK note under the parts (:data:`~auxfab.exporters.drawing.FLAT_NOTE`).
 A bridged sheet is drawn deployed: one outer cut boundary with its holes.
+
+ezdxf stamps the time and random GUIDs into every file, and orders its CLASS
+section by a set of strings; this writer has it write its fixed metadata
+instead (2000-01-01, zero GUIDs) and registers the classes in sorted order,
+so the same drawing gives the same file byte for byte (issue 26).
 """
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -37,15 +45,37 @@ __all__ = ["write", "LAYERS"]
 
 #: layer -> ACI colour (distinct: laser software maps colours to operations)
 LAYERS = {"MARK": 5, "LABEL": 3, "HOLES": 6, "CUT": 1}
+#: ezdxf's option is process-wide: one drawing at a time switches it (threads of the server may write)
+_FIXED_METADATA = threading.Lock()
+
+
+@contextmanager
+def _fixed_metadata() -> Iterator[None]:
+    """ezdxf's fixed dates and GUIDs while a document is made and saved; the option as it was after."""
+    import ezdxf
+
+    with _FIXED_METADATA:
+        before = ezdxf.options.write_fixed_meta_data_for_testing
+        ezdxf.options.write_fixed_meta_data_for_testing = True
+        try:
+            yield
+        finally:
+            ezdxf.options.write_fixed_meta_data_for_testing = before
 
 
 def write(lay: Layout, path: Path, *, kerf_mm: float = 0.0, labels: bool = True) -> None:
     """Write the cut drawing of ``lay`` (see :func:`auxfab.exporters.drawing.drawing`)."""
+    d = drawing(lay, kerf_mm=kerf_mm, labels=labels)
+    with _fixed_metadata():
+        _save(d, path)
+
+
+def _save(d, path: Path) -> None:
+    """The DXF document of the drawing ``d`` (:func:`~auxfab.exporters.drawing.drawing`), saved to ``path``."""
     import ezdxf
     from ezdxf import bbox, units
     from ezdxf.enums import TextEntityAlignment
 
-    d = drawing(lay, kerf_mm=kerf_mm, labels=labels)
     doc = ezdxf.new("R2010", units=units.MM)
     doc.header["$MEASUREMENT"] = 1
     for name, color in LAYERS.items():
@@ -64,6 +94,11 @@ def write(lay: Layout, path: Path, *, kerf_mm: float = 0.0, labels: bool = True)
     # saving copies the model space's extents into $EXTMIN/$EXTMAX (1e20 placeholders unless set)
     lo, hi = _extents(d, [(t, item) for t, item in zip(texts, (*d.texts, *d.labels))], bbox)
     msp.dxf.extmin, msp.dxf.extmax = (lo[0], lo[1], 0.0), (hi[0], hi[1], 0.0)
+    # saving registers a CLASS per entity type in use in the order of a set of strings, which changes
+    # with the process's hash seed; registered first in sorted order, they keep it
+    doc.classes.add_required_classes(doc.dxfversion)
+    for dxftype in sorted(doc.entitydb.dxf_types_in_use()):
+        doc.classes.add_class(dxftype)
     doc.saveas(path)
 
 

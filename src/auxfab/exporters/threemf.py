@@ -12,12 +12,17 @@ is a *components* object of its own name that references it.  A 30 x 30
 assembly thus holds a handful of meshes, not 900 copies.
 
 trimesh's 3MF writer keeps names but drops colours, so this writer uses
-lib3mf, the 3MF Consortium's reference library.
+lib3mf, the 3MF Consortium's reference library.  lib3mf draws a random UUID
+for every object, component and build item; this writer sets them from a
+digest of the package's content instead, so the same layout gives the same
+file byte for byte (issue 26).
 """
 
 from __future__ import annotations
 
 import ctypes
+import hashlib
+import uuid
 from pathlib import Path
 
 import numpy as np
@@ -83,6 +88,8 @@ def write(lay: Layout, path: Path, *, title: str | None = None) -> None:
     for part, _ in lay.items:
         uses[id(part.mesh)] = uses.get(id(part.mesh), 0) + 1
     meshes: dict[int, object] = {}
+    digest = hashlib.sha256((title or lay.name).encode())
+    holders: list = []  # what carries a UUID, in the order it was made
     identity = _transform(lib3mf, np.eye(4))
     for part, m in lay.items:
         if np.linalg.det(np.asarray(m, float)[:3, :3]) <= 0:
@@ -94,20 +101,27 @@ def write(lay: Layout, path: Path, *, title: str | None = None) -> None:
         shared = uses[id(part.mesh)] > 1
         if id(part.mesh) not in meshes:
             meshes[id(part.mesh)] = _mesh_object(lib3mf, model, part, part.variant or part.name if shared
-                                                 else part.name, (materials.GetResourceID(), slots[color]))
+                                                 else part.name, (materials.GetResourceID(), slots[color]), digest)
+            holders.append(meshes[id(part.mesh)])
         obj = meshes[id(part.mesh)]
         if shared:  # a components object per part keeps its name; the mesh resource is shared
             comp = model.AddComponentsObject()
             comp.SetName(part.name)
-            comp.AddComponent(obj, identity)
+            holders += [comp, comp.AddComponent(obj, identity)]
             obj = comp
-        model.AddBuildItem(obj, _transform(lib3mf, m))
+        digest.update(part.name.encode() + np.ascontiguousarray(m, float).tobytes())
+        holders.append(model.AddBuildItem(obj, _transform(lib3mf, m)))
+    seed = digest.hexdigest()
+    for k, holder in enumerate(holders):
+        holder.SetUUID(str(uuid.uuid5(uuid.NAMESPACE_OID, f"auxfab.3mf/{seed}/{k}")))
+    model.SetBuildUUID(str(uuid.uuid5(uuid.NAMESPACE_OID, f"auxfab.3mf/{seed}/build")))
     model.QueryWriter("3mf").WriteToFile(str(path))
 
 
-def _mesh_object(lib3mf, model, part, name: str, material: tuple[int, int]):
-    """A named, coloured mesh object of ``part``'s solid."""
+def _mesh_object(lib3mf, model, part, name: str, material: tuple[int, int], digest):
+    """A named, coloured mesh object of ``part``'s solid; its vertices and faces added to ``digest``."""
     v, f = mesh_arrays(part.mesh)
+    digest.update(np.ascontiguousarray(v, float).tobytes() + np.ascontiguousarray(f, np.int64).tobytes())
     if len(f) == 0:
         raise ExportError(f"part {part.name!r} has an empty mesh; nothing to write")
     obj = model.AddMeshObject()
