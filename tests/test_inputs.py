@@ -41,7 +41,7 @@ def test_silhouette_winner_is_optimized_once(monkeypatch):
     calls = _count_optimizes(monkeypatch)
     source = inputs.resolve(GLYPH)
     during_search = len(calls)
-    # every finalist optimized within the search's time budget (at least one), each once, as the merge leaves
+    # every finalist optimized within the search's budget (at least one), each once, as the merge leaves
     # it; then the winner (a pair of figures: the shape and its library partner) once more, fitted to both
     optimized = [c for c in source.tessellation.metadata["tessellate"]["candidates"] if c["e_sim"] is not None]
     assert during_search == len(optimized) + 1 >= 2

@@ -347,8 +347,8 @@ def test_manifest_e_sim_and_iou_are_measured_against_the_input_silhouettes(tmp_p
     from auxfab.pipeline import RunConfig, run
     from auxfab.similarity import posed_iou, silhouette_iou
 
-    # the anchor search is budgeted in CPU seconds, so a second search on a loaded machine may stop at another
-    # finalist: the run and this test share one search of the inputs
+    # the run and this test share one search of the inputs (a second would give the same, as its budget counts
+    # work, not seconds: tests/test_determinism.py; sharing saves its time)
     searched: dict = {}
     real = inputs.resolve
 

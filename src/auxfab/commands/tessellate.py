@@ -20,7 +20,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="direction in which T1 turns (auto tries both; default ccw)")
     p.add_argument("--candidates", type=bounded_int(100), default=24, metavar="K",
                    help="how many of the best anchor placements go through the full optimize, ranked by the "
-                        "silhouettes' IoU with their tiles (default 24, within 5.5 s of CPU time)")
+                        "silhouettes' IoU with their tiles (default 24, at most 10 of them)")
     p.add_argument("--partner", choices=("auto", "none"), default="auto",
                    help="for one shape: auto pairs it with the best figures of the partner library (see "
                         "auxfab library), none keeps T2 whatever the edge swap leaves (default auto)")
@@ -59,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
     tess = tessellate(args.inputs, points=args.points, frame=args.frame, rotation=args.rotation,
                       candidates=args.candidates, partner=args.partner, merge=args.merge).tessellation
     info = dict(tess.metadata["tessellate"])
-    write(tess, args.output, report={"tessellate": info})
+    # the file holds what was chosen, not how long it took: the same inputs write the same bytes
+    write(tess, args.output, report={"tessellate": {k: v for k, v in info.items() if k != "seconds"}})
     anchors = "  ".join(f"{n}: {a}" for n, a in zip(("S1", "S2"), info["anchors"]))
     e_sim = "n/a (optimize unavailable)" if info["e_sim"] is None else f"{info['e_sim']:.3f}"
     print(f"anchors {anchors}")

@@ -548,7 +548,7 @@ def _choose(finalists: list[_Candidate], outlines: list[Outline], n: int, frame:
     """The winner of the finalists (:func:`_best_optimized`), its placement refined with what they left of
     ``share`` of :data:`BUDGET` + :data:`REFINE` full optimizes; and every candidate optimized."""
     best, spent = _best_optimized(finalists, frame, outlines, merge=merge)
-    left = int(round(share * (BUDGET + REFINE))) - spent
+    left = round(share * (BUDGET + REFINE)) - spent
     best, nudged = _refine_placement(best, outlines, n, frame, budget=left, merge=merge)
     # ranked as the merge leaves them (a fit for every finalist would cost their budget twice over), the
     # winner is fitted to its inputs (auxfab.fit), as optimize with its default fit="auto" fits it
