@@ -96,7 +96,6 @@ def _save(d, path: Path) -> None:
     msp.dxf.extmin, msp.dxf.extmax = (lo[0], lo[1], 0.0), (hi[0], hi[1], 0.0)
     # saving registers a CLASS per entity type in use in the order of a set of strings, which changes
     # with the process's hash seed; registered first in sorted order, they keep it
-    doc.classes.add_required_classes(doc.dxfversion)
     for dxftype in sorted(doc.entitydb.dxf_types_in_use()):
         doc.classes.add_class(dxftype)
     doc.saveas(path)

@@ -763,29 +763,38 @@ def _build_classes(geom: PatchGeometry, dims: RingDims, kits: _HingeKits, todo: 
     Each worker builds its share of the classes dealt round (a tile's cost
     hardly depends on its class) with hinge kits of its own, and sends the
     solids back as arrays (:func:`~auxfab.solids.to_record`: manifold3d
-    solids do not pickle), the same solids as a serial build.  Two classes
-    per job at least, or the pool costs more than it saves.
+    solids do not pickle).  A serial build's solids go through the same
+    arrays: manifold3d sorts the mesh it is built from, so the solids, and
+    the files written from them, are the same bytes for any ``jobs``.  Two
+    classes per job at least, or the pool costs more than it saves.
     """
     from ..parallel import map_jobs
 
     chunks = [todo[k::jobs] for k in range(jobs)] if jobs > 1 and len(todo) >= 2 * jobs else [todo]
     if len(chunks) == 1:
         memo = WallMemo()  # the parts share their hinge kits' section pieces: each measured once
-        return {c: _tile_part(geom, i, dims, sweep, kits, min_corner, memo) for c, i, sweep in todo}
+        return {c: _received(_sent(_tile_part(geom, i, dims, sweep, kits, min_corner, memo)))
+                for c, i, sweep in todo}
     done = map_jobs(_tile_chunk, [(geom, dims, chunk, min_corner) for chunk in chunks], jobs=jobs,
                     preload=[__name__])
-    return {c: replace(t, part=replace(t.part, mesh=from_record(t.part.mesh))) for res in done for c, t in res}
+    return {c: _received(t) for res in done for c, t in res}
+
+
+def _sent(t: _Tile) -> _Tile:
+    """``t`` with its part's solid as :func:`to_record` arrays, as a worker sends it."""
+    return replace(t, part=replace(t.part, mesh=to_record(t.part.mesh)))
+
+
+def _received(t: _Tile) -> _Tile:
+    """:func:`_sent` undone: the part's solid built again from the arrays."""
+    return replace(t, part=replace(t.part, mesh=from_record(t.part.mesh)))
 
 
 def _tile_chunk(task) -> list[tuple[int, _Tile]]:
     """A worker's share of :func:`_build_classes`: its tiles, each part's solid as :func:`to_record` arrays."""
     geom, dims, chunk, min_corner = task
     kits, memo = _HingeKits(dims), WallMemo()
-    out = []
-    for c, i, sweep in chunk:
-        t = _tile_part(geom, i, dims, sweep, kits, min_corner, memo)
-        out.append((c, replace(t, part=replace(t.part, mesh=to_record(t.part.mesh)))))
-    return out
+    return [(c, _sent(_tile_part(geom, i, dims, sweep, kits, min_corner, memo))) for c, i, sweep in chunk]
 
 
 def _part_frame(geom: PatchGeometry, k: int, dims: RingDims) -> np.ndarray:
