@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from shapely.errors import GEOSException
 
 from ..errors import AuxfabError, InputFormatError, InvalidShape, InvalidTessellation, OptimizationError
 from ..metric import FAMILIES
@@ -371,9 +370,8 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
         placement the same way (:func:`_refine_placement`, with what the
         finalists left of :data:`BUDGET` + :data:`REFINE` full optimizes, a
         share of it for fewer ``candidates``; not with partners); otherwise by
-        the cheap estimate.  Every budget counts work, so the same outlines
-        and options give the same tessellation on any machine and under any
-        load (``seconds`` in the metadata only reports the time taken).
+        the cheap estimate.  Budgets count work, never seconds: the same result
+        under any load.
     partner : "auto" or "none"
         For one outline: ``auto`` pairs it with the best figures of the
         partner library (:mod:`auxfab.tessellate.partners`) and keeps the
@@ -411,8 +409,7 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
         finalists = _search(shapes, n, frame, rotation or "ccw", max(candidates, 1))
     t_search = time.perf_counter()
     if optimize:
-        # with partners, the three pair searches took the refinement's time
-        share = 0.0 if with_partners else min(1.0, candidates / CANDIDATES)
+        share = 0.0 if with_partners else min(1.0, candidates / CANDIDATES)  # partners: no refinement
         best, finalists = _choose(finalists, shapes, n, frame, share, merge)
     else:
         best = finalists[0]
@@ -591,6 +588,8 @@ def _optimize_one(c: _Candidate, frame: str, merge: str = "scalar", fit: str = "
 
     ``fit="none"`` ranks the candidates as the merge leaves them; the winner is fitted (``"auto"``).
     """
+    from shapely.errors import GEOSException
+
     from ..optimization import optimize_stages
 
     tess, raw = c.built
