@@ -34,17 +34,15 @@ def _without_timings(doc):
     return doc
 
 
-def _auxfab(*argv, seed: int) -> None:
-    p = run_process(*argv, env={"PYTHONHASHSEED": str(seed)})
-    assert p.returncode == 0, p.stderr
-
-
 def _commands(out: Path, seed: int, jobs: int) -> None:
-    """tessellate the pair, optimize its file, run the optimized file on a 2x2 grid: into ``out``."""
+    """tessellate the pair, optimize its file, run the optimized file on a 2x2 grid: in ``out``.
+
+    The paths are relative to ``out``, so the manifests name the same input file."""
     out.mkdir()
-    _auxfab("tessellate", *PAIR, "-o", out / "tess.json", seed=seed)
-    _auxfab("optimize", out / "tess.json", "-o", out / "opt.json", seed=seed)
-    _auxfab("run", out / "opt.json", "--grid", "2x2", "--jobs", jobs, "-o", out / "run", seed=seed)
+    for argv in (("tessellate", *PAIR, "-o", "tess.json"), ("optimize", "tess.json", "-o", "opt.json"),
+                 ("run", "opt.json", "--grid", "2x2", "--jobs", jobs, "-o", "run")):
+        p = run_process(*argv, cwd=out, env={"PYTHONHASHSEED": str(seed)})
+        assert p.returncode == 0, p.stderr
 
 
 def _busy_loops(count: int = 2) -> list[subprocess.Popen]:
