@@ -8,6 +8,9 @@ medians and the worst.  Run it on one core:
 
     .venv/bin/python benchmarks/bench_tessellate.py [--pairs-only | --singles-only] [--merge edge|scalar]
 
+``optimizes`` is the work the search's budget counts: the finalists and neighbours that went through the
+full optimize (the winner's fit not counted); it is the same on any machine, the seconds are not.
+
 ``lambda`` is the merge's λ of each edge of T1 (edges 0 to 3; all four equal with ``--merge scalar``,
 the paper's single λ).
 
@@ -64,9 +67,10 @@ def case(label: str, specs: list[str], partner: str = "auto", merge: str = "scal
     # the same similarity-aligned IoU found by two searches (4 starts; the best of 16 coarse turns), the
     # better kept: a fitted tile may face away from its silhouette, where 4 starts can miss the best pose
     ious = [max(silhouette_iou(s, t), posed_iou(s, t)) for s, t in zip(sil, tiles)]
+    optimizes = sum(c["e_sim"] is not None for c in found.tessellation.metadata["tessellate"]["candidates"])
     lams = "/".join(f"{x:.2f}" for x in rep.get("lambda_edges", [rep["lambda"]]))  # T1 edges 0-3
-    print(f"{label:<13} {seconds:6.2f} s (cpu {cpu:5.2f} s)  E_sim {rep['e_sim']:.3f}  CDD {c:.0e}  "
-          f"FDD {max(rep['fdd_after']):.1e}  lambda {lams}  IoU " + " ".join(f"{x:.3f}" for x in ious)
+    print(f"{label:<13} {seconds:6.2f} s (cpu {cpu:5.2f} s, {optimizes:2d} optimizes)  E_sim {rep['e_sim']:.3f}  "
+          f"CDD {c:.0e}  FDD {max(rep['fdd_after']):.1e}  lambda {lams}  IoU " + " ".join(f"{x:.3f}" for x in ious)
           + (f"  partner {partner_name}" if partner_name else ""), flush=True)
     return ious
 
