@@ -320,6 +320,16 @@ def test_finding_2_optimize_does_not_replace_its_own_input_without_force(tmp_pat
     assert x.read_bytes() != before and "report" in json.loads(x.read_text())
 
 
+def test_tessellate_does_not_replace_its_own_one_shape_input_without_force(tmp_path, capsys):
+    from auxfab.io import read, write
+
+    shape = write(read("example:").t1, tmp_path / "shape.json")
+    before = shape.read_bytes()
+    code, out, err = run_main(capsys, "tessellate", shape, "-o", shape, "--candidates", "1", "--partner", "none")
+    one_line_error(code, err, "is the input", "--force")
+    assert shape.read_bytes() == before and out == ""
+
+
 def test_a_file_the_user_names_may_be_replaced(tmp_path, capsys):
     mine = tmp_path / "mine.json"
     mine.write_text("{}")

@@ -147,3 +147,24 @@ def add_frame_options(p: argparse.ArgumentParser) -> None:
                    help="frame template family (default: auto, the most regular within tolerance)")
     p.add_argument("--points", type=point_count, default=None, metavar="N",
                    help="resample every shape to N points first")
+
+
+def add_force_option(p: argparse.ArgumentParser) -> None:
+    """``--force``: let an output replace one of the command's own input files."""
+    p.add_argument("--force", action="store_true", help="let an output replace one of the command's own input files")
+
+
+def check_not_an_input(args: argparse.Namespace, *outputs: tuple[str, str | None]) -> None:
+    """Refuse an output ``(flag, path)`` that is one of ``args.inputs`` (the same file), unless ``--force``.
+
+    A file the user names may be replaced, as ``cp`` and compilers do, but not the
+    file the command is reading: a typo would lose the input.
+    """
+    from ..errors import ExportError
+    from ..io.ownership import replaces_input
+
+    for flag, target in outputs:
+        same = None if target is None or args.force else replaces_input(target, args.inputs)
+        if same is not None:
+            raise ExportError(f"{flag} {target} is the input {same}; auxfab does not replace its own input: give "
+                              f"another {flag}, or add --force to replace it")

@@ -4,7 +4,16 @@ from __future__ import annotations
 
 import argparse
 
-from .common import FRAME_CHOICES, add_merge_fit_options, add_pick_option, finite_float, output_path, point_count
+from .common import (
+    FRAME_CHOICES,
+    add_force_option,
+    add_merge_fit_options,
+    add_pick_option,
+    check_not_an_input,
+    finite_float,
+    output_path,
+    point_count,
+)
 
 NAME = "optimize"
 HELP = "frame template, bounding-box ARAP, merge with lambda and contour optimization"
@@ -35,8 +44,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
                    help="draw the stages side by side: input, after ARAP, merged, final, closed patch")
     p.add_argument("--s2-anchor-shift", type=int, default=None, metavar="K",
                    help="label S2's anchors from its K-th anchor (default: the best match to S1's swapped edges)")
-    p.add_argument("--force", action="store_true",
-                   help="let -o or --plot replace one of the command's own input files")
+    add_force_option(p)
     p.add_argument("--target-angle", type=finite_float, default=None, metavar="DEG",
                    help="after the contour step, repair collisions between non-adjacent edges until the "
                         "4x4 patch deploys freely to DEG degrees per tile (auxfab deploy checks it)")
@@ -125,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     for target, suffixes in ((args.output, (".json",)), (args.plot, (".png",))):
         if target is not None and not str(target).lower().endswith(suffixes):
             raise ExportError(f"{target}: expected a {' or '.join(suffixes)} file name")
-    _check_not_an_input(args)
+    check_not_an_input(args, ("-o", args.output), ("--plot", args.plot))
     source = resolve(args.inputs, pick=args.pick)  # optimize resamples once, to --points
     result = optimized(source, frame=args.frame, rotation=args.rotation, points=args.points,
                              s2_anchor_shift=args.s2_anchor_shift, target_angle=args.target_angle,
@@ -142,15 +150,3 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(summary_line(" ".join(args.inputs), result.report.to_dict()))
     return 0
-
-
-def _check_not_an_input(args: argparse.Namespace) -> None:
-    """Refuse an -o or --plot that is one of the inputs (the same file), unless --force."""
-    from ..errors import ExportError
-    from ..io.ownership import replaces_input
-
-    for flag, target in (("-o", args.output), ("--plot", args.plot)):
-        same = None if target is None or args.force else replaces_input(target, args.inputs)
-        if same is not None:
-            raise ExportError(f"{flag} {target} is the input {same}; auxfab does not replace its own input: give "
-                              f"another {flag}, or add --force to replace it")

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import argparse
 
-from .common import FRAME_CHOICES, add_pick_option, bounded_int, output_path, point_count
+from .common import (
+    FRAME_CHOICES,
+    add_force_option,
+    add_pick_option,
+    bounded_int,
+    check_not_an_input,
+    output_path,
+    point_count,
+)
 
 NAME = "tessellate"
 HELP = "choose anchors (and B's rotation and scale) for one or two silhouettes; write a tessellation"
@@ -28,6 +36,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--points", type=point_count, default=None, metavar="N",
                    help="points per output shape (default 160)")
     add_pick_option(p)
+    add_force_option(p)
     p.add_argument("--merge", choices=("scalar", "edge"), default="scalar",
                    help="the lambda merge of the full optimize: the paper's single lambda (default), or edge, a "
                         "lambda per edge of T1")
@@ -57,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
 
     if len(args.inputs) > 2:
         raise InputFormatError(f"give one or two shapes to tessellate, not {len(args.inputs)}")
+    check_not_an_input(args, ("-o", args.output))
     _check_output_folder(args.output)  # before the search, which takes seconds
     tess = tessellate(args.inputs, points=args.points, frame=args.frame, rotation=args.rotation,
                       candidates=args.candidates, partner=args.partner, merge=args.merge,
