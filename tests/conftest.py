@@ -78,8 +78,10 @@ def run_main(capsys, *argv) -> tuple[int, str, str]:
 def run_process(*argv, cwd=None, env=None, timeout: float = 600, **kwargs) -> subprocess.CompletedProcess:
     """Run ``python -m auxfab ARGV...`` in a child process (text output captured, warnings off)."""
     env = dict(os.environ, MPLBACKEND="Agg", PYTHONWARNINGS="ignore", **(env or {}))
+    # auxfab writes UTF-8 (PYTHONUTF8 below); read it so whatever locale the test process was left in
+    env.setdefault("PYTHONUTF8", "1")
     return subprocess.run([sys.executable, "-m", "auxfab", *map(str, argv)], cwd=cwd, capture_output=True,
-                          text=True, env=env, timeout=timeout, **kwargs)
+                          text=True, encoding="utf-8", env=env, timeout=timeout, **kwargs)
 
 
 def prusa_slice(model, tmp_path, *, bed: str = "0x0,256x0,256x256,0x256", layer: float = 0.3,

@@ -52,7 +52,8 @@ def shell_commands(text: str) -> list[str]:
 
 
 def commands() -> list[tuple[str, str]]:
-    return [(doc.relative_to(ROOT).as_posix(), c) for doc in DOCUMENTS for c in shell_commands(doc.read_text())]
+    return [(doc.relative_to(ROOT).as_posix(), c) for doc in DOCUMENTS
+            for c in shell_commands(doc.read_text(encoding="utf-8"))]
 
 
 def test_the_documents_hold_the_commands_a_user_reads():
@@ -73,7 +74,7 @@ def scratch(tmp_path_factory) -> Path:
 
 
 def _env() -> dict[str, str]:
-    env = dict(os.environ, BROWSER="true", PYTHONUNBUFFERED="1")
+    env = dict(os.environ, BROWSER="true", PYTHONUNBUFFERED="1", PYTHONUTF8="1")
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     return env
 
@@ -82,7 +83,7 @@ def _serve(argv: list[str], cwd: Path) -> None:
     """Start ``auxfab serve ...``, read its URL, fetch the page and the example, stop it with Ctrl-C."""
     if "--port" not in argv:
         argv = [*argv, "--port", "0"]  # the README's 8765 may be taken on a CI machine; the command is the same
-    proc = subprocess.Popen([sys.executable, "-m", "auxfab", *argv], cwd=cwd, env=_env(), text=True,
+    proc = subprocess.Popen([sys.executable, "-m", "auxfab", *argv], cwd=cwd, env=_env(), text=True, encoding="utf-8",
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
         url, seen = None, []
@@ -112,6 +113,6 @@ def test_every_documented_command_runs_in_order(scratch):
             _serve(argv, scratch)
             continue
         proc = subprocess.run([sys.executable, "-m", "auxfab", *argv], cwd=scratch, env=_env(), text=True,
-                              capture_output=True, timeout=900)
+                              encoding="utf-8", capture_output=True, timeout=900)
         assert proc.returncode == 0, f"{doc}: {command}\n{proc.stderr[-2000:]}"
         assert "Traceback" not in proc.stderr
