@@ -368,14 +368,14 @@ def test_min_wall_is_measured_on_the_solids(snap):
     assert w == pytest.approx(measured[t2.name] + depth, abs=0.01) and z < depth + 0.01
 
 
-def test_a_thin_ring_wall_is_measured_and_warned(square_tessellation):
-    ref = fabricate(square_tessellation, joint="snap-ring", grid=(2, 2))
-    thin = fabricate(square_tessellation, joint=load_preset("snap-ring").replace(ring_wall_mm=0.8, segments=24),
-                     grid=(2, 2))
-    got = thin.info["checks"]["min_wall_mm"]
-    assert got < ref.info["checks"]["min_wall_mm"] - 0.3
-    assert got < 0.8 and got == pytest.approx(0.8, abs=0.05)  # the 24-gon ring is thinner than the nominal 0.8
-    assert any("thinner than min_wall_mm" in w for w in thin.info["warnings"])
+def test_a_thin_ring_wall_is_measured_and_refused(square_tessellation):
+    """Issue 25: a wall under min_wall_mm is refused, no longer only warned (the fix: test_issue_25_nozzle)."""
+    with pytest.raises(FabricationError, match=r"walls thinner than min_wall_mm 0.8 \(T\d_r\dc\d 0\.7\d mm at z") as e:
+        fabricate(square_tessellation, joint=load_preset("snap-ring").replace(ring_wall_mm=0.8, segments=24),
+                  grid=(2, 2))
+    # the 24-gon ring is thinner than the nominal 0.8, by its chords
+    got = float(str(e.value).split(" mm at z")[0].split()[-1])
+    assert got < 0.8 and got == pytest.approx(0.8, abs=0.05)
 
 
 @pytest.mark.slow  # FE-sized 4x4 sheets

@@ -65,8 +65,10 @@ _SNAP = {
     "lip_mm": Key(0.5, "radial depth of the snap lip (45 degree cones)", lo=0.05, hi=5.0),
     "slot_width_mm": Key(1.0, "width of the slot that lets the pin flex", lo=0.1, hi=10.0),
     "nozzle_mm": Key(0.4, "printer nozzle width", lo=0.1, hi=2.0),
-    "min_wall_mm": Key(0.8, "thinnest wall allowed (2 nozzle widths)", lo=0.1, hi=10.0),
-    "min_corner_mm": Key(3.0, "tile material where a ring joins its tile; thinner is warned", lo=0.0, hi=100.0),
+    "min_wall_mm": Key(0.8, "the process minimum (2 nozzle widths): thinner features are removed, "
+                        "thinner walls refused", lo=0.1, hi=10.0),
+    "min_corner_mm": Key(3.0, "tile material where a ring joins its tile; thinner is refused", lo=0.0,
+                          hi=100.0),
     "layer_height_mm": Key(0.2, "print layer height (the pin floor is at least 3 layers)", lo=0.04, hi=1.0),
     "pin_floor_mm": Key(1.2, "solid floor under the pin relief (at least 1.2 mm and 3 layers)", lo=1.2, hi=20.0),
     "pin_fillet_mm": Key(0.4, "fillet radius where the pin rises from its floor", lo=0.0, hi=5.0),

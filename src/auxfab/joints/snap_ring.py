@@ -34,9 +34,21 @@ are seen at their thinnest), and the wall width of a section is the largest
 ``r`` such that eroding it by ``r / 2`` keeps its topology (the same pieces,
 the same holes).  A ring wall around a bore, the wall around the pin relief,
 a pin half, or a neck of tile left between cuts vanishes or opens at its
-width; tile tips and slivers that stay attached do not change the topology
-and are measured separately (the cut slivers).  Walls below the preset's
-``min_wall_mm`` are warned.
+width.
+
+No feature is left below the process minimum, ``min_wall_mm`` (two nozzle
+widths by default; the preset refuses less than one): a sub-minimum feature
+is repaired or refused, never only warned.  The two sections each tile is
+extruded from (its whole-thickness body, and the layer beside its rings) are
+opened by ``min_wall_mm`` (erode by half of it, dilate back): strands,
+whisker pillars, slivers and islands narrower than that are removed and
+nothing else moves, so no interference is created; the ring seats are added
+after the opening, so the hinge is untouched.  Each removal is listed in
+``details["repairs"]``.  Refused with a :class:`FabricationError` that names
+the part, the place, the width and the fix: an opening that would cut the
+tile apart, a corner carrying a ring narrower than ``min_corner_mm``, and a
+measured wall under ``min_wall_mm`` (the hinge's own walls: only the preset
+can fix those).
 """
 
 from __future__ import annotations
@@ -316,38 +328,6 @@ def _sweep_regions(geom: PatchGeometry, lo: float, hi: float, radius: float, ste
     return out
 
 
-def _thin_parts(section, min_wall: float, reference, near):
-    """Pieces of ``section`` thinner than ``min_wall`` that touch ``near`` and are not already in ``reference``.
-
-    A morphological opening (erode then dilate by ``min_wall / 2``) removes
-    everything thinner than ``min_wall``; what it removes next to a cut is
-    material the cut left too thin to print.  Sharp tips of the tile itself
-    (thin in ``reference`` too) are not counted.
-    """
-    import shapely
-
-    def opened(g):
-        return g.buffer(-min_wall / 2, quad_segs=8).buffer(min_wall / 2, quad_segs=8)
-
-    inherent = reference.difference(opened(reference)).buffer(min_wall)
-    thin = section.difference(opened(section)).difference(inherent)
-    probe = near.buffer(1e-3)
-    # pieces under 0.1 mm thick are the polygonal circles of the opening itself (and too thin for a
-    # slicer to print anyway), not material
-    pieces = [g for g in getattr(thin, "geoms", [thin])
-              if g.geom_type == "Polygon" and g.area > 1e-3 * min_wall ** 2 and g.intersects(probe)
-              and not g.buffer(-0.05).is_empty]
-    return shapely.union_all(pieces) if pieces else None
-
-
-def _sliver_thickness(section, min_wall: float, reference, near) -> float | None:
-    """Thickness (``2 area / perimeter``) of the thinnest sliver left next to ``near``, or ``None``."""
-    t = _thin_parts(section, min_wall, reference, near)
-    if t is None:
-        return None
-    return min(2 * g.area / max(g.length, 1e-9) for g in getattr(t, "geoms", [t]))
-
-
 def interference(parts: list[Part], geom: PatchGeometry, dims: RingDims, origins, thetas) -> list[float]:
     """Largest overlap volume (mm³) between two parts, at each angle of ``thetas`` (rad).
 
@@ -599,7 +579,7 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, spec: FabricationS
     parts = [t.part for t in tiles]
     variants = part_variants(parts)
     origins = [t.origin for t in tiles]
-    warnings = ([chosen] if chosen else []) + [w for t in tiles for w in t.warnings]
+    warnings = [chosen] if chosen else []
     lo, hi, angle_deg, scan = _narrow_range(parts, geom, dims, origins, (lo, hi), p["angle_step_deg"], angle_deg,
                                             spec.angle_deg, check_interference, warnings,
                                             pair_classes(geom, hood) if share else None)
@@ -610,11 +590,13 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, spec: FabricationS
     if kits.loose is not None:  # one loose pin per hinge, after the tiles (whose order is the cells')
         parts += pin_parts([q for q in parts if q.kind == 0], dims, kits.loose)
     measured = {t.part.name: (t.wall, t.wall_z) for t in tiles}
-    min_wall = _wall_warnings(measured, [s for t in tiles for s in t.slivers], dims.min_wall, warnings)
+    min_wall = _require_walls(measured, dims.min_wall)
     checks = _checks(dims, tiles, scan, snap, variants, min_wall)
     details = {"ring": dims.as_dict(), "walls_mm": dims.walls,
                "walls_measured_mm": {n: round(w, 4) for n, (w, _) in measured.items()},
                "walls_vertical_mm": {t.part.name: round(t.wall_v, 4) for t in tiles},
+               # features under min_wall_mm removed from the sections (once per distinct part)
+               "repairs": _repairs(tiles),
                "variants": [{**v.as_dict(), **_id_of(ids, v.id)} for v in variants],
                "print_orientation": {"T1": "upright", "T2": "upside down (rings on the bed)"},
                "bom": _bom(dims, len(geom.hinge_list))}
@@ -838,8 +820,7 @@ class _Tile:
     wall_h: float  # thinnest over horizontal sections
     wall_v: float  # thinnest over vertical sections through the hinge axes
     corner_min: float
-    slivers: tuple[float, ...]
-    warnings: tuple[str, ...]
+    repairs: tuple[dict, ...]  # features under min_wall that the sections' opening removed (_tile_section)
     problems: tuple[str, ...]
 
 
@@ -881,63 +862,126 @@ def _tile_part(geom: PatchGeometry, i: int, dims: RingDims, sweep, kits: _HingeK
         problems.append(f"{name}: genus {chk.genus}, expected {expected_genus}")
     part = Part(name, k, mesh, outline, np.eye(4), holes, marks)
     return _Tile(part, origin, chk, wall, wall_z if k == 0 else dims.h - wall_z,  # z in the assembled tile
-                 wall_h, wall_v, sec.corner_min, sec.slivers, sec.warnings, tuple(problems))
+                 wall_h, wall_v, sec.corner_min, sec.repairs, tuple(problems))
 
 
 @dataclass(frozen=True, eq=False)
 class _Section:
     """A tile's plan after the neighbours' cuts (tile coordinates)."""
 
-    body: Any          # shapely Polygon: the tile minus the swept discs and what they leave too thin
-    layer_thin: Any    # thin tips next to the ring discs in the ring's layer, or None
+    body: Any          # shapely Polygon: the tile minus the swept discs, opened by min_wall (no thinner feature)
+    layer_thin: Any    # features thinner than min_wall next to the ring discs in the ring's layer, or None
     corner_min: float  # narrowest tile corner that holds a ring (mm)
-    slivers: tuple[float, ...]
-    warnings: tuple[str, ...]
+    repairs: tuple[dict, ...]  # what the opening removed: part, at, width_mm, area_mm2, minimum_mm
 
 
 def _tile_section(poly, name: str, origin: np.ndarray, centres: list[np.ndarray], dims: RingDims, sweep,
                   min_corner: float) -> _Section:
-    """The tile's section with its neighbours' swept rings cut away, and what it leaves to warn about."""
+    """The tile's section with its neighbours' swept rings cut away and every sub-minimum feature repaired.
+
+    The process minimum is ``min_wall_mm`` (two nozzle widths by default, never
+    under one: the preset's validation).  Both sections the solid is extruded
+    from, the whole-thickness body and the layer beside the rings, are opened
+    by it (:func:`_opened`): strands, whiskers, slivers and islands narrower
+    than ``min_wall_mm`` are removed, nothing else moves.  What cannot be
+    repaired is refused (:class:`FabricationError`): a tile cut apart, a
+    neighbour's ring through this one's, a corner carrying a ring narrower
+    than ``min_corner_mm``.
+    """
     import shapely
 
-    warnings: list[str] = []
+    where = _Where(name, origin, dims.min_wall)
     body2d = poly if sweep is None else poly.difference(sweep)
-    if body2d.geom_type != "Polygon":
-        pieces = sorted(getattr(body2d, "geoms", []), key=lambda g: g.area, reverse=True)
-        if not pieces or sum(g.area for g in pieces[1:]) > 0.01 * poly.area:
-            raise FabricationError(f"{name}: the neighbours' rings cut the tile apart; use a larger cell_mm "
-                                   "or a smaller ring", fields=("cell_mm",))
-        warnings.append(f"{name}: dropped {len(pieces) - 1} tiny piece(s) cut off by the neighbours' rings")
-        body2d = pieces[0]
+    # the opening's own polygon facets leave no piece over 1e-4 of the area; anything larger was material
+    body2d, _, repairs = _opened(body2d, dims.min_wall, where, poly.area, "the neighbours' rings")
     if sweep is not None and any(shapely.distance(shapely.Point(q), sweep) < dims.R - 1e-6 for q in centres):
         raise FabricationError(f"{name}: a neighbouring ring passes through this tile's ring; use a larger cell_mm",
                                fields=("cell_mm",))
-    corner_min = math.inf  # printability of the corners that hold the rings
-    for q in centres:
-        w = corner_width(body2d, q, np.linspace(dims.r_cut, dims.r_cut + 2 * dims.min_wall, 5), 32)
-        corner_min = min(corner_min, w)
-        if w < min_corner:
-            warnings.append(f"{name}: the tile corner at ({q[0] - origin[0]:.1f}, {q[1] - origin[1]:.1f}) mm is "
-                            f"{w:.2f} mm wide where it holds its ring (min_corner_mm {min_corner:g})")
-    # material a cut leaves thinner than min_wall is cut away too (it would not print)
-    if sweep is not None:
-        thin = _thin_parts(body2d, dims.min_wall, poly, sweep)
-        if thin is not None:
-            body2d = body2d.difference(thin.buffer(0.02))
-            if body2d.geom_type != "Polygon":
-                body2d = max(body2d.geoms, key=lambda g: g.area)
+    corner_min = _corners(body2d, centres, dims, min_corner, where)
     discs = shapely.union_all([shapely.Point(q).buffer(dims.r_cut, quad_segs=16) for q in centres])
     layer = body2d.difference(discs)  # upper (T1) or lower (T2) section next to the rings
-    layer_thin = _thin_parts(layer, dims.min_wall, poly, discs)
-    slivers = []
-    for region, cut in ((body2d, sweep),
-                        (layer.difference(layer_thin.buffer(0.02)) if layer_thin else layer, discs)):
-        if cut is not None:
-            t = _sliver_thickness(region, dims.min_wall, poly, cut)
-            if t is not None:
-                slivers.append(t)
-                warnings.append(f"{name}: a cut leaves a sliver about {t:.2f} mm thick")
-    return _Section(body2d, layer_thin, corner_min, tuple(slivers), tuple(warnings))
+    # only the features are cut from the layer: its corners are the opened body's, or blunt where it meets a cut
+    _, thin, more = _opened(layer, dims.min_wall, where, poly.area, "the ring cuts", split_ok=True)
+    return _Section(body2d, shapely.union_all(thin) if thin else None, corner_min, tuple(repairs + more))
+
+
+@dataclass(frozen=True)
+class _Where:
+    """Whose section is repaired: the part's name, its tile origin (for the figures) and the minimum."""
+
+    name: str
+    origin: np.ndarray
+    minimum: float
+
+    def at(self, g) -> str:
+        c = g.representative_point()
+        return f"({c.x - self.origin[0]:.1f}, {c.y - self.origin[1]:.1f}) mm"
+
+
+def _opened(section, w: float, where: _Where, tile_area: float, cause: str, split_ok: bool = False):
+    """``(opened, features, repairs)``: ``section`` with every feature narrower than ``w`` removed, the rest unmoved.
+
+    A morphological opening (erode by ``w / 2``, dilate back) keeps exactly
+    the points covered by a disc of diameter ``w`` inside the section.  Each
+    piece it removes that reaches more than ``w / 2`` past what it keeps (a
+    strand, whisker pillar, sliver or island, not the rounding of an ordinary
+    corner) is one of ``features`` and one record of ``repairs`` (where, its
+    width, its area); ``opened`` is the section less the features (0.02 mm
+    past their roots), so it lies inside the section (removing material
+    creates no interference) and is the section itself when there are none.
+    Unless ``split_ok`` (the layer beside the rings, whose pieces stand on the
+    body), the largest piece is kept; the others must be under 1 % of the tile
+    or the tile is refused as cut apart.
+    """
+    import shapely
+
+    opened = section.buffer(-w / 2, quad_segs=8).buffer(w / 2, quad_segs=8)
+    pieces = sorted((g for g in shapely.get_parts(opened) if g.geom_type == "Polygon" and g.area > 1e-9),
+                    key=lambda g: g.area, reverse=True)
+    if not split_ok:
+        if not pieces or sum(g.area for g in pieces[1:]) > 0.01 * tile_area:
+            gone = section.difference(shapely.union_all(pieces[:1]))
+            raise FabricationError(
+                f"{where.name}: {cause} leave the tile joined by material narrower than min_wall_mm "
+                f"{w:g} mm near {where.at(gone)}; removing it would cut the tile apart: use a larger "
+                "cell_mm or a smaller ring", fields=("cell_mm",))
+        pieces = pieces[:1]
+    kept = shapely.union_all(pieces) if pieces else shapely.Polygon()
+    features, repairs = [], []
+    for g in shapely.get_parts(section.difference(kept)):
+        if g.geom_type != "Polygon" or g.area < 1e-6:
+            continue
+        reach = g.hausdorff_distance(g.intersection(kept.buffer(1e-6))) if g.intersects(kept) else math.inf
+        if reach > w / 2 + 0.01:
+            width = 2 * shapely.maximum_inscribed_circle(g, tolerance=0.002).length
+            features.append(g)
+            repairs.append({"part": where.name, "at": where.at(g), "width_mm": round(float(width), 3),
+                            "area_mm2": round(float(g.area), 4), "minimum_mm": w})
+    if not split_ok:
+        # only the features go (0.02 mm past their root, so no face is left on the cut): ordinary corners keep
+        # their points, and a section without features is the section itself
+        kept = section.difference(shapely.union_all(features).buffer(0.02)) if features else section
+        kept = max(shapely.get_parts(kept), key=lambda g: g.area)
+    return kept, features, repairs
+
+
+def _corners(body2d, centres: list[np.ndarray], dims: RingDims, min_corner: float, where: _Where) -> float:
+    """Narrowest tile corner that carries a ring (mm); one narrower than ``min_corner`` is refused.
+
+    Material cannot be added to a corner without moving the neighbours' cuts,
+    so a narrow corner is not repaired: a larger cell moves the neighbours'
+    rings further off.
+    """
+    widths = [corner_width(body2d, q, np.linspace(dims.r_cut, dims.r_cut + 2 * dims.min_wall, 5), 32)
+              for q in centres]
+    for q, w in zip(centres, widths):
+        if w < min_corner - 1e-9:
+            raise FabricationError(
+                f"{where.name}: the tile corner at ({q[0] - where.origin[0]:.1f}, {q[1] - where.origin[1]:.1f}) "
+                f"mm is {w:.2f} mm wide where it carries its ring, below min_corner_mm {min_corner:g}; use a "
+                "larger cell_mm (where the neighbours' rings narrow it), or a wider ring_wall_mm at a larger "
+                "cell_mm (where the tile's own corner is that narrow)", fields=("cell_mm",))
+    return min(widths, default=math.inf)
 
 
 def _tile_solid(sec: _Section, k: int, centres: list[np.ndarray], dims: RingDims, kits: _HingeKits):
@@ -1027,15 +1071,29 @@ def _narrow_range(parts: list[Part], geom: PatchGeometry, dims: RingDims, origin
     return lo, hi, angle_deg, _Scan(max_vol, int(len(vols)), step)
 
 
-def _wall_warnings(measured: dict[str, tuple[float, float]], slivers: list[float], min_wall: float,
-                   warnings: list[str]) -> float:
-    """The thinnest wall over the parts and the cut slivers; warn the parts thinner than ``min_wall``."""
-    thinnest = min([w for w, _ in measured.values()] + slivers)
+def _require_walls(measured: dict[str, tuple[float, float]], min_wall: float) -> float:
+    """The thinnest wall over the parts; a part thinner than ``min_wall`` is refused.
+
+    The tile sections are opened by ``min_wall`` (:func:`_tile_section`), so
+    a thinner wall left in a solid is the hinge's own (the ring wall, a pin
+    half, a floor), made thinner than the preset's figure by the polygon
+    chords of its circles: only a thicker wall or finer circles fix it.
+    """
     below = sorted((w, n, z) for n, (w, z) in measured.items() if w < min_wall - 1e-9)
     if below:
         where = ", ".join(f"{n} {w:.2f} mm at z = {z:.2f} mm" for w, n, z in below[:4])
-        warnings.append(f"{len(below)} part(s) have walls thinner than min_wall_mm {min_wall:g} ({where}"
-                        f"{', ...' if len(below) > 4 else ''}); thicken ring_wall_mm or raise segments")
-    elif thinnest < min_wall - 1e-9:
-        warnings.append(f"thinnest wall {thinnest:.2f} mm is below min_wall_mm {min_wall:g}")
-    return thinnest
+        short = math.ceil((min_wall - below[0][0]) * 100 + 1) / 100  # the shortfall, rounded up, and 0.01 mm
+        raise FabricationError(f"{len(below)} part(s) have walls thinner than min_wall_mm {min_wall:g} ({where}"
+                               f"{', ...' if len(below) > 4 else ''}); thicken ring_wall_mm by {short:g} mm "
+                               "(the polygon chords of its circles thin it)")
+    return min(w for w, _ in measured.values())
+
+
+def _repairs(tiles: list[_Tile]) -> list[dict]:
+    """The distinct parts' repair records (tiles of one class share their part and its records)."""
+    seen, out = set(), []
+    for t in tiles:
+        if id(t.part.mesh) not in seen:
+            seen.add(id(t.part.mesh))
+            out += list(t.repairs)
+    return out
