@@ -595,7 +595,6 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, spec: FabricationS
     details = {"ring": dims.as_dict(), "walls_mm": dims.walls,
                "walls_measured_mm": {n: round(w, 4) for n, (w, _) in measured.items()},
                "walls_vertical_mm": {t.part.name: round(t.wall_v, 4) for t in tiles},
-               # features under min_wall_mm removed from the sections (once per distinct part)
                "repairs": _repairs(tiles),
                "variants": [{**v.as_dict(), **_id_of(ids, v.id)} for v in variants],
                "print_orientation": {"T1": "upright", "T2": "upside down (rings on the bed)"},
@@ -1090,7 +1089,7 @@ def _require_walls(measured: dict[str, tuple[float, float]], min_wall: float) ->
 
 
 def _repairs(tiles: list[_Tile]) -> list[dict]:
-    """The distinct parts' repair records (tiles of one class share their part and its records)."""
+    """The features under min_wall_mm removed from the distinct parts (a class shares its part and records)."""
     seen, out = set(), []
     for t in tiles:
         if id(t.part.mesh) not in seen:

@@ -1,0 +1,161 @@
+"""Issue 25 / 29 item 5: no written part carries a feature narrower than the process minimum.
+
+Each part is measured from the STL the run wrote, as a slicer would see it:
+horizontal trimesh sections just above, between and just below every height
+where the mesh has vertices (above the debossed IDs), each section opened by
+the minimum with shapely.  A feature thinner than the minimum is a piece the
+opening removes that reaches more than half the minimum past what it keeps
+(a strand, whisker pillar, sliver or island; the rounding of an ordinary
+corner reaches less), a piece the erosion splits (a neck) or a hole it opens
+(a wall).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+import trimesh
+
+from auxfab.errors import FabricationError
+from auxfab.fabrication import fabricate
+from auxfab.joints import load_preset
+from conftest import mesh_section, run_main
+
+DUST = 1e-4  # mm²: a piece this small is the section's own rounding, not material
+
+# s10: a generated rhombus-like pair (tests/generators.make_pair(10) on branch issue26-generator), optimized
+S10 = Path(__file__).parent / "data" / "issue25_s10.json"
+
+
+def _polygons(g) -> list:
+    return [p for p in shapely.get_parts(g) if p.geom_type == "Polygon" and p.area > DUST]
+
+
+def _holes(g) -> int:
+    return sum(1 for p in _polygons(g) for r in p.interiors if shapely.Polygon(r).area > DUST)
+
+
+def thin_features(sec, w: float) -> list[tuple[str, object]]:
+    """``[(kind, piece)]`` of the section ``sec`` narrower than ``w`` (see the module docstring)."""
+    opened = sec.buffer(-w / 2, quad_segs=16).buffer(w / 2, quad_segs=16)
+    out = []
+    for g in _polygons(sec.difference(opened)):
+        far = max(opened.boundary.distance(shapely.Point(c)) for c in g.exterior.coords) if not opened.is_empty \
+            else np.inf
+        if not g.intersects(opened.buffer(1e-6)) or far > w / 2 + 0.01:
+            out.append(("strand", g))
+    for p in _polygons(sec):
+        eroded = p.buffer(-w / 2, quad_segs=16)
+        if len(_polygons(eroded)) > 1:
+            out.append(("neck", p))
+        if _holes(eroded) < _holes(p):
+            out.append(("wall", p))
+    return out
+
+
+def section_heights(mesh, above: float) -> list[float]:
+    """Heights just above, between and just below the mesh's vertex heights, over ``above``."""
+    z = np.unique(np.round(mesh.vertices[:, 2], 4))
+    out = []
+    for a, b in zip(z[:-1], z[1:]):
+        if b - a >= 1e-3:
+            d = min(0.01, (b - a) / 4)
+            out += [h for h in (a + d, (a + b) / 2, b - d) if h > above]
+    return out
+
+
+def thinnest_feature(mesh, minimum: float, above: float) -> tuple[float, float, str] | None:
+    """``(width, z, kind)`` of the mesh's thinnest feature under ``minimum`` (0.01 mm steps), or None."""
+    worst = None
+    for z in section_heights(mesh, above):
+        sec = mesh_section(mesh, z)
+        if sec.is_empty or not thin_features(sec, minimum):
+            continue
+        lo, hi = 0.0, minimum
+        while hi - lo > 0.01:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if thin_features(sec, mid) else (mid, hi)
+        kind = thin_features(sec, hi)[0][0] if thin_features(sec, hi) else "strand"
+        worst = min(worst or (np.inf, 0.0, ""), (round(hi, 3), round(float(z), 3), kind))
+    return worst
+
+
+def _written_parts(out: Path):
+    man = json.loads((out / "manifest.json").read_text())
+    return man, {p.name: trimesh.load(p) for p in sorted((out / "parts").glob("*.stl"))}
+
+
+def _run(capsys, *argv) -> str:
+    """``auxfab run ARGV --quiet --jobs 1``; its stderr, after checking that it succeeded."""
+    code, stdout, stderr = run_main(capsys, "run", *argv, "--quiet", "--jobs", "1")
+    assert code == 0, stderr
+    return stderr
+
+
+def _assert_no_thin_feature(out: Path) -> None:
+    """Every part ``out`` wrote is watertight and has no feature under min_wall_mm (less 0.02 mm of chords)."""
+    man, parts = _written_parts(out)
+    minimum, above = man["joint"]["min_wall_mm"], man["joint"]["id_depth_mm"] + 0.01
+    for name, mesh in parts.items():
+        assert mesh.is_watertight, name
+        thin = thinnest_feature(mesh, minimum - 0.02, above)  # 0.02: the chords of the rings' polygons
+        assert thin is None, (name, thin)
+    assert man["checks"]["max_interference_mm3"] <= 1e-3
+
+
+@pytest.mark.slow
+def test_issue_25_example_parts_have_no_feature_under_min_wall(tmp_path, capsys):
+    _run(capsys, "example:", "--grid", "2x2", "-o", str(tmp_path / "run"))
+    _assert_no_thin_feature(tmp_path / "run")
+
+
+@pytest.mark.slow
+def test_issue_25_s10_narrow_corner_is_refused_and_the_fix_builds_clean_parts(tmp_path, capsys):
+    """s10 at 2x2 shipped a 2.45 mm ring corner (warned only) and T2 parts with 0.07 and 0.19 mm strands.
+
+    Now the corner is refused; the fix the message names (a wider ring at a
+    larger cell) builds, the strands are removed (``details["repairs"]``),
+    and no written part has a feature under min_wall_mm.
+    """
+    code, _, stderr = run_main(capsys, "run", str(S10), "--grid", "2x2", "-o", str(tmp_path / "no"), "--quiet",
+                               "--jobs", "1")
+    assert code != 0 and "2.45 mm wide where it carries its ring, below min_corner_mm 3" in stderr
+    assert "wider ring_wall_mm at a larger" in stderr and not (tmp_path / "no").exists()
+    preset = tmp_path / "wide-ring.toml"
+    text = (Path(load_preset("snap-ring").source)).read_text().replace("ring_wall_mm = 1.2", "ring_wall_mm = 1.8")
+    preset.write_text(text)
+    out = tmp_path / "run"
+    _run(capsys, str(S10), "--grid", "2x2", "--cell", "60", "--joint", str(preset), "-o", str(out))
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["checks"]["min_corner_mm"] >= 3.0
+    assert man["fabrication"]["repairs"] and all(r["width_mm"] < 0.8 for r in man["fabrication"]["repairs"])
+    _assert_no_thin_feature(out)
+
+
+def test_issue_25_opening_removes_a_whisker_and_keeps_the_rest():
+    """The repair itself: a 0.08 mm whisker and a 0.02 mm island go, the tile does not move."""
+    from auxfab.joints.snap_ring import _opened, _Where
+
+    tile = shapely.box(0, 0, 20, 20)
+    whisker = shapely.box(20, 9.96, 23.2, 10.04)  # 0.08 mm wide, 3.2 mm long
+    island = shapely.box(25, 0, 25.02, 5)
+    where = _Where("T1_r0c0", np.zeros(2), 0.8)
+    kept, features, repairs = _opened(shapely.union_all([tile, whisker, island]), 0.8, where, 400.0, "a test")
+    assert kept.within(tile.buffer(1e-9)) and kept.area == pytest.approx(400.0, abs=0.01)  # the corners stay
+    assert len(features) == 2 and sorted(r["width_mm"] for r in repairs) == pytest.approx([0.02, 0.08], abs=0.01)
+
+
+def test_issue_25_a_wall_under_the_minimum_is_refused_and_the_fix_builds(square_tessellation):
+    """A 24-gon ring of ring_wall_mm 0.8 is 0.78 mm thick: refused with the shortfall; the fix builds."""
+    preset = load_preset("snap-ring").replace(ring_wall_mm=0.8, segments=24)
+    with pytest.raises(FabricationError, match=r"thinner than min_wall_mm 0.8 .*thicken ring_wall_mm by ") as err:
+        fabricate(square_tessellation, joint=preset, grid=(2, 2), cell_mm=40.0, height_mm=6.0)
+    by = float(str(err.value).split("thicken ring_wall_mm by ")[1].split(" mm")[0])
+    assert 0 < by <= 0.05
+    fab = fabricate(square_tessellation, joint=preset.replace(ring_wall_mm=0.8 + by), grid=(2, 2), cell_mm=40.0,
+                    height_mm=6.0)
+    assert fab.info["checks"]["min_wall_mm"] >= 0.8
