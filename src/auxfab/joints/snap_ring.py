@@ -951,7 +951,7 @@ def _opened(section, w: float, where: _Where, tile_area: float, cause: str, spli
         if g.geom_type != "Polygon" or g.area < 1e-6:
             continue
         reach = g.hausdorff_distance(g.intersection(kept.buffer(1e-6))) if g.intersects(kept) else math.inf
-        if reach > w / 2 + 0.01:
+        if reach > w / 2:  # a 60-degree tip or sharper; the rounding of a blunter corner reaches less
             width = 2 * shapely.maximum_inscribed_circle(g, tolerance=0.002).length
             features.append(g)
             repairs.append({"part": where.name, "at": where.at(g), "width_mm": round(float(width), 3),
