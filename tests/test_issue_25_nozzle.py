@@ -114,26 +114,30 @@ def test_issue_25_example_parts_have_no_feature_under_min_wall(tmp_path, capsys)
 
 
 @pytest.mark.slow
-def test_issue_25_s10_narrow_corner_is_refused_and_the_fix_builds_clean_parts(tmp_path, capsys):
-    """s10 at 2x2 shipped a 2.45 mm ring corner (warned only) and T2 parts with 0.07 and 0.19 mm strands.
+def test_issue_25_s10_narrow_corner_is_warned_and_its_strands_are_removed(tmp_path, capsys):
+    """s10 at 2x2 shipped T2 parts with 0.07 and 0.19 mm strands beside a 2.45 mm ring corner.
 
-    Now the corner is refused; the fix the message names (a wider ring at a
-    larger cell) builds, the strands are removed (``details["repairs"]``),
-    and no written part has a feature under min_wall_mm.
+    Now the strands are removed (``details["repairs"]``) and no written part has
+    a feature under min_wall_mm.  The corner prints (it is three times
+    min_wall_mm) but is under min_corner_mm: one warning says so and the
+    defaults still build; the larger cell it names widens it.
     """
-    code, _, stderr = run_main(capsys, "run", str(S10), "--grid", "2x2", "-o", str(tmp_path / "no"), "--quiet",
-                               "--jobs", "1")
-    assert code != 0 and "2.45 mm wide where it carries its ring, below min_corner_mm 3" in stderr
-    assert "wider ring_wall_mm at a larger" in stderr and not (tmp_path / "no").exists()
+    out = tmp_path / "run"
+    code, _, stderr = run_main(capsys, "run", str(S10), "--grid", "2x2", "-o", str(out), "--quiet", "--jobs", "1")
+    assert code == 0, stderr
+    man = json.loads((out / "manifest.json").read_text())
+    assert 0.8 <= man["checks"]["min_corner_mm"] < 3.0
+    assert any("narrower than min_corner_mm 3" in w and "larger cell_mm" in w for w in man["warnings"])
+    assert man["fabrication"]["repairs"] and all(r["width_mm"] < 0.8 for r in man["fabrication"]["repairs"])
+    _assert_no_thin_feature(out)
     preset = tmp_path / "wide-ring.toml"
     text = (Path(load_preset("snap-ring").source)).read_text().replace("ring_wall_mm = 1.2", "ring_wall_mm = 1.8")
     preset.write_text(text)
-    out = tmp_path / "run"
-    _run(capsys, str(S10), "--grid", "2x2", "--cell", "60", "--joint", str(preset), "-o", str(out))
-    man = json.loads((out / "manifest.json").read_text())
+    wide = tmp_path / "wide"
+    _run(capsys, str(S10), "--grid", "2x2", "--cell", "60", "--joint", str(preset), "-o", str(wide))
+    man = json.loads((wide / "manifest.json").read_text())
     assert man["checks"]["min_corner_mm"] >= 3.0
-    assert man["fabrication"]["repairs"] and all(r["width_mm"] < 0.8 for r in man["fabrication"]["repairs"])
-    _assert_no_thin_feature(out)
+    _assert_no_thin_feature(wide)
 
 
 def test_issue_25_opening_removes_a_whisker_and_keeps_the_rest():

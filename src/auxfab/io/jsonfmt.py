@@ -86,7 +86,8 @@ def _report(value: Any, source: str) -> dict:
     if not isinstance(value, dict):
         raise InputFormatError(f"{source}: 'report' must be an object (what optimize wrote), not "
                                f"{type(value).__name__}; remove it or give {{}}")
-    level, stack = 0, [value]
+    level = 0
+    stack: list[Any] = [value]
     while stack:  # breadth first, without recursion: a hostile report may nest hundreds deep
         level += 1
         if level > MAX_REPORT_DEPTH:

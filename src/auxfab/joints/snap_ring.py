@@ -46,9 +46,10 @@ nothing else moves, so no interference is created; the ring seats are added
 after the opening, so the hinge is untouched.  Each removal is listed in
 ``details["repairs"]``.  Refused with a :class:`FabricationError` that names
 the part, the place, the width and the fix: an opening that would cut the
-tile apart, a corner carrying a ring narrower than ``min_corner_mm``, and a
+tile apart, a corner carrying a ring narrower than ``min_wall_mm``, and a
 measured wall under ``min_wall_mm`` (the hinge's own walls: only the preset
-can fix those).
+can fix those).  A corner between ``min_wall_mm`` and ``min_corner_mm``
+prints but is weak: it is warned, so that the defaults build every valid input.
 """
 
 from __future__ import annotations
@@ -575,11 +576,11 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, spec: FabricationS
     snap = snap_check(dims, kits, p["permissible_strain"]) if dims.kit is None else None
     if snap is not None:
         require_insertion(snap, preset.name)
-    tiles, hood = _build_tiles(geom, dims, kits, (lo, hi), p["min_corner_mm"], share, jobs)
+    tiles, hood = _build_tiles(geom, dims, kits, (lo, hi), share, jobs)
     parts = [t.part for t in tiles]
     variants = part_variants(parts)
     origins = [t.origin for t in tiles]
-    warnings = [chosen] if chosen else []
+    warnings = ([chosen] if chosen else []) + _corner_warnings(tiles, p["min_corner_mm"])
     lo, hi, angle_deg, scan = _narrow_range(parts, geom, dims, origins, (lo, hi), p["angle_step_deg"], angle_deg,
                                             spec.angle_deg, check_interference, warnings,
                                             pair_classes(geom, hood) if share else None)
@@ -714,7 +715,7 @@ def _assembly_angle(lo: float, hi: float, angle_deg: float | None) -> float:
 
 
 def _build_tiles(geom: PatchGeometry, dims: RingDims, kits: _HingeKits, rng: tuple[float, float],
-                 min_corner: float, share: bool, jobs: int = 1):
+                 share: bool, jobs: int = 1):
     """Every cell's :class:`_Tile`: built once per neighbourhood class (every cell when not ``share``).
 
     The classes are built in up to ``jobs`` processes (:func:`_build_classes`).
@@ -726,7 +727,7 @@ def _build_tiles(geom: PatchGeometry, dims: RingDims, kits: _HingeKits, rng: tup
     for i in range(len(geom.cells)):
         first.setdefault(hood.classes[i] if share else -1 - i, i)
     todo = [(c, i, sweep_region(geom, i, hood, moved, dims.r_cut)) for c, i in first.items()]
-    built = _build_classes(geom, dims, kits, todo, min_corner, jobs)
+    built = _build_classes(geom, dims, kits, todo, jobs)
     tiles = []
     for i in range(len(geom.cells)):
         c = hood.classes[i] if share else -1 - i
@@ -738,7 +739,7 @@ def _build_tiles(geom: PatchGeometry, dims: RingDims, kits: _HingeKits, rng: tup
 
 
 def _build_classes(geom: PatchGeometry, dims: RingDims, kits: _HingeKits, todo: list[tuple[int, int, Any]],
-                   min_corner: float, jobs: int) -> dict[int, _Tile]:
+                   jobs: int) -> dict[int, _Tile]:
     """``{class: tile}`` of ``todo`` = ``[(class, cell, sweep region)]``, in up to ``jobs`` processes.
 
     Each worker builds its share of the classes dealt round (a tile's cost
@@ -754,9 +755,9 @@ def _build_classes(geom: PatchGeometry, dims: RingDims, kits: _HingeKits, todo: 
     chunks = [todo[k::jobs] for k in range(jobs)] if jobs > 1 and len(todo) >= 2 * jobs else [todo]
     if len(chunks) == 1:
         memo = WallMemo()  # the parts share their hinge kits' section pieces: each measured once
-        return {c: _received(_sent(_tile_part(geom, i, dims, sweep, kits, min_corner, memo)))
+        return {c: _received(_sent(_tile_part(geom, i, dims, sweep, kits, memo)))
                 for c, i, sweep in todo}
-    done = map_jobs(_tile_chunk, [(geom, dims, chunk, min_corner) for chunk in chunks], jobs=jobs,
+    done = map_jobs(_tile_chunk, [(geom, dims, chunk) for chunk in chunks], jobs=jobs,
                     preload=[__name__])
     return {c: _received(t) for res in done for c, t in res}
 
@@ -773,9 +774,9 @@ def _received(t: _Tile) -> _Tile:
 
 def _tile_chunk(task) -> list[tuple[int, _Tile]]:
     """A worker's share of :func:`_build_classes`: its tiles, each part's solid as :func:`to_record` arrays."""
-    geom, dims, chunk, min_corner = task
+    geom, dims, chunk = task
     kits, memo = _HingeKits(dims), WallMemo()
-    return [(c, _sent(_tile_part(geom, i, dims, sweep, kits, min_corner, memo))) for c, i, sweep in chunk]
+    return [(c, _sent(_tile_part(geom, i, dims, sweep, kits, memo))) for c, i, sweep in chunk]
 
 
 def _part_frame(geom: PatchGeometry, k: int, dims: RingDims) -> np.ndarray:
@@ -832,7 +833,7 @@ class _Tile:
     problems: tuple[str, ...]
 
 
-def _tile_part(geom: PatchGeometry, i: int, dims: RingDims, sweep, kits: _HingeKits, min_corner: float,
+def _tile_part(geom: PatchGeometry, i: int, dims: RingDims, sweep, kits: _HingeKits,
                memo: WallMemo | None = None) -> _Tile:
     """Cell ``i``'s part: its 2D section (:func:`_tile_section`), solid, print pose and checks.
 
@@ -843,7 +844,7 @@ def _tile_part(geom: PatchGeometry, i: int, dims: RingDims, sweep, kits: _HingeK
     origin = np.asarray(geom.origins[k], float)
     own = geom.tile_hinges(i)
     centres = [np.asarray(pt) for _, pt in own]
-    sec = _tile_section(geom.polygons[k], name, origin, centres, dims, sweep, min_corner)
+    sec = _tile_section(geom.polygons[k], name, origin, centres, dims, sweep)
     body, footprint, holes = _tile_solid(sec, k, centres, dims, kits)
     # -- to part (print) coordinates: origin at P0, T2 upside down -----------
     to_part = _part_frame(geom, k, dims)
@@ -883,8 +884,8 @@ class _Section:
     repairs: tuple[dict, ...]  # what the opening removed: part, at, width_mm, area_mm2, minimum_mm
 
 
-def _tile_section(poly, name: str, origin: np.ndarray, centres: list[np.ndarray], dims: RingDims, sweep,
-                  min_corner: float) -> _Section:
+def _tile_section(poly, name: str, origin: np.ndarray, centres: list[np.ndarray], dims: RingDims,
+                  sweep) -> _Section:
     """The tile's section with its neighbours' swept rings cut away and every sub-minimum feature repaired.
 
     The process minimum is ``min_wall_mm`` (two nozzle widths by default, never
@@ -894,7 +895,7 @@ def _tile_section(poly, name: str, origin: np.ndarray, centres: list[np.ndarray]
     than ``min_wall_mm`` are removed, nothing else moves.  What cannot be
     repaired is refused (:class:`FabricationError`): a tile cut apart, a
     neighbour's ring through this one's, a corner carrying a ring narrower
-    than ``min_corner_mm``.
+    than ``min_wall_mm`` (:func:`_corners`).
     """
     import shapely
 
@@ -905,7 +906,7 @@ def _tile_section(poly, name: str, origin: np.ndarray, centres: list[np.ndarray]
     if sweep is not None and any(shapely.distance(shapely.Point(q), sweep) < dims.R - 1e-6 for q in centres):
         raise FabricationError(f"{name}: a neighbouring ring passes through this tile's ring; use a larger cell_mm",
                                fields=("cell_mm",))
-    corner_min = _corners(body2d, centres, dims, min_corner, where)
+    corner_min = _corners(body2d, centres, dims, where)
     discs = shapely.union_all([shapely.Point(q).buffer(dims.r_cut, quad_segs=16) for q in centres])
     layer = body2d.difference(discs)  # upper (T1) or lower (T2) section next to the rings
     # only the features are cut from the layer: its corners are the opened body's, or blunt where it meets a cut
@@ -973,23 +974,37 @@ def _opened(section, w: float, where: _Where, tile_area: float, cause: str, spli
     return kept, features, repairs
 
 
-def _corners(body2d, centres: list[np.ndarray], dims: RingDims, min_corner: float, where: _Where) -> float:
-    """Narrowest tile corner that carries a ring (mm); one narrower than ``min_corner`` is refused.
+def _corners(body2d, centres: list[np.ndarray], dims: RingDims, where: _Where) -> float:
+    """Narrowest tile corner that carries a ring (mm); one narrower than the process minimum is refused.
 
     Material cannot be added to a corner without moving the neighbours' cuts,
     so a narrow corner is not repaired: a larger cell moves the neighbours'
-    rings further off.
+    rings further off.  A corner under ``min_wall_mm`` would not print; one
+    between it and ``min_corner_mm`` prints but is weak, and is warned
+    (:func:`_corner_warnings`), so that the preset's defaults build every
+    valid input.
     """
     widths = [corner_width(body2d, q, np.linspace(dims.r_cut, dims.r_cut + 2 * dims.min_wall, 5), 32)
               for q in centres]
     for q, w in zip(centres, widths):
-        if w < min_corner - 1e-9:
+        if w < dims.min_wall - 1e-9:
             raise FabricationError(
                 f"{where.name}: the tile corner at ({q[0] - where.origin[0]:.1f}, {q[1] - where.origin[1]:.1f}) "
-                f"mm is {w:.2f} mm wide where it carries its ring, below min_corner_mm {min_corner:g}; use a "
-                "larger cell_mm (where the neighbours' rings narrow it), or a wider ring_wall_mm at a larger "
-                "cell_mm (where the tile's own corner is that narrow)", fields=("cell_mm",))
+                f"mm is {w:.2f} mm wide where it carries its ring, below min_wall_mm {dims.min_wall:g} (it would "
+                "not print); use a larger cell_mm (where the neighbours' rings narrow it), or a wider ring_wall_mm "
+                "at a larger cell_mm (where the tile's own corner is that narrow)", fields=("cell_mm",))
     return min(widths, default=math.inf)
+
+
+def _corner_warnings(tiles, min_corner: float) -> list[str]:
+    """One warning line when a corner carrying a ring is narrower than ``min_corner_mm`` (it prints, but is weak)."""
+    narrow = sorted((t.corner_min, t.part.name) for t in tiles if t.corner_min < min_corner - 1e-9)
+    if not narrow:
+        return []
+    names = ", ".join(n for _, n in narrow[:4]) + (", ..." if len(narrow) > 4 else "")
+    return [f"{len(narrow)} part(s) carry a ring on a tile corner narrower than min_corner_mm {min_corner:g} "
+            f"(narrowest {narrow[0][0]:.2f} mm: {names}); they print, but the corner is the weak point: a larger "
+            "cell_mm widens it"]
 
 
 def _tile_solid(sec: _Section, k: int, centres: list[np.ndarray], dims: RingDims, kits: _HingeKits):
