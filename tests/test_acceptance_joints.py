@@ -16,8 +16,8 @@ import pytest
 
 from generators import joint_presets, make_pair, pair_document
 
-#: Generated pairs for the joint runs: 4 seeds, different families (the optimize suite uses 100000-100299).
-SEEDS = (200_001, 200_002, 200_003, 200_004)
+#: Generated pairs for the joint runs: 10 seeds the optimize suite (100000-100299) does not use.
+SEEDS = tuple(range(200_000, 200_010))
 
 
 def _check_written(out: Path) -> dict:
