@@ -399,12 +399,17 @@ def check_folder(folder: str | os.PathLike, kind: str, names: Iterable[str], *, 
                           f"choose another folder with {flag}")
     names = list(names)
     listed = marker["files"]
-    owned = [n for n in names if n in listed and os.path.isfile(root / n) and not os.path.islink(root / n)
-             and file_record(root / n) in listed[n]]
+    owned = _unchanged(root, names, listed)
     bad = conflicts(root, names, owned)
     if bad:
         raise ExportError(f"output folder {shown!r} holds {name_list(bad)}, which auxfab would overwrite but did "
                           f"not write (or which changed since); move it away or choose another folder with {flag}")
+
+
+def _unchanged(root: Path, names: Iterable[str], listed: Mapping[str, list]) -> list[str]:
+    """The ``names`` that are regular files (not links) as the marker's ``listed`` records them."""
+    return [n for n in names if n in listed and os.path.isfile(root / n) and not os.path.islink(root / n)
+            and file_record(root / n) in listed[n]]
 
 
 def replaces_input(target: str | os.PathLike, inputs: Iterable[str | os.PathLike]) -> str | None:
@@ -445,8 +450,7 @@ def write_files(folder: str | os.PathLike, files: Mapping[str, bytes], kind: str
     with locked(root):
         doc = read_marker(root) or {"kind": kind, "files": {}}
         listed = {k: list(v) for k, v in doc["files"].items()}
-        owned = [n for n in files if n in listed and os.path.isfile(root / n) and not os.path.islink(root / n)
-                 and file_record(root / n) in listed[n]]
+        owned = _unchanged(root, files, listed)
         bad = conflicts(root, files, owned)
         if bad:
             raise ExportError(f"{name_list(str(root / b) for b in bad)} was not written by auxfab (or was changed "
