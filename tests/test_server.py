@@ -333,3 +333,19 @@ def test_silhouette_upload_and_glyph_go_through_the_anchor_search(client):
     doc = _wait(client, g.json()["id"], timeout=600)
     assert doc["state"] == "done", doc
     assert doc["result"]["tessellation"]["report"]["tessellate"]["inputs"] == ["glyph:H"]
+
+
+_PAIR = (b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 200 100">'
+         b'<path d="M 10 10 L 90 10 L 90 90 L 10 90 Z"/><path d="M 110 90 L 150 10 L 190 90 Z"/></svg>')
+_THREE = _PAIR.replace(b"</svg>", b'<path d="M 10 95 L 190 95 L 190 99 L 10 99 Z" transform="scale(1 1)"/>'
+                                  b'<circle cx="100" cy="50" r="30"/></svg>')
+
+
+def test_an_svg_of_two_figures_uploads_as_the_pair_and_three_are_refused(client, manager):
+    """Issue 26: one drawing of two figures is the pair S1/S2 (as the CLI reads it), not its larger figure."""
+    bad = client.post("/api/upload", files={"file": ("three.svg", _THREE, "image/svg+xml")})
+    assert bad.status_code == 422 and "3 figures" in bad.json()["error"], bad.text
+    assert "three.svg" in bad.json()["error"] and "/tmp" not in bad.json()["error"]  # never the server's folder
+    r = client.post("/api/upload", files={"file": ("pair.svg", _PAIR, "image/svg+xml")})
+    assert r.status_code == 202 and r.json()["kind"] == "tessellate", r.text
+    client.delete(f"/api/jobs/{r.json()['id']}")  # the search itself is the CLI's (tests/test_issue_26_svg_pairs)

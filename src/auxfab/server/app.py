@@ -215,7 +215,7 @@ def _readable(paths: list[Path], shown: list[str]):
 
     Messages name the client's file names, never the server's folders.
     """
-    from ..io import is_silhouette, jsonfmt, read, read_outline
+    from ..io import is_silhouette, jsonfmt, read, read_outline, read_outlines
     from ..model import Tessellation
 
     try:
@@ -224,8 +224,11 @@ def _readable(paths: list[Path], shown: list[str]):
             if isinstance(obj, Tessellation):
                 editor.read_tessellation(jsonfmt.to_document(obj), shown[0])  # the editor's point cap
                 return editor.view(obj)
-        for p in paths:
-            read_outline(str(p))
+        if len(paths) == 1:  # one drawing may hold the pair (S1 and S2, in document order)
+            read_outlines(str(paths[0]))
+        else:
+            for p in paths:
+                read_outline(str(p))
     except AuxfabError as exc:
         text = str(exc)
         for p, s in zip(paths, shown):
