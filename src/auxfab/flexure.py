@@ -31,7 +31,7 @@ bends uniformly: away from its clamped ends it has the beam strain
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -62,6 +62,9 @@ class NeckStrain:
         ``exx, eyy, exy`` at each point.
     tension : float
         Largest tensile principal strain.
+    vertices : (V, 2) float
+        The mesh's vertices (for its quality, :meth:`mesh_quality`).
+    triangles : (T, 3) int
     """
 
     peak: float
@@ -72,7 +75,31 @@ class NeckStrain:
     strain: np.ndarray
     tensor: np.ndarray
     tension: float
+    vertices: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    triangles: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int64))
 
+    def mesh_quality(self, where: Any) -> tuple[float, float]:
+        """``(smallest triangle angle in degrees, median edge length inside where)`` of the mesh.
+
+        >>> import shapely
+        >>> r = neck_strain(shapely.box(0, 0, 4, 1), clamp=shapely.box(-1, -1, 0, 2), turn=shapely.box(4, -1, 5, 2),
+        ...                 hinge=(2.0, 0.5), rotation=0.1, max_area=0.02)
+        >>> angle, edge = r.mesh_quality(shapely.box(1, 0, 3, 1))
+        >>> angle >= 20.0, 0.1 < edge < 0.3
+        (True, True)
+        """
+        import shapely
+
+        v, t = self.vertices, self.triangles
+        corners = v[t]  # (T, 3, 2)
+        sides = corners[:, [1, 2, 0]] - corners  # side k runs from corner k to corner k+1
+        lengths = np.hypot(sides[..., 0], sides[..., 1])
+        cos = -(sides * np.roll(sides, 1, axis=1)).sum(-1) / (lengths * np.roll(lengths, 1, axis=1))
+        angle = float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).min())
+        centre = corners.mean(axis=1)
+        inside = shapely.contains_xy(where, centre[:, 0], centre[:, 1])
+        edge = float(np.median(lengths[inside] if inside.any() else lengths))
+        return angle, edge
     def axial(self, where: Any, direction: Any) -> float:
         """Mean normal strain along the unit ``direction`` over the points inside ``where``."""
         import shapely
@@ -204,10 +231,10 @@ def neck_strains(region: Any, *, clamp: Any, turn: Any, hinge: Any, loads: Any, 
     rhs = -(stiffness[free][:, known] @ prescribed[known])
     u = prescribed.copy()
     u[free] = lu.solve(np.asarray(rhs))
-    return [_principal(basis, u[:, k], mesh) for k in range(len(loads))]
+    return [_principal(basis, u[:, k], mesh, v, t) for k in range(len(loads))]
 
 
-def _principal(basis, u: np.ndarray, mesh) -> NeckStrain:
+def _principal(basis, u: np.ndarray, mesh, v: np.ndarray, t: np.ndarray) -> NeckStrain:
     """Principal strains at every quadrature point of the solved field ``u``."""
     grad = basis.interpolate(u).grad  # (2, 2, elements, points): d u_i / d x_j
     exx, eyy = grad[0, 0], grad[1, 1]
@@ -220,4 +247,4 @@ def _principal(basis, u: np.ndarray, mesh) -> NeckStrain:
     k = int(np.argmax(mag))
     tensor = np.stack([exx.ravel(), eyy.ravel(), exy.ravel()], axis=1)
     return NeckStrain(float(mag[k]), pts[k], float(max(0.0, -float(e2.min()))), int(mesh.p.shape[1]), pts, mag,
-                      tensor, float(max(0.0, float(e1.max()))))
+                      tensor, float(max(0.0, float(e1.max()))), v, t)

@@ -12,6 +12,14 @@ two tiles turn by ``2 (theta - theta_f)`` relative to each other.
 Necks of the same shape (by periodicity, those at the same frame corner) are
 solved once: a neck is keyed by its model region moved to its hinge.
 
+Trust: every FE peak is compared with its beam estimate (:func:`beam_estimate`,
+``w D / (2 L)``, plus the forced shortening ``D^2 / 12`` of a straight neck).
+Sound models measure 1.1 to 1.9 times it (the root fillets' concentration); a
+model that gives more than :data:`TRUST_FACTOR` times it, or whose mesh has
+fewer than :data:`MIN_ACROSS` triangle edges across the neck, is solved again
+on a mesh twice as fine, and if it still disagrees :class:`NeckModelError`
+(an internal error, not a refusal of the user's input) is raised.
+
 Buckling: a straight neck that the range shortens is a column clamped in both
 tile corners; Euler's critical strain for a clamped-clamped strut of width
 ``w`` and free length ``L`` is ``pi^2 w^2 / (3 L^2)``.  The FE mean axial
@@ -29,7 +37,19 @@ import numpy as np
 
 from ..flexure import NeckStrain, neck_strains
 
-__all__ = ["NeckCheck", "neck_model", "check_neck", "euler_strain", "root_shift", "neck_key"]
+__all__ = ["NeckCheck", "NeckModelError", "neck_model", "check_neck", "euler_strain", "root_shift", "neck_key",
+           "beam_estimate", "TRUST_FACTOR", "MIN_ACROSS"]
+
+#: Largest FE peak over beam estimate trusted.  Sound necks measure 1.1-1.9 (fillet concentration, bent necks'
+#: corner); a broken model (a point clamp, material of a third tile in the model) measures tens to hundreds.
+TRUST_FACTOR = 3.0
+
+#: Fewest triangle edges across the neck's middle that resolve its bending (linear strain over the width).
+MIN_ACROSS = 3.0
+
+
+class NeckModelError(RuntimeError):
+    """The FE model of a neck disagrees with its beam estimate even on a finer mesh: a bug, not bad input."""
 
 
 @dataclass(frozen=True)
@@ -54,6 +74,16 @@ class NeckCheck:
         ``buckling_strain / compression`` (inf when it never shortens).
     nodes : int
         Mesh vertices of the model.
+    beam_strain : float
+        The beam estimate of the peak (:func:`beam_estimate`).
+    trust : float
+        ``peak_strain / beam_strain``: at most :data:`TRUST_FACTOR`.
+    min_angle_deg : float
+        Smallest triangle angle of the mesh.
+    across : float
+        Triangle edges across the neck's middle (its width over the median edge length there).
+    remeshed : bool
+        Solved again on a mesh twice as fine (the first disagreed with the beam estimate or was too coarse).
     """
 
     hinge: int
@@ -64,6 +94,11 @@ class NeckCheck:
     buckling_strain: float | None
     buckling_safety: float | None
     nodes: int
+    beam_strain: float = math.nan
+    trust: float = math.nan
+    min_angle_deg: float = math.nan
+    across: float = math.nan
+    remeshed: bool = False
 
     @property
     def ok(self) -> bool:
@@ -74,7 +109,24 @@ class NeckCheck:
         return {"hinge": self.hinge, "peak_strain": self.peak_strain, "allowable_strain": self.allowable,
                 "safety_factor": self.safety, "compression": self.compression,
                 "buckling_strain": self.buckling_strain, "buckling_safety_factor": self.buckling_safety,
-                "mesh_nodes": self.nodes}
+                "mesh_nodes": self.nodes, "beam_strain": self.beam_strain, "fe_over_beam": self.trust,
+                "mesh_min_angle_deg": self.min_angle_deg, "mesh_across": self.across, "remeshed": self.remeshed}
+
+
+def beam_estimate(width: float, length: float, rotation: float, *, straight: bool, offset: float = 0.0) -> float:
+    """The beam estimate of a neck's peak strain: ``w |D| / (2 L)``, plus ``(D^2 / 12 + |D| e / L)`` if straight.
+
+    The bending strain of a neck of length ``L`` turned by ``D`` at its ends
+    (Euler-Bernoulli), the shortening a finite rotation forces on a straight
+    neck (:func:`root_shift`), and the stretch of a hinge ``offset`` = ``e``
+    mm beside its axis (the far corner moves by ``D e`` along it); a bent
+    neck, its elastic centre on the hinge, takes the rest in bending.
+
+    >>> round(beam_estimate(2.0, 15.0, 0.5, straight=True), 4)
+    0.0542
+    """
+    d = abs(float(rotation))
+    return width * d / (2.0 * length) + ((d * d / 12.0 + d * abs(offset) / length) if straight else 0.0)
 
 
 def euler_strain(width: float, length: float) -> float:
@@ -94,13 +146,19 @@ def neck_model(sheet: Any, hinge: Any, tile_a: Any, tile_b: Any, *, width: float
     the fabrication angle; the region is the piece of ``sheet`` inside the
     disc of radius ``length / 2 + margin * width`` that holds the hinge,
     widened (twice, four times the margin) until both corners reach its rim.
+    Only the material of the two tiles and of the neck (within ``L / 2 +
+    1.5 w`` of the hinge) is modelled: a third tile that the wider disc
+    reaches, joined to A through its own neck, would otherwise tie B's corner
+    to A's beside the neck and strain the model by tens of times the neck's
+    bending.
     """
     import shapely
 
     h = shapely.Point(*map(float, hinge))
+    own = shapely.union_all([tile_a, tile_b, h.buffer(0.5 * length + 1.5 * width, quad_segs=32)])
     for grow in (1.0, 2.0, 4.0):  # a corner that reaches the rim only further out widens the disc
         reach = 0.5 * length + grow * margin * width
-        cut = sheet.intersection(h.buffer(reach, quad_segs=32))
+        cut = sheet.intersection(h.buffer(reach, quad_segs=32)).intersection(own)
         pieces = list(getattr(cut, "geoms", [cut]))
         region = min((g for g in pieces if g.geom_type == "Polygon"), key=lambda g: g.distance(h))
         rim = region.boundary.difference(h.buffer(reach - 0.05 * width, quad_segs=32))
@@ -160,8 +218,14 @@ def check_neck(sheet: Any, hinge_index: int, hinge: Any, tile_a: Any, tile_b: An
     ``roots`` (the neck's root points in tiles A and B, ``(2, 2)``) are
     given, the translation :func:`root_shift` that a finite rotation adds.
     ``direction`` is the straight neck's axis (for the buckling check); the
-    mesh has about ``mesh_per_width`` triangle edges across the neck.
+    mesh has about ``mesh_per_width`` triangle edges across the neck, twice
+    as many when the first solve is not trusted (module docstring).
     Returns the check and the strain field of the worse end (for pictures).
+
+    Raises
+    ------
+    NeckModelError
+        The FE peak is over :data:`TRUST_FACTOR` times the beam estimate on the finer mesh too.
     """
     import shapely
 
@@ -171,9 +235,27 @@ def check_neck(sheet: Any, hinge_index: int, hinge: Any, tile_a: Any, tile_b: An
         direction = _long_axis(middle)
     loads = [(float(r), (0.0, 0.0) if roots is None else root_shift(hinge, roots[0], roots[1], r))
              for r in rotations]
-    fields = neck_strains(region, clamp=clamp, turn=turn, hinge=hinge, loads=loads,
-                          max_area=0.5 * (width / mesh_per_width) ** 2)
-    worst = max(fields, key=lambda f: f.peak)
+    offset = 0.0
+    if straight:  # the hinge's distance from the neck's middle line
+        c = np.asarray(middle.centroid.coords[0]) - np.asarray(hinge, float)
+        offset = float(abs(c[0] * direction[1] - c[1] * direction[0]) / np.hypot(*direction))
+    beam = beam_estimate(width, length, max(abs(r) for r in rotations), straight=straight, offset=offset)
+    for per_width in (mesh_per_width, 2.0 * mesh_per_width):
+        remeshed = per_width > mesh_per_width
+        fields = neck_strains(region, clamp=clamp, turn=turn, hinge=hinge, loads=loads,
+                              max_area=0.5 * (width / per_width) ** 2)
+        worst = max(fields, key=lambda f: f.peak)
+        min_angle, edge = worst.mesh_quality(middle)
+        trust = worst.peak / beam if beam > 0 else 1.0
+        if trust <= TRUST_FACTOR and width / edge >= MIN_ACROSS:
+            break
+    else:
+        raise NeckModelError(
+            f"internal error: the finite-element model of the neck at hinge {hinge_index} gives "
+            f"{100 * worst.peak:.2f}% strain, {trust:.1f} times its beam estimate {100 * beam:.2f}% (trusted up to "
+            f"{TRUST_FACTOR:g}), on a mesh of {worst.nodes} nodes with {width / edge:.1f} triangles across the "
+            f"{width:g} mm neck and a smallest angle of {min_angle:.1f} degrees; the model is wrong, not the design: "
+            "please report it with the input")
     peak = worst.peak
     compression = max(0.0, *(-f.axial(middle, direction) for f in fields)) if straight else 0.0
     if straight:
@@ -182,7 +264,8 @@ def check_neck(sheet: Any, hinge_index: int, hinge: Any, tile_a: Any, tile_b: An
     else:
         crit, buckle = None, None
     check = NeckCheck(int(hinge_index), float(peak), float(allowable), float(allowable / peak) if peak else math.inf,
-                      float(compression), crit, buckle, worst.nodes)
+                      float(compression), crit, buckle, worst.nodes, float(beam), float(trust), float(min_angle),
+                      float(width / edge), remeshed)
     return check, worst
 
 
