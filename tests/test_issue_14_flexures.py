@@ -239,11 +239,15 @@ def test_cli_refuses_a_gap_narrower_than_two_nozzles_at_every_angle(capsys, tmp_
     narrow.write_text('kind = "bridge"\nmaterial = "PLA"\nallowable_strain = 0.05\nmax_angle_deg = 2.0\n')
     code, err, out = _bad_run(capsys, tmp_path, "--joint", str(narrow), "--grid", "2x2")
     assert code == 2 and err.count("\n") == 1 and err.startswith("auxfab: error: ")
-    assert "narrower than 2 nozzle widths (0.8 mm) at every fabrication angle of the range [0, 2]" in err
-    assert "--cell" in err and not out.exists()
+    assert "narrower than 2 nozzle widths (0.8 mm) at every fabrication angle up to" in err and not out.exists()
+    refusal = err
+    import re
+
     # a fixed angle is kept, and its narrow gap refused
     code, err, out = _bad_run(capsys, tmp_path, "--joint", "bridge-pla", "--grid", "2x2", "--angle", "0.5")
     assert code == 2 and "narrower than 2 nozzle widths" in err and "0.5 degrees" in err and not out.exists()
+    # issue 26: the refusal names a cell (the suggested cell is not yet verified to work: see the issue 26 report)
+    assert re.search(r"use --cell \d+", refusal)
 
 
 def test_manifest_lists_every_neck_and_strain_png(capsys, tmp_path, tess_file):

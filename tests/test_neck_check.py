@@ -69,3 +69,27 @@ def test_congruent_necks_share_a_key():
     moved = shapely.affinity.translate(region, 100.0, -40.0)
     assert neck_key(moved, np.array([100.0, -40.0])) == neck_key(region, (0.0, 0.0))
     assert neck_key(shapely.affinity.rotate(region, 90, origin=(0, 0)), (0.0, 0.0)) != neck_key(region, (0.0, 0.0))
+
+
+def test_issue_26_a_model_the_beam_estimate_contradicts_is_an_internal_error():
+    """A neck of the knight/plane leather sheet: its FE peak sits on a notch at the root, 12x the beam estimate.
+
+    Before issue 26 the builder lengthened that neck to the cell's limit and refused the input; now a finer
+    mesh is tried and, as the notch's peak does not converge, an internal error says the model is wrong.
+    """
+    import json
+    from pathlib import Path
+
+    from auxfab.joints.neck_check import TRUST_FACTOR, NeckModelError
+
+    d = json.loads((Path(__file__).parent / "data" / "issue26_notched_neck.json").read_text())
+    sheet, a, b = (shapely.from_wkt(d[k]) for k in ("sheet", "tile_a", "tile_b"))
+    with pytest.raises(NeckModelError, match="internal error.*times its beam estimate"):
+        check_neck(sheet, 2, d["hinge"], a, b, width=d["width"], length=d["length"], rotations=tuple(d["rotations"]),
+                   allowable=d["allowable"], straight=d["straight"], direction=d["direction"], roots=d["roots"],
+                   mesh_per_width=4.0)
+    sheet, a, b, w, length = _two_tiles()
+    sound = check_neck(sheet, 0, (0.0, 0.0), a, b, width=w, length=length, rotations=(-0.3, 0.3),
+                       allowable=0.05, straight=True)[0]
+    assert 0.5 < sound.trust <= TRUST_FACTOR and sound.across >= 3 and not sound.remeshed
+    assert sound.to_dict()["fe_over_beam"] == sound.trust

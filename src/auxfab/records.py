@@ -24,8 +24,8 @@ from typing import Any
 
 from .errors import FabricationError
 
-__all__ = ["FabricationSpec", "SPEC_FIELDS", "Checks", "FabricationReport", "NeckField", "OptimizeReport",
-           "DeploySummary"]
+__all__ = ["FabricationSpec", "SPEC_FIELDS", "Checks", "FabricationReport", "RangeChoice", "NeckField",
+           "OptimizeReport", "DeploySummary"]
 
 #: The fields of :class:`FabricationSpec`, in order (the CLI maps each to its flag).
 SPEC_FIELDS = ("cell_mm", "height_mm", "angle_deg", "kerf_mm", "bed_mm", "sheet_mm")
@@ -151,6 +151,36 @@ class Checks:
 
 
 @dataclass(frozen=True)
+class RangeChoice:
+    """The deployment range a bridged sheet was built for when the preset's own could not be met.
+
+    Attributes
+    ----------
+    requested_deg : (float, float)
+        The preset's range (clipped to the tessellation's collisions).
+    chosen_deg : (float, float)
+        The range built: the preset's width moved to where the gaps between tiles stay open, or
+        narrowed about the fabrication angle until the necks are within the allowable strain.
+    fabrication_angle_deg : float
+    reason : str
+        ``"gap"`` (no fabrication angle of the preset's range keeps the gaps open) or ``"strain"``
+        (no neck the cell allows survives the preset's range).
+    detail : str
+        The numbers behind it, as in the warning line.
+    """
+
+    requested_deg: tuple[float, float]
+    chosen_deg: tuple[float, float]
+    fabrication_angle_deg: float
+    reason: str
+    detail: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"requested_deg": list(self.requested_deg), "chosen_deg": list(self.chosen_deg),
+                "fabrication_angle_deg": self.fabrication_angle_deg, "reason": self.reason, "detail": self.detail}
+
+
+@dataclass(frozen=True)
 class FabricationReport:
     """What the fabricate stage built, for the manifest and the sweep rows.
 
@@ -180,6 +210,8 @@ class FabricationReport:
     strain_field : NeckField or None
         The strain field of a bridged sheet's worst neck (for ``strain.png``;
         not part of :meth:`to_dict`).
+    range_choice : RangeChoice or None
+        A bridged sheet built for another range than its preset's, and why (``"range_choice"``).
     """
 
     kind: str
@@ -194,10 +226,12 @@ class FabricationReport:
     warnings: tuple[str, ...] = ()
     details: Mapping[str, Any] = field(default_factory=dict)
     strain_field: NeckField | None = None
+    range_choice: RangeChoice | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The report as plain values (``Fabrication.info``)."""
-        return {"joint": dict(self.joint), **{k: v for k, v in self.details.items()},
+        return {"range_choice": None if self.range_choice is None else self.range_choice.to_dict(),
+                "joint": dict(self.joint), **{k: v for k, v in self.details.items()},
                 "angle_range_deg": list(self.angle_range_deg), "assembly_angle_deg": self.angle_deg,
                 "height_mm": self.height_mm, "kerf_mm": self.kerf_mm, "grid": list(self.grid),
                 "cell_mm": self.cell_mm, "units": "mm", "checks": self.checks.to_dict(),

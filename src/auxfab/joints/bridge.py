@@ -39,7 +39,7 @@ import numpy as np
 from ..errors import FabricationError, JointError
 from ..geometry import close_cracks
 from ..parts import Part
-from ..records import Checks, FabricationReport, FabricationSpec
+from ..records import Checks, FabricationReport, FabricationSpec, RangeChoice
 from ..solids import SolidCheck, check_solid, extrude, part_wall
 from . import JointPreset
 from .patch import PatchGeometry, corner_width, longest_arc
@@ -179,19 +179,21 @@ def build_bridge(geom: PatchGeometry, preset: JointPreset,
     kerf = float(p["kerf_mm"]) if spec.kerf_mm is None else spec.kerf_mm
     lo, hi, angle_deg = deploy_range(geom, p, spec.angle_deg)
     allowable = allowable_strain(p)
-    max_length = p["max_length_fraction"] * geom.shortest_side
-    quad = max(3, int(p["segments"]) // 4)
-    angle_deg, warnings = _open_angle(geom, preset, thickness, kerf, (lo, hi), angle_deg,
-                                      fixed=spec.angle_deg is not None or p["fabrication_angle_deg"] != "mid")
+    requested = (lo, hi)
+    angle_deg, warnings, (lo, hi), moved = _open_angle(
+        geom, preset, thickness, kerf, (lo, hi), angle_deg, cell=spec.cell_mm,
+        fixed=spec.angle_deg is not None or p["fabrication_angle_deg"] != "mid")
     theta_f = math.radians(angle_deg)
-    rotations = _relative_rotations(geom, lo, hi, angle_deg)
-    rotation = max(abs(r) for r in rotations)
-    w, length, warns = choose_neck(preset, thickness=thickness, kerf=kerf,
-                                   rotation=rotation, fab_angle=theta_f, max_length=max_length)
     tiles = geom.placed_polygons(theta_f)
     hp = geom.hinge_points(theta_f)
     _fits_bed(tiles, p, spec, (geom.rows, geom.cols))  # before the FE: a sheet too large is refused at once
-    sized = _size_necks(geom, preset, tiles, hp, w, length, rotations, allowable, max_length, quad)
+    sized, (lo, hi), rotations, warns, narrowed = _size_in_range(
+        geom, preset, tiles, hp, (lo, hi), angle_deg, thickness=thickness, kerf=kerf, cell=spec.cell_mm)
+    rotation = max(abs(r) for r in rotations)
+    why = narrowed or moved  # the preset's range could not be met: the one warning line, and the manifest's record
+    choice = None if why is None else RangeChoice(requested, (lo, hi), angle_deg, why[0], why[1])
+    if choice is not None:
+        warnings.append(choice.detail)
     w, length, necks = sized.width, sized.length, sized.necks
     warnings += [x for x in warns if "no neck keeps" not in x and "exceeds the allowable" not in x]
     warnings += _neck_warnings(necks, len(geom.hinge_list), w, p["corner_width_factor"])
@@ -217,7 +219,7 @@ def build_bridge(geom: PatchGeometry, preset: JointPreset,
     report = FabricationReport(
         "bridge", {**preset.as_dict(), **{k: v for k, v in bridge.items() if k != "necks"}}, (geom.rows, geom.cols),
         spec.cell_mm, thickness, kerf, (lo, hi), angle_deg, checks, tuple(warnings), {"bridge": bridge},
-        strain_field=sized.field)
+        strain_field=sized.field, range_choice=choice)
     return (part,), report
 
 
@@ -291,47 +293,139 @@ def _gap_need(p: Mapping[str, Any], kerf: float) -> tuple[float, str]:
     return 2 * kerf, "2 x kerf"
 
 
-def _open_angle(geom: PatchGeometry, preset: JointPreset, thickness: float, kerf: float, rng: tuple[float, float],
-                angle_deg: float, *, fixed: bool) -> tuple[float, list[str]]:
-    """The fabrication angle: ``angle_deg``, or the nearest angle of the range whose gaps stay open.
+#: The narrowest deployment range (per-tile degrees) worth building: auxfab narrows a preset's range no further.
+MIN_USEFUL_RANGE_DEG = 10.0
 
-    Gaps are measured on the layout with the beam-estimate neck (FE sizing
-    only lengthens it).  A fixed angle (``--angle`` or the preset's) is kept;
-    the caller then reports a narrow gap as an error.
-    """
+
+def _layout_gap(geom: PatchGeometry, preset: JointPreset, thickness: float, kerf: float, rng: tuple[float, float],
+                a: float) -> float:
+    """The narrowest gap of the layout at fabrication angle ``a`` with the neck the FE sizing starts from."""
     p = preset.params
-    need, what = _gap_need(p, kerf)
-    lo, hi = rng
     quad = max(3, int(p["segments"]) // 4)
     max_length = p["max_length_fraction"] * geom.shortest_side
+    rots = _relative_rotations(geom, rng[0], rng[1], a)
+    w, length, _ = choose_neck(preset, thickness=thickness, kerf=kerf, rotation=max(abs(r) for r in rots),
+                               fab_angle=math.radians(a), max_length=max_length)
+    if p["length_mm"] == "auto":  # the gaps of the neck the FE sizing starts from
+        length = _start_length(w, length, max(abs(r) for r in rots), allowable_strain(p), max_length)
+    tiles = geom.placed_polygons(math.radians(a))
+    necks = _neck_layout(geom, tiles, geom.hinge_points(math.radians(a)), w, length, quad)
+    return _min_gap(geom, tiles, necks, length)
+
+
+def _open_angle(geom: PatchGeometry, preset: JointPreset, thickness: float, kerf: float, rng: tuple[float, float],
+                angle_deg: float, *, fixed: bool, cell: float) -> tuple[float, list[str], tuple[float, float], Any]:
+    """``(angle, warnings, range, choice)``: the fabrication angle whose gaps stay open, and the range about it.
+
+    ``angle_deg``, or the nearest angle of the range whose gaps stay open;
+    when none does, the range keeps its width and moves up to the first
+    angle (below the tessellation's own collisions and its fully open state)
+    whose gaps are open, and ``choice`` is ``("gap", warning)``.  Gaps are
+    measured on the layout with the beam-estimate neck (FE sizing only
+    lengthens it).  A fixed angle (``--angle`` or the preset's) is kept; the
+    caller then reports a narrow gap as an error.
+    """
+    need, what = _gap_need(preset.params, kerf)
+    lo, hi = rng
     tried = []
     candidates = [angle_deg] if fixed else sorted(
         {round(float(a), 2) for a in np.arange(lo + 1.0, hi - 0.5, 1.0)} | {angle_deg},
         key=lambda a: abs(a - angle_deg))[:12]
     for a in candidates:
-        rots = _relative_rotations(geom, lo, hi, a)
-        w, length, _ = choose_neck(preset, thickness=thickness,
-                                   kerf=kerf, rotation=max(abs(r) for r in rots), fab_angle=math.radians(a),
-                                   max_length=max_length)
-        if p["length_mm"] == "auto":  # the gaps of the neck the FE sizing starts from
-            length = _start_length(w, length, max(abs(r) for r in rots), allowable_strain(p), max_length)
-        tiles = geom.placed_polygons(math.radians(a))
-        necks = _neck_layout(geom, tiles, geom.hinge_points(math.radians(a)), w, length, quad)
-        gap = _min_gap(geom, tiles, necks, length)
-        tried.append((a, gap))
-        if gap >= need - 1e-9:
+        tried.append((a, _layout_gap(geom, preset, thickness, kerf, rng, a)))
+        if tried[-1][1] >= need - 1e-9:
             moved = [] if a == angle_deg else [
                 f"fabrication angle moved from {angle_deg:g} to {a:g} degrees: at {angle_deg:g} a gap between "
                 f"tiles is {tried[0][1]:.2f} mm, narrower than {what} ({need:g} mm)"]
-            return a, moved
+            return a, moved, rng, None
     if fixed:
         raise FabricationError(f"a gap of the sheet is {tried[0][1]:.2f} mm, narrower than {what} ({need:g} mm), "
                                f"at the fabrication angle {angle_deg:g} degrees; use another --angle (or \"mid\" in "
                                "the preset) or a larger --cell", fields=("cell_mm",))
+    top = math.floor(math.degrees(min(geom.open_angle(), geom.body_collision_angle(geom.open_angle()))) * 100) / 100
+    width = hi - lo
+    for a in np.arange(math.floor(hi) + 1.0, top - 0.5, 1.0):  # the preset's width, moved up to open gaps
+        window = (max(0.0, min(a - width / 2, top - width)), min(top, max(a - width / 2, 0.0) + width))
+        tried.append((float(a), _layout_gap(geom, preset, thickness, kerf, window, float(a))))
+        if tried[-1][1] >= need - 1e-9:
+            best = max(tried[:-1], key=lambda t: t[1])
+            return float(a), [], window, ("gap", (
+                f"deployment range moved from [{lo:g}, {hi:g}] to [{window[0]:g}, {window[1]:g}] degrees, laid out at "
+                f"{a:g}: in [{lo:g}, {hi:g}] a gap between tiles is at best {best[1]:.2f} mm, narrower than {what} "
+                f"({need:g} mm)"))
     best = max(tried, key=lambda t: t[1])
+    fix = (f"use --cell {_larger_cell(cell, need / max(best[1], 1e-9)):g} (gaps grow with the cell)"
+           if best[1] > 0.05 * need else "use --kerf 0 or another input (the tiles touch)")
     raise FabricationError(f"a gap between tiles is narrower than {what} ({need:g} mm) at every fabrication angle "
-                           f"of the range [{lo:g}, {hi:g}] degrees (at best {best[1]:.2f} mm at {best[0]:g}); "
-                           "use a larger --cell or fewer, larger tiles", fields=("cell_mm",))
+                           f"up to {top:g} degrees, where the tiles collide or the panel is fully open (at best "
+                           f"{best[1]:.2f} mm at {best[0]:g}); {fix}", fields=("cell_mm",))
+
+
+def _larger_cell(cell: float, factor: float) -> float:
+    """A cell ``factor`` (and 15 %) larger, rounded up to 5 mm.
+
+    >>> _larger_cell(40.0, 1.6)
+    75.0
+    """
+    return float(5 * math.ceil(cell * factor * 1.15 / 5))
+
+
+def _size_in_range(geom: PatchGeometry, preset: JointPreset, tiles: list, hp: np.ndarray, rng: tuple[float, float],
+                   angle_deg: float, *, thickness: float, kerf: float, cell: float):
+    """``(sized, range, rotations, warnings, choice)``: the FE-sized necks, the range narrowed if they must be.
+
+    When no neck the cell allows keeps the strain within the allowable over
+    ``rng``, the range is narrowed about the fabrication angle in proportion
+    to the excess (bending strain is about linear in the rotation), down to
+    :data:`MIN_USEFUL_RANGE_DEG`; below that the refusal names the cell that
+    would do.  ``choice`` is ``("strain", warning)`` when narrowed, else None.
+    """
+    p = preset.params
+    allowable = allowable_strain(p)
+    max_length = p["max_length_fraction"] * geom.shortest_side
+    quad = max(3, int(p["segments"]) // 4)
+    lo, hi = rng
+    for _ in range(4):
+        rotations = _relative_rotations(geom, lo, hi, angle_deg)
+        w, length, warns = choose_neck(preset, thickness=thickness, kerf=kerf, rotation=max(abs(r) for r in rotations),
+                                       fab_angle=math.radians(angle_deg), max_length=max_length)
+        try:
+            sized = _size_necks(geom, preset, tiles, hp, w, length, rotations, allowable, max_length, quad)
+        except _NeckRefusal as exc:
+            width = hi - lo
+            if p["length_mm"] != "auto" or width <= MIN_USEFUL_RANGE_DEG + 1e-6:
+                raise FabricationError(f"{exc}; {_strain_fix(exc, cell, allowable, width)}",
+                                       fields=("cell_mm",)) from None
+            width = max(MIN_USEFUL_RANGE_DEG, width * min(0.9, 0.95 * allowable / max(exc.peak, 1e-9)))
+            lo, hi = _about(angle_deg, width, rng)
+            continue
+        choice = None if (lo, hi) == tuple(rng) else ("strain", (
+            f"deployment range narrowed from [{rng[0]:g}, {rng[1]:g}] to [{lo:g}, {hi:g}] degrees: over the full range "
+            f"no {p['material']} neck the cell allows (L <= {max_length:.2f} mm) keeps the strain within "
+            f"{100 * allowable:g}%"))
+        return sized, (lo, hi), rotations, warns, choice
+    raise FabricationError("internal error: the range narrowing did not end")  # pragma: no cover
+
+
+def _about(angle: float, width: float, rng: tuple[float, float]) -> tuple[float, float]:
+    """A range of ``width`` degrees about ``angle`` inside ``rng``, rounded to 0.01 degree."""
+    lo = max(rng[0], angle - width / 2)
+    hi = min(rng[1], lo + width)
+    return round(max(rng[0], hi - width), 2), round(hi, 2)
+
+
+def _strain_fix(exc: _NeckRefusal, cell: float, allowable: float, width: float) -> str:
+    """The fix of a neck refused over a range of ``width`` degrees: a cell whose necks are long enough."""
+    return (f"even over {width:g} degrees; use --cell {_larger_cell(cell, exc.peak / allowable):g} "
+            "(the neck may grow with the cell)")
+
+
+class _NeckRefusal(FabricationError):
+    """A neck refused by its FE check; ``peak`` is its strain."""
+
+    def __init__(self, message: str, peak: float) -> None:
+        super().__init__(message, fields=("cell_mm",))
+        self.peak = peak
 
 
 @dataclass(frozen=True, eq=False)
@@ -396,7 +490,7 @@ def _start_length(w: float, length: float, rotation: float, allowable: float, ma
 
 
 def _refusal(check: Any, w: float, length: float, max_length: float, allowable: float,
-             p: Mapping[str, Any]) -> FabricationError:
+             p: Mapping[str, Any]) -> _NeckRefusal:
     """The error of a neck that no size within the process limits and the cell lets survive."""
     sizes = f"w = {w:g} mm, L = {length:g} mm (the cell allows L <= {max_length:.2f} mm)"
     if check.peak_strain > allowable:
@@ -405,8 +499,7 @@ def _refusal(check: Any, w: float, length: float, max_length: float, allowable: 
     else:
         what = (f"the straight neck at hinge {check.hinge} shortens by {100 * check.compression:.2f}% at the end of "
                 f"the range, beyond its Euler buckling strain {100 * check.buckling_strain:.2f}%, at {sizes}")
-    return FabricationError(f"{what}; use a larger --cell, a narrower deployment range (max_angle_deg in the "
-                            "preset) or a more flexible material", fields=("cell_mm",))
+    return _NeckRefusal(what, check.peak_strain if check.peak_strain > allowable else allowable * 1.5)
 
 
 #: Triangle edges across a neck in the FE model (the strain at a filleted root converges to ~2 % at 4).
