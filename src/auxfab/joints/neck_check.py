@@ -146,19 +146,13 @@ def neck_model(sheet: Any, hinge: Any, tile_a: Any, tile_b: Any, *, width: float
     the fabrication angle; the region is the piece of ``sheet`` inside the
     disc of radius ``length / 2 + margin * width`` that holds the hinge,
     widened (twice, four times the margin) until both corners reach its rim.
-    Only the material of the two tiles and of the neck (within ``L / 2 +
-    1.5 w`` of the hinge) is modelled: a third tile that the wider disc
-    reaches, joined to A through its own neck, would otherwise tie B's corner
-    to A's beside the neck and strain the model by tens of times the neck's
-    bending.
     """
     import shapely
 
     h = shapely.Point(*map(float, hinge))
-    own = shapely.union_all([tile_a, tile_b, h.buffer(0.5 * length + 1.5 * width, quad_segs=32)])
     for grow in (1.0, 2.0, 4.0):  # a corner that reaches the rim only further out widens the disc
         reach = 0.5 * length + grow * margin * width
-        cut = sheet.intersection(h.buffer(reach, quad_segs=32)).intersection(own)
+        cut = sheet.intersection(h.buffer(reach, quad_segs=32))
         pieces = list(getattr(cut, "geoms", [cut]))
         region = min((g for g in pieces if g.geom_type == "Polygon"), key=lambda g: g.distance(h))
         rim = region.boundary.difference(h.buffer(reach - 0.05 * width, quad_segs=32))
