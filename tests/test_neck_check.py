@@ -74,8 +74,9 @@ def test_congruent_necks_share_a_key():
 def test_issue_26_a_model_the_beam_estimate_contradicts_is_an_internal_error():
     """A neck of the knight/plane leather sheet: its FE peak sits on a notch at the root, 12x the beam estimate.
 
-    Before issue 26 the builder lengthened that neck to the cell's limit and refused the input; now a finer
-    mesh is tried and, as the notch's peak does not converge, an internal error says the model is wrong.
+    The sheet is frozen as the builder made it before the root fillet filled the notch (the next test): before
+    issue 26 the builder lengthened that neck to the cell's limit and refused the input; now a finer mesh is tried
+    and, as the notch's peak does not converge, an internal error says the model is wrong.
     """
     import json
     from pathlib import Path
@@ -93,3 +94,29 @@ def test_issue_26_a_model_the_beam_estimate_contradicts_is_an_internal_error():
                        allowable=0.05, straight=True)[0]
     assert 0.5 < sound.trust <= TRUST_FACTOR and sound.across >= 3 and not sound.remeshed
     assert sound.to_dict()["fe_over_beam"] == sound.trust
+
+
+def test_issue_26_the_knight_plane_neck_root_has_no_notch_and_agrees_with_its_beam():
+    """Rebuilt from its two tiles, the knight/plane neck's root fillet fills the notch the trim left outside both tiles.
+
+    Before the fix the notch's tip carried 83% strain (12.3 x the beam estimate, an internal error); filled, the
+    FE peak is within the sound models' 1.1-1.9 x of the beam estimate on the default mesh.
+    """
+    import json
+    import types
+    from pathlib import Path
+
+    from auxfab.joints.bridge import _neck_layout, _sheet_polygon
+
+    d = json.loads((Path(__file__).parent / "data" / "issue26_notched_neck.json").read_text())
+    a, b = (shapely.from_wkt(d[k]) for k in ("tile_a", "tile_b"))
+    geom = types.SimpleNamespace(hinge_list=[types.SimpleNamespace(t1=0, t2=1)])  # the one hinge of the two tiles
+    hp = np.array([d["hinge"]])
+    necks = _neck_layout(geom, [a, b], hp, d["width"], d["length"], 8)
+    sheet = _sheet_polygon(necks)
+    axis = necks.axes[0]
+    assert sheet.geom_type == "Polygon" and axis is not None
+    chk = check_neck(sheet, 0, hp[0], a, b, width=d["width"], length=d["length"], rotations=tuple(d["rotations"]),
+                     allowable=d["allowable"], straight=True, direction=(np.cos(axis), np.sin(axis)),
+                     roots=necks.roots[0], mesh_per_width=4.0)[0]
+    assert chk.trust < 2.0 and not chk.remeshed and chk.peak_strain < d["allowable"]

@@ -606,8 +606,11 @@ def _fillet_roots(trimmed: list, necks: list, tiles: list, geom: PatchGeometry, 
     Each tile with the neck is closed morphologically (grown, then shrunk, by
     ``0.55 w``) in a disc about the hinge, and the material this adds within
     ``L / 2 + 3 w`` of the hinge and inside the tile's own (untrimmed)
-    outline joins the tile: the neck's roots and any sharp notch of the tile
-    within reach of them become arcs.  Tiles are closed one at a time, so no
+    outline or the trim disc joins the tile: the neck's roots and any sharp
+    notch of the tile within reach of them become arcs.  The trim disc
+    counts because a neck's side can meet the trim arc outside the tile's
+    outline (a tile's thin corner beside the neck): the acute notch left
+    there is a crack tip whose FE strain does not converge (issue 26).  Tiles are closed one at a time, so no
     gap between two tiles is bridged; a bent neck's own inner corner is
     closed with the neck alone.
     """
@@ -619,10 +622,13 @@ def _fillet_roots(trimmed: list, necks: list, tiles: list, geom: PatchGeometry, 
         necks[j] = necks[j].buffer(r, quad_segs=quad).buffer(-r, quad_segs=quad)
         reach = c.buffer(0.5 * length + 4.5 * w, quad_segs=quad)
         keep = c.buffer(0.5 * length + 3.0 * w, quad_segs=quad)
+        disc = c.buffer(0.5 * length, quad_segs=quad)  # the trimmed disc holds only this hinge's two tiles and neck
         for t in (h.t1, h.t2):
             piece = shapely.union_all([trimmed[t], necks[j]]).intersection(reach)
             closed = piece.buffer(r, quad_segs=quad).buffer(-r, quad_segs=quad)
-            add = closed.difference(piece).intersection(keep).intersection(tiles[t])
+            # inside the tile, or inside the trim disc: a notch where the neck's side meets the trim arc outside
+            # the tile's outline (a sliver outside both tiles) is filled too, else its tip is a crack (issue 26)
+            add = closed.difference(piece).intersection(keep).intersection(tiles[t].union(disc))
             bits = [g for g in getattr(add, "geoms", [add]) if g.geom_type == "Polygon" and g.area > 0.02 * w * w
                     and g.distance(piece) < 1e-6]  # fillets touch the tile; slivers of the buffers are dropped
             if bits:
