@@ -14,7 +14,6 @@ import shapely
 from tests.conftest import run_main
 
 from auxfab import FabricationSpec, fabricate
-from auxfab.errors import FabricationError
 from auxfab.exporters import export
 from auxfab.joints import load_preset
 from auxfab.joints.bridge import label_box
@@ -203,14 +202,18 @@ def test_leather_writes_no_plate_and_records_its_thickness(leather_sheet):
     assert fab.plates == () and fab.report.height_mm == 2.0 == fab.info["bridge"]["thickness_mm"]
 
 
-def test_a_sheet_larger_than_its_bed_is_refused(square_tessellation):
-    printed = load_preset("bridge-pla")
-    with pytest.raises(FabricationError, match=r"larger than the 100 x 100 mm print bed.*--grid.*cell_mm.*bed_mm"):
-        fabricate(square_tessellation, joint=printed, grid=(2, 3),
-                  spec=FabricationSpec(cell_mm=40.0, bed_mm=(100.0, 100.0)))
-    with pytest.raises(FabricationError, match=r"larger than the 80 x 60 mm laser bed.*--grid.*cell_mm.*sheet_mm"):
-        fabricate(square_tessellation, joint="bridge-leather", grid=(2, 3),
-                  spec=FabricationSpec(cell_mm=40.0, sheet_mm=(80.0, 60.0)))
+def test_issue_26_a_sheet_larger_than_its_bed_is_built_at_the_cell_that_fits(square_tessellation):
+    from auxfab.joints.plates import check_sheet_fits
+
+    for joint, spec, bed in (("bridge-pla", FabricationSpec(cell_mm=40.0, bed_mm=(100.0, 100.0)), "print bed"),
+                             ("bridge-leather", FabricationSpec(cell_mm=40.0, sheet_mm=(80.0, 60.0)), "laser bed")):
+        fab = fabricate(square_tessellation, joint=joint, grid=(2, 3), spec=spec)
+        choice = fab.report.cell_choice
+        assert choice is not None and choice.reason == "bed" and choice.requested_mm == 40.0
+        assert 15.0 < fab.report.cell_mm == choice.chosen_mm < 40.0
+        assert fab.report.warnings[0] == choice.detail and "mm " + bed in choice.detail
+        assert fab.info["cell_choice"]["chosen_mm"] == fab.report.cell_mm
+        check_sheet_fits(fab.parts[0].outline, load_preset(joint)["process"], spec, 5.0, (2, 3))  # it fits
 
 
 def _bad_run(capsys, tmp_path, *argv):
@@ -227,11 +230,13 @@ def tess_file(tmp_path, square_tessellation):
     return tmp_path / "tess.json"
 
 
-def test_cli_refuses_a_sheet_larger_than_the_laser_bed(capsys, tmp_path, tess_file):
+def test_cli_builds_a_sheet_larger_than_the_laser_bed_at_a_smaller_cell(capsys, tmp_path, tess_file):
+    import json
+
     code, err, out = _bad_run(capsys, tmp_path, "--joint", "bridge-leather", "--grid", "2x3", "--sheet", "80x60")
-    assert code == 2 and err.count("\n") == 1 and err.startswith("auxfab: error: ")
-    assert "--grid" in err and "--cell" in err and "--sheet" in err
-    assert not out.exists() and not list(tmp_path.glob(".out.tmp-*"))
+    assert code == 0 and err.count("auxfab: warning: cell 40 mm -> ") == 1 and "laser bed" in err
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["cell_choice"]["reason"] == "bed" and manifest["cell_mm"] == manifest["cell_choice"]["chosen_mm"]
 
 
 def test_cli_refuses_a_gap_narrower_than_two_nozzles_at_every_angle(capsys, tmp_path, tess_file):
@@ -246,8 +251,8 @@ def test_cli_refuses_a_gap_narrower_than_two_nozzles_at_every_angle(capsys, tmp_
     # a fixed angle is kept, and its narrow gap refused
     code, err, out = _bad_run(capsys, tmp_path, "--joint", "bridge-pla", "--grid", "2x2", "--angle", "0.5")
     assert code == 2 and "narrower than 2 nozzle widths" in err and "0.5 degrees" in err and not out.exists()
-    # issue 26: the refusal names a cell (the suggested cell is not yet verified to work: see the issue 26 report)
-    assert re.search(r"use --cell \d+", refusal)
+    # issue 26: the refusal names every cell it built (gaps do not grow in proportion to the cell) and no cell unbuilt
+    assert re.search(r"no cell from 40 to \d+ mm holds it", refusal) and "at 40 mm a gap" in refusal
 
 
 def test_manifest_lists_every_neck_and_strain_png(capsys, tmp_path, tess_file):

@@ -17,6 +17,7 @@ print plates (:func:`auxfab.joints.plates.pack_plates`).
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 from typing import Any
 
@@ -80,6 +81,15 @@ def fabricate(tess: Tessellation, *, joint: str | Path | JointPreset = "snap-rin
     spec = FabricationSpec(**sizes) if spec is None else spec
     preset = joint if isinstance(joint, JointPreset) else load_preset(joint)
     rows, cols = (int(x) for x in grid)
+    if preset.kind == "bridge":
+        return _bridge_at_a_cell(tess, preset, spec, (rows, cols), gap_mm, auxetic)
+    return _at_cell(tess, preset, spec, (rows, cols), gap_mm, auxetic, jobs)
+
+
+def _at_cell(tess: Tessellation, preset: JointPreset, spec: FabricationSpec, grid: tuple[int, int],
+             gap_mm: float, auxetic: bool, jobs: int | str = 1) -> Fabrication:
+    """The build at ``spec.cell_mm``: at the auxetic angle when ``auxetic`` and no angle is given, else as asked."""
+    rows, cols = grid
     geom = PatchGeometry(to_mm(tess, spec.cell_mm), rows, cols)
     free, n = None, resolve_jobs(jobs)
     if auxetic and spec.angle_deg is None:
@@ -91,6 +101,84 @@ def fabricate(tess: Tessellation, *, joint: str | Path | JointPreset = "snap-rin
             except FabricationError:
                 pass  # the 3D check narrowed the joint's range past the auxetic one: the joint's own middle
     return _build(geom, preset, spec, gap_mm, free, n)
+
+
+#: Cells a bridged sheet's search builds besides the requested one (each is a full FE sizing of the sheet).
+CELL_TRIES = 3
+
+#: Factor between the cells the search tries upward (gaps and neck lengths grow with the cell, not in proportion).
+CELL_STEP = 1.4
+
+
+def _bridge_at_a_cell(tess: Tessellation, preset: JointPreset, spec: FabricationSpec, grid: tuple[int, int],
+                      gap_mm: float, auxetic: bool) -> Fabrication:
+    """A bridged sheet at the requested cell, else at the cell the search finds (:class:`~auxfab.records.CellChoice`).
+
+    A sheet larger than its bed is built again at the cell that fits
+    (:class:`~auxfab.joints.plates.SheetTooLarge` ``fit``, 1 % less); a
+    sheet refused on a cell-bound check (a gap the process closes at every
+    fabrication angle, no neck within the allowable strain even over
+    :data:`~auxfab.joints.bridge.MIN_USEFUL_RANGE_DEG`, a sheet that falls
+    apart) is built again at a cell :data:`CELL_STEP` larger, or halfway to a
+    cell known to be too large for the bed.  Every cell is built, so the
+    one chosen is known to hold; the warning line and the report's
+    ``cell_choice`` say why.  After :data:`CELL_TRIES` more builds, or when
+    no cell is left between one too small and one too large, the first
+    refusal is raised with the cells tried.
+    """
+    from .joints.plates import SheetTooLarge
+
+    requested, cell = spec.cell_mm, spec.cell_mm
+    small, large = 0.0, math.inf  # the largest cell refused on a check, the smallest too large for the bed
+    tried: list[tuple[float, str]] = []
+    first: FabricationError | None = None
+    for _ in range(CELL_TRIES + 1):
+        try:
+            fab = _at_cell(tess, preset, dataclasses.replace(spec, cell_mm=cell), grid, gap_mm, auxetic)
+        except SheetTooLarge as exc:
+            large, first = min(large, cell), first or exc
+            tried.append((cell, str(exc)))
+            cell = math.floor(cell * exc.fit * 0.99 * 10) / 10
+        except FabricationError as exc:
+            if "cell_mm" not in exc.fields:
+                raise
+            small, first = max(small, cell), first or exc
+            tried.append((cell, str(exc)))
+            up = float(round(cell * CELL_STEP))
+            cell = up if up < large else round(0.5 * (cell + large), 1)  # halfway to a cell too large for the bed
+        else:
+            return fab if cell == requested else _with_cell_choice(fab, requested, tried)
+        if not small < cell < large or large - small < 1.0:
+            break
+    assert first is not None
+    raise _cell_refusal(first, requested, tried, small, large)
+
+
+def _with_cell_choice(fab: Fabrication, requested: float, tried: list[tuple[float, str]]) -> Fabrication:
+    """``fab`` with its report's :class:`~auxfab.records.CellChoice` and the one warning line that says it."""
+    from .records import CellChoice
+
+    assert fab.report is not None  # a bridge builder always reports
+    cell = fab.report.cell_mm
+    reason = "bed" if cell < requested else "gap-or-strain"
+    why = tried[0][1].split(";")[0]  # the refusal at the requested cell, without its own fix
+    fits = ", a cell that fits the bed" if reason == "bed" else ""
+    detail = f"cell {requested:g} mm -> {cell:g} mm{fits}: at {requested:g} mm {why}"
+    choice = CellChoice(requested, cell, reason, detail, tuple(tried))
+    report = dataclasses.replace(fab.report, warnings=(detail, *fab.report.warnings), cell_choice=choice)
+    return dataclasses.replace(fab, report=report)
+
+
+def _cell_refusal(first: FabricationError, requested: float, tried: list[tuple[float, str]], small: float,
+                  large: float) -> FabricationError:
+    """The refusal of a sheet that no cell the search built holds: each cell tried and why it failed."""
+    why = "; ".join(f"at {c:g} mm {e.split(';')[0]}" for c, e in tried)  # each error without its own fix
+    if large < math.inf:
+        fix = (f"no cell between {small:g} and {large:g} mm holds it; use fewer tiles (--grid), so that a larger "
+               "cell fits the bed, or a larger bed")
+    else:  # gaps and necks do not grow in proportion to the cell: no larger cell is named that was not built
+        fix = f"no cell from {requested:g} to {small:g} mm holds it"
+    return FabricationError(f"{why}; {fix}", fields=first.fields)
 
 
 def joint_range(geom: PatchGeometry, preset: JointPreset, spec: FabricationSpec) -> tuple[float, float]:

@@ -237,6 +237,8 @@ class RunResult:
             manifest["warnings"] = list(fab.warnings)
         if fab.range_choice is not None:  # a bridged sheet built for another range than its preset's, and why
             manifest["range_choice"] = _json_safe(fab.range_choice.to_dict())
+        if fab.cell_choice is not None:  # a bridged sheet built at another cell than the requested one, and why
+            manifest["cell_choice"] = _json_safe(fab.cell_choice.to_dict())
         if self.cache is not None:  # a sweep point: whether optimize, repair and the deploy check were reused
             manifest["cache"] = dict(self.cache)
         manifest["seconds"] = {**self.timings, "total": self.total_s}

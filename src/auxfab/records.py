@@ -24,7 +24,8 @@ from typing import Any
 
 from .errors import FabricationError
 
-__all__ = ["FabricationSpec", "SPEC_FIELDS", "Checks", "FabricationReport", "RangeChoice", "NeckField",
+__all__ = ["FabricationSpec", "SPEC_FIELDS", "Checks", "FabricationReport", "RangeChoice", "CellChoice",
+           "NeckField",
            "OptimizeReport", "DeploySummary"]
 
 #: The fields of :class:`FabricationSpec`, in order (the CLI maps each to its flag).
@@ -181,6 +182,36 @@ class RangeChoice:
 
 
 @dataclass(frozen=True)
+class CellChoice:
+    """The cell a bridged sheet was built at when the requested one could not hold it.
+
+    Attributes
+    ----------
+    requested_mm : float
+        The requested cell (``--cell``, default 40 mm).
+    chosen_mm : float
+        The cell built: smaller when the sheet is larger than its bed, larger when a gap between tiles or
+        a neck cannot be made at the requested one (within the bed).
+    reason : str
+        ``"bed"`` or ``"gap-or-strain"``.
+    detail : str
+        The numbers behind it, as in the warning line.
+    tried : tuple of (float, str)
+        Every cell built before the chosen one, and why it failed.
+    """
+
+    requested_mm: float
+    chosen_mm: float
+    reason: str
+    detail: str
+    tried: tuple[tuple[float, str], ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"requested_mm": self.requested_mm, "chosen_mm": self.chosen_mm, "reason": self.reason,
+                "detail": self.detail, "tried": [{"cell_mm": c, "error": e} for c, e in self.tried]}
+
+
+@dataclass(frozen=True)
 class FabricationReport:
     """What the fabricate stage built, for the manifest and the sweep rows.
 
@@ -212,6 +243,8 @@ class FabricationReport:
         not part of :meth:`to_dict`).
     range_choice : RangeChoice or None
         A bridged sheet built for another range than its preset's, and why (``"range_choice"``).
+    cell_choice : CellChoice or None
+        A bridged sheet built at another cell than the requested one, and why (``"cell_choice"``).
     """
 
     kind: str
@@ -227,10 +260,12 @@ class FabricationReport:
     details: Mapping[str, Any] = field(default_factory=dict)
     strain_field: NeckField | None = None
     range_choice: RangeChoice | None = None
+    cell_choice: CellChoice | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The report as plain values (``Fabrication.info``)."""
         return {"range_choice": None if self.range_choice is None else self.range_choice.to_dict(),
+                "cell_choice": None if self.cell_choice is None else self.cell_choice.to_dict(),
                 "joint": dict(self.joint), **{k: v for k, v in self.details.items()},
                 "angle_range_deg": list(self.angle_range_deg), "assembly_angle_deg": self.angle_deg,
                 "height_mm": self.height_mm, "kerf_mm": self.kerf_mm, "grid": list(self.grid),

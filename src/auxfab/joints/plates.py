@@ -119,6 +119,16 @@ def check_sheet_fits(outline, process: str, spec, gap: float, grid: tuple[int, i
     what, field = ("laser bed", "sheet_mm") if cut else ("print bed", "bed_mm")
     edge = "" if cut else f" with {gap:g} mm margins"
     rows, cols = grid
-    raise FabricationError(f"the {rows}x{cols} sheet is {w:.0f} x {d:.0f} mm, larger than the {bed[0]:g} x "
+    fit = max(min((bed[0] - 2 * margin) / a, (bed[1] - 2 * margin) / b) for a, b in ((w, d), (d, w)))
+    raise SheetTooLarge(fit, f"the {rows}x{cols} sheet is {w:.0f} x {d:.0f} mm, larger than the {bed[0]:g} x "
                            f"{bed[1]:g} mm {what}{edge}; use fewer tiles (--grid), a smaller cell_mm or a "
                            f"larger {field}", fields=("cell_mm", field))
+
+
+class SheetTooLarge(FabricationError):
+    """A one-piece sheet larger than its bed; ``fit`` is the factor (< 1) that would make it fit."""
+
+    def __init__(self, fit: float, message: str, *, fields: tuple[str, ...] = ()) -> None:
+        super().__init__(message, fields=fields)
+        self.fit = float(fit)
+

@@ -1,0 +1,44 @@
+"""Issue 26: the joints' defaults write files on ordinary inputs, choosing the range or the cell they can hold.
+
+The tessellations are frozen (``tests/data/issue26_*.json``, written by ``auxfab tessellate`` of the glyph pairs):
+the anchor search runs within a CPU-time budget, so the same glyphs can give another tessellation on a busy machine.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from auxfab.pipeline import RunConfig, run
+
+DATA = Path(__file__).parent / "data"
+
+
+@pytest.mark.slow
+def test_issue_26_the_readme_knight_plane_pla_example_writes_its_files_at_5x5(tmp_path):
+    """``auxfab run "glyph:♞" "glyph:✈" --joint bridge-pla --grid 5x5``: the 40 mm sheet is larger than the bed."""
+    out = tmp_path / "out"
+    run(RunConfig(inputs=(str(DATA / "issue26_knight_plane.json"),), joint="bridge-pla", grid=(5, 5),
+                  output=str(out), progress=False))
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert (out / "layout.dxf").exists() and any(out.glob("plate*.stl"))
+    choice = manifest["cell_choice"]
+    assert choice["reason"] == "bed" and choice["requested_mm"] == 40.0 and manifest["cell_mm"] == choice["chosen_mm"]
+    lo, hi = manifest["angle_range_deg"]
+    assert hi - lo >= 10.0 - 1e-6  # the preset's whole 10 degrees, moved where the gaps stay open
+    assert all(n["fe_over_beam"] <= 3.0 for n in manifest["necks"])
+
+
+@pytest.mark.slow
+def test_issue_26_a_leather_sheet_that_falls_apart_at_40_mm_is_built_at_a_larger_cell(tmp_path):
+    """Star and heart: at 40 mm the necks do not join the tile corners (4 pieces); the search builds a larger cell."""
+    out = tmp_path / "out"
+    run(RunConfig(inputs=(str(DATA / "issue26_star_heart.json"),), joint="bridge-leather", grid=(3, 3),
+                  output=str(out), progress=False))
+    manifest = json.loads((out / "manifest.json").read_text())
+    choice = manifest["cell_choice"]
+    assert choice["reason"] == "gap-or-strain" and manifest["cell_mm"] == choice["chosen_mm"] > 40.0
+    assert "falls apart" in choice["tried"][0]["error"] and manifest["checks"]["components"] == 1
+    assert (out / "layout.dxf").exists()
