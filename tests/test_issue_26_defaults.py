@@ -32,13 +32,11 @@ def test_issue_26_the_readme_knight_plane_pla_example_writes_its_files_at_5x5(tm
 
 
 @pytest.mark.slow
-def test_issue_26_a_leather_sheet_that_falls_apart_at_40_mm_is_built_at_a_larger_cell(tmp_path):
-    """Star and heart: at 40 mm the necks do not join the tile corners (4 pieces); the search builds a larger cell."""
+def test_issue_26_the_star_heart_leather_sheet_writes_its_files_at_3x3(tmp_path):
+    """Star and heart, bridge-leather defaults at 3x3: one connected sheet, every neck within its beam estimate x 3."""
     out = tmp_path / "out"
     run(RunConfig(inputs=(str(DATA / "issue26_star_heart.json"),), joint="bridge-leather", grid=(3, 3),
                   output=str(out), progress=False))
     manifest = json.loads((out / "manifest.json").read_text())
-    choice = manifest["cell_choice"]
-    assert choice["reason"] == "gap-or-strain" and manifest["cell_mm"] == choice["chosen_mm"] > 40.0
-    assert "falls apart" in choice["tried"][0]["error"] and manifest["checks"]["components"] == 1
-    assert (out / "layout.dxf").exists()
+    assert (out / "layout.dxf").exists() and manifest["checks"]["components"] == 1
+    assert all(n["fe_over_beam"] <= 3.0 and n["peak_strain"] <= n["allowable_strain"] for n in manifest["necks"])
