@@ -225,8 +225,10 @@ def test_mid_range_fabrication_lowers_the_peak_strain(square_tessellation):
     edge = fabricate(square_tessellation, joint=p, grid=(2, 2), angle_deg=12.0)
     assert mid.info["bridge"]["peak_strain"] < edge.info["bridge"]["peak_strain"]
     # a fixed neck that does not survive is refused, with what to change
-    with pytest.raises(FabricationError, match=r"finite elements.*larger --cell.*max_angle_deg"):
+    with pytest.raises(FabricationError, match=r"finite elements.*use length_mm = \"auto\".*max_angle_deg"):
         fabricate(square_tessellation, joint=p.replace(length_mm=5.0), grid=(2, 2))
+    fixed = fabricate(square_tessellation, joint=p.replace(length_mm="auto"), grid=(2, 2))  # the fix it names works
+    assert fixed.info["bridge"]["peak_strain"] <= fixed.info["bridge"]["allowable_strain"]
 
 
 def test_bad_parameters_are_clear_errors(square_tessellation, tmp_path):

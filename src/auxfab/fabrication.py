@@ -120,14 +120,19 @@ def _bridge_at_a_cell(tess: Tessellation, preset: JointPreset, spec: Fabrication
     fabrication angle, no neck within the allowable strain even over
     :data:`~auxfab.joints.bridge.MIN_USEFUL_RANGE_DEG`, a sheet that falls
     apart) is built again at a cell :data:`CELL_STEP` larger, or halfway to a
-    cell known to be too large for the bed.  Every cell is built, so the
+    cell known to be too large for the bed; not when the preset fixes the
+    neck's length or width (the neck asked for is refused as it is), nor
+    when the cell cannot hold the narrowest neck (a cell asked for that small
+    is refused).  Every cell is built, so the
     one chosen is known to hold; the warning line and the report's
     ``cell_choice`` say why.  After :data:`CELL_TRIES` more builds, or when
     no cell is left between one too small and one too large, the first
     refusal is raised with the cells tried.
     """
+    from .joints.bridge import CellTooSmall
     from .joints.plates import SheetTooLarge
 
+    fixed = preset.params["length_mm"] != "auto" or preset.params["width_mm"] != "auto"
     requested, cell = spec.cell_mm, spec.cell_mm
     small, large = 0.0, math.inf  # the largest cell refused on a check, the smallest too large for the bed
     tried: list[tuple[float, str]] = []
@@ -140,8 +145,8 @@ def _bridge_at_a_cell(tess: Tessellation, preset: JointPreset, spec: Fabrication
             tried.append((cell, str(exc)))
             cell = math.floor(cell * exc.fit * 0.99 * 10) / 10
         except FabricationError as exc:
-            if "cell_mm" not in exc.fields:
-                raise
+            if "cell_mm" not in exc.fields or isinstance(exc, CellTooSmall) or fixed:
+                raise  # not the cell's doing, a cell too small for any neck, or a neck the preset fixes
             small, first = max(small, cell), first or exc
             tried.append((cell, str(exc)))
             up = float(round(cell * CELL_STEP))

@@ -56,6 +56,10 @@ def neck_strain(width: float, length: float, rotation: float) -> float:
     return float(width * abs(rotation) / (2.0 * length))
 
 
+class CellTooSmall(FabricationError):
+    """The cell cannot hold the narrowest neck at all: a refusal of the cell asked for, not one a search mends."""
+
+
 def choose_neck(preset: JointPreset, *, thickness: float, kerf: float, rotation: float, fab_angle: float,
                 max_length: float) -> tuple[float, float, list[str]]:
     """Neck width and length ``(w, L, warnings)`` within the strain and process limits.
@@ -88,7 +92,7 @@ def choose_neck(preset: JointPreset, *, thickness: float, kerf: float, rotation:
     if process == "cut" and kerf > 0:
         need.append(2 * kerf / max(math.sin(fab_angle), 1e-6))
     if 2 * w > max_length + 1e-9:
-        raise FabricationError(f"the cell is too small for the joint: a {w:g} mm neck needs at least {2 * w:g} mm of "
+        raise CellTooSmall(f"the cell is too small for the joint: a {w:g} mm neck needs at least {2 * w:g} mm of "
                                f"length but the cell allows {max_length:.2f} mm; use a larger cell_mm",
                                fields=("cell_mm",))
     if p["length_mm"] == "auto":
@@ -195,8 +199,8 @@ def build_bridge(geom: PatchGeometry, preset: JointPreset,
     if choice is not None:
         warnings.append(choice.detail)
     w, length, necks = sized.width, sized.length, sized.necks
-    warnings += [x for x in warns if "no neck keeps" not in x and "exceeds the allowable" not in x]
-    warnings += _neck_warnings(necks, len(geom.hinge_list), w, p["corner_width_factor"])
+    warnings += [x for x in warns if "no neck keeps" not in x and "exceeds the allowable" not in x] + \
+        _neck_warnings(necks, len(geom.hinge_list), w, p["corner_width_factor"])
     min_gap = _min_gap(geom, tiles, necks, length)
     _check_gap(p, kerf, min_gap, angle_deg)
     part, chk = _sheet_part(geom, necks, hp, thickness, sized.sheet)
@@ -210,10 +214,9 @@ def build_bridge(geom: PatchGeometry, preset: JointPreset,
         "hinges": len(geom.hinge_list), "holes": len(part.outline.interiors),
         "bent_necks": len(necks.kinked), "narrow_necks": len(necks.narrow),
     }
-    peak = bridge["peak_strain"]
     checks = Checks(  # measured on the sheet's solid: check_solid, and its thinnest section (the necks)
         watertight=chk.watertight, manifold=chk.status == "NoError", max_interference_mm3=None,
-        min_wall_mm=part_wall(part.mesh, cap=max(5.0, 2 * w))[0], peak_bridge_strain=peak,
+        min_wall_mm=part_wall(part.mesh, cap=max(5.0, 2 * w))[0], peak_bridge_strain=bridge["peak_strain"],
         extra={"components": chk.components, "strain_safety_factor": bridge["safety_factor"],
                "buckling_safety_factor": bridge["min_buckling_safety_factor"]})
     report = FabricationReport(
@@ -393,7 +396,10 @@ def _size_in_range(geom: PatchGeometry, preset: JointPreset, tiles: list, hp: np
             sized = _size_necks(geom, preset, tiles, hp, w, length, rotations, allowable, max_length, quad)
         except _NeckRefusal as exc:
             width = hi - lo
-            if p["length_mm"] != "auto" or width <= MIN_USEFUL_RANGE_DEG + 1e-6:
+            if p["length_mm"] != "auto":  # the preset's own neck: the auto length is the fix that is known to work
+                raise FabricationError(f"{exc}; use length_mm = \"auto\" (the preset fixes L), or a narrower "
+                                       "deployment range (max_angle_deg in the preset)", fields=("cell_mm",)) from None
+            if width <= MIN_USEFUL_RANGE_DEG + 1e-6:
                 raise FabricationError(f"{exc}; {_strain_fix(exc, cell, allowable, width)}",
                                        fields=("cell_mm",)) from None
             width = max(MIN_USEFUL_RANGE_DEG, width * min(0.9, 0.95 * allowable / max(exc.peak, 1e-9)))
