@@ -32,10 +32,14 @@ def test_issue_26_the_readme_knight_plane_pla_example_writes_its_files_at_5x5(tm
 
 
 @pytest.mark.slow
-def test_issue_26_the_star_heart_leather_sheet_writes_its_files_at_3x3(tmp_path):
-    """Star and heart, bridge-leather defaults at 3x3: one connected sheet, every neck within its beam estimate x 3."""
+@pytest.mark.parametrize("name", ["issue26_star_heart", "issue26_knight_plane"])
+def test_issue_26_a_leather_sheet_writes_its_files_at_3x3(tmp_path, name):
+    """bridge-leather defaults at 3x3: one connected sheet, every neck within its beam estimate x 3.
+
+    The knight/plane sheet is the one whose root fillet, cut off at the trim disc, left a corner (3.5 x its beam).
+    """
     out = tmp_path / "out"
-    run(RunConfig(inputs=(str(DATA / "issue26_star_heart.json"),), joint="bridge-leather", grid=(3, 3),
+    run(RunConfig(inputs=(str(DATA / f"{name}.json"),), joint="bridge-leather", grid=(3, 3),
                   output=str(out), progress=False))
     manifest = json.loads((out / "manifest.json").read_text())
     assert (out / "layout.dxf").exists() and manifest["checks"]["components"] == 1

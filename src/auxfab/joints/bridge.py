@@ -634,8 +634,11 @@ def _fillet_roots(trimmed: list, necks: list, tiles: list, geom: PatchGeometry, 
             closed = piece.buffer(r, quad_segs=quad).buffer(-r, quad_segs=quad)
             # inside the tile, or inside the trim disc: a notch where the neck's side meets the trim arc outside
             # the tile's outline (a sliver outside both tiles) is filled too, else its tip is a crack (issue 26)
-            add = closed.difference(piece).intersection(keep).intersection(tiles[t].union(disc))
-            bits = [g for g in getattr(add, "geoms", [add]) if g.geom_type == "Polygon" and g.area > 0.02 * w * w
+            add = closed.difference(piece).intersection(keep)
+            inside = disc.buffer(1e-6 * length)
+            bits = [b for g in getattr(add, "geoms", [add]) for b in (  # a bit within the disc whole: cut, it'd corner
+                [g] if g.within(inside) else getattr(g.intersection(tiles[t]), "geoms", [g.intersection(tiles[t])]))]
+            bits = [g for g in bits if g.geom_type == "Polygon" and g.area > 0.02 * w * w
                     and g.distance(piece) < 1e-6]  # fillets touch the tile; slivers of the buffers are dropped
             if bits:
                 trimmed[t] = shapely.union_all([trimmed[t], *bits])
