@@ -24,8 +24,9 @@ from typing import Any
 
 from .errors import FabricationError
 
-__all__ = ["FabricationSpec", "SPEC_FIELDS", "Checks", "FabricationReport", "NeckField", "OptimizeReport",
-           "DeploySummary"]
+__all__ = ["FabricationSpec", "SPEC_FIELDS", "Checks", "FabricationReport", "RangeChoice", "CellChoice",
+           "NeckField",
+           "OptimizeReport", "DeploySummary"]
 
 #: The fields of :class:`FabricationSpec`, in order (the CLI maps each to its flag).
 SPEC_FIELDS = ("cell_mm", "height_mm", "angle_deg", "kerf_mm", "bed_mm", "sheet_mm")
@@ -159,6 +160,66 @@ class Checks:
 
 
 @dataclass(frozen=True)
+class RangeChoice:
+    """The deployment range a bridged sheet was built for when the preset's own could not be met.
+
+    Attributes
+    ----------
+    requested_deg : (float, float)
+        The preset's range (clipped to the tessellation's collisions).
+    chosen_deg : (float, float)
+        The range built: the preset's width moved to where the gaps between tiles stay open, or
+        narrowed about the fabrication angle until the necks are within the allowable strain.
+    fabrication_angle_deg : float
+    reason : str
+        ``"gap"`` (no fabrication angle of the preset's range keeps the gaps open) or ``"strain"``
+        (no neck the cell allows survives the preset's range).
+    detail : str
+        The numbers behind it, as in the warning line.
+    """
+
+    requested_deg: tuple[float, float]
+    chosen_deg: tuple[float, float]
+    fabrication_angle_deg: float
+    reason: str
+    detail: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"requested_deg": list(self.requested_deg), "chosen_deg": list(self.chosen_deg),
+                "fabrication_angle_deg": self.fabrication_angle_deg, "reason": self.reason, "detail": self.detail}
+
+
+@dataclass(frozen=True)
+class CellChoice:
+    """The cell a bridged sheet was built at when the requested one could not hold it.
+
+    Attributes
+    ----------
+    requested_mm : float
+        The requested cell (``--cell``, default 40 mm).
+    chosen_mm : float
+        The cell built: smaller when the sheet is larger than its bed, larger when a gap between tiles or
+        a neck cannot be made at the requested one (within the bed).
+    reason : str
+        ``"bed"`` or ``"gap-or-strain"``.
+    detail : str
+        The numbers behind it, as in the warning line.
+    tried : tuple of (float, str)
+        Every cell built before the chosen one, and why it failed.
+    """
+
+    requested_mm: float
+    chosen_mm: float
+    reason: str
+    detail: str
+    tried: tuple[tuple[float, str], ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"requested_mm": self.requested_mm, "chosen_mm": self.chosen_mm, "reason": self.reason,
+                "detail": self.detail, "tried": [{"cell_mm": c, "error": e} for c, e in self.tried]}
+
+
+@dataclass(frozen=True)
 class FabricationReport:
     """What the fabricate stage built, for the manifest and the sweep rows.
 
@@ -188,6 +249,10 @@ class FabricationReport:
     strain_field : NeckField or None
         The strain field of a bridged sheet's worst neck (for ``strain.png``;
         not part of :meth:`to_dict`).
+    range_choice : RangeChoice or None
+        A bridged sheet built for another range than its preset's, and why (``"range_choice"``).
+    cell_choice : CellChoice or None
+        A bridged sheet built at another cell than the requested one, and why (``"cell_choice"``).
     """
 
     kind: str
@@ -202,10 +267,14 @@ class FabricationReport:
     warnings: tuple[str, ...] = ()
     details: Mapping[str, Any] = field(default_factory=dict)
     strain_field: NeckField | None = None
+    range_choice: RangeChoice | None = None
+    cell_choice: CellChoice | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The report as plain values (``Fabrication.info``)."""
-        return {"joint": dict(self.joint), **{k: v for k, v in self.details.items()},
+        return {"range_choice": None if self.range_choice is None else self.range_choice.to_dict(),
+                "cell_choice": None if self.cell_choice is None else self.cell_choice.to_dict(),
+                "joint": dict(self.joint), **{k: v for k, v in self.details.items()},
                 "angle_range_deg": list(self.angle_range_deg), "assembly_angle_deg": self.angle_deg,
                 "height_mm": self.height_mm, "kerf_mm": self.kerf_mm, "grid": list(self.grid),
                 "cell_mm": self.cell_mm, "units": "mm", "checks": self.checks.to_dict(),
