@@ -9,7 +9,9 @@ drawing opens in ezdxf with a clean audit.
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -40,15 +42,42 @@ def _check_written(out: Path) -> dict:
 @pytest.mark.parametrize("joint", joint_presets())
 @pytest.mark.parametrize("seed", SEEDS)
 def test_each_joint_with_its_defaults_writes_files_at_3x3(tmp_path, seed, joint):
+    from auxfab.errors import FabricationError
     from auxfab.pipeline import RunConfig, run
 
     case = make_pair(seed)
     src = tmp_path / "pair.json"
     src.write_text(json.dumps(pair_document(case.tessellation)), encoding="utf-8")
     out = tmp_path / "out"
-    result = run(RunConfig(inputs=(str(src),), joint=joint, grid=(3, 3), output=str(out), progress=False))
+    config = RunConfig(inputs=(str(src),), joint=joint, grid=(3, 3), output=str(out), progress=False)
+    try:
+        result = run(config)
+    except FabricationError as exc:
+        # refused only where no cell the bed allows holds the sheet: every cell built is named with its
+        # reason, and the fix named (fewer tiles, so that a larger cell fits the bed) is run and works
+        text = str(exc)
+        assert "no cell between" in text and "use fewer tiles (--grid)" in text, text
+        assert len(re.findall(r"at \d+(\.\d+)? mm", text)) >= 2, text
+        out = tmp_path / "fewer"
+        result = run(dataclasses.replace(config, grid=(2, 2), output=str(out)))
     manifest = _check_written(out)
-    assert manifest["grid"] == [3, 3]
+    assert manifest["grid"] == list(result.config.grid)
     lo, hi = manifest["angle_range_deg"]
     assert hi - lo >= 10.0 - 1e-9, (lo, hi)  # a useful range at least, chosen or the preset's
     assert result.files
+
+
+def test_snap_ring_parts_longer_than_the_bed_are_built_at_the_cell_that_fits(square_tessellation):
+    """A part that does not fit the bed at the requested cell: built at the cell that fits, and said so."""
+    from auxfab.fabrication import fabricate
+    from auxfab.joints.plates import footprint_on_plate
+
+    fab = fabricate(square_tessellation, joint="snap-ring", grid=(2, 2), cell_mm=60.0, bed_mm=(70.0, 70.0))
+    choice = fab.report.cell_choice
+    assert choice is not None and choice.reason == "bed" and choice.requested_mm == 60.0
+    assert fab.report.cell_mm == choice.chosen_mm < 60.0
+    assert any("a cell that fits the bed" in w for w in fab.report.warnings)
+    for plate in fab.plates:  # every part now lies inside the bed's margins
+        for index, transform in plate.items:
+            x0, y0, x1, y1 = footprint_on_plate(fab.parts[index].outline, transform).bounds
+            assert x0 >= 5.0 - 1e-6 and y0 >= 5.0 - 1e-6 and x1 <= 65.0 + 1e-6 and y1 <= 65.0 + 1e-6

@@ -83,7 +83,38 @@ def fabricate(tess: Tessellation, *, joint: str | Path | JointPreset = "snap-rin
     rows, cols = (int(x) for x in grid)
     if preset.kind == "bridge":
         return _bridge_at_a_cell(tess, preset, spec, (rows, cols), gap_mm, auxetic)
-    return _at_cell(tess, preset, spec, (rows, cols), gap_mm, auxetic, jobs)
+    return _parts_at_a_cell(tess, preset, spec, (rows, cols), gap_mm, auxetic, jobs)
+
+
+def _parts_at_a_cell(tess: Tessellation, preset: JointPreset, spec: FabricationSpec, grid: tuple[int, int],
+                     gap_mm: float, auxetic: bool, jobs: int | str) -> Fabrication:
+    """Separate parts at the requested cell, or at the cell where the largest fits the bed.
+
+    A long thin frame can make one tile longer than the bed at the default
+    cell; the parts are then built at a cell the misfit scales down (1 % less;
+    the rings do not scale with the cell, so up to :data:`CELL_TRIES` times),
+    and the warning line and the report's ``cell_choice`` say so.  A build
+    that fails at such a cell for another reason is refused with every
+    cell's reason.
+    """
+    from .joints.plates import PartTooLarge
+
+    cell, tried = spec.cell_mm, []
+    for _ in range(CELL_TRIES + 1):
+        try:
+            fab = _at_cell(tess, preset, dataclasses.replace(spec, cell_mm=cell), grid, gap_mm, auxetic, jobs)
+        except PartTooLarge as exc:
+            tried.append((cell, str(exc)))
+            cell = math.floor(cell * exc.fit * 0.99 * 10) / 10
+            continue
+        except FabricationError as exc:
+            if not tried:
+                raise
+            why = "; ".join(f"at {c:g} mm {e.split(';')[0]}" for c, e in tried)
+            raise FabricationError(f"{why}; at {cell:g} mm, smaller to fit the bed, {exc}", fields=exc.fields) from None
+        return fab if not tried else _with_cell_choice(fab, spec.cell_mm, tried)
+    raise FabricationError("; ".join(f"at {c:g} mm {e.split(';')[0]}" for c, e in tried) + "; use a larger bed_mm",
+                           fields=("cell_mm", "bed_mm"))
 
 
 def _at_cell(tess: Tessellation, preset: JointPreset, spec: FabricationSpec, grid: tuple[int, int],
@@ -163,7 +194,7 @@ def _with_cell_choice(fab: Fabrication, requested: float, tried: list[tuple[floa
     """``fab`` with its report's :class:`~auxfab.records.CellChoice` and the one warning line that says it."""
     from .records import CellChoice
 
-    assert fab.report is not None  # a bridge builder always reports
+    assert fab.report is not None  # a joint builder always reports
     cell = fab.report.cell_mm
     reason = "bed" if cell < requested else "gap-or-strain"
     why = tried[0][1].split(";")[0]  # the refusal at the requested cell, without its own fix

@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import FabricationError
 from ..parts import Plate
 
-__all__ = ["pack_plates", "footprint_on_plate", "check_sheet_fits"]
+__all__ = ["pack_plates", "footprint_on_plate", "check_sheet_fits", "SheetTooLarge", "PartTooLarge"]
 
 
 def _best_turn(poly) -> float:
@@ -67,9 +67,11 @@ def pack_plates(outlines, *, bed: tuple[float, float], gap: float = 5.0) -> list
             a += math.pi / 2
             x0, y0, x1, y1 = _turned(poly, a).bounds
         if x1 - x0 > bw - 2 * gap + 1e-9 or y1 - y0 > bd - 2 * gap + 1e-9:
-            raise FabricationError(f"part {i} ({x1 - x0:.0f}x{y1 - y0:.0f} mm) does not fit on the "
-                                   f"{bw:g}x{bd:g} mm bed; use a smaller cell_mm or a larger bed_mm",
-                                   fields=("cell_mm", "bed_mm"))
+            w, d = x1 - x0, y1 - y0
+            fit = max(min((bw - 2 * gap) / a, (bd - 2 * gap) / b) for a, b in ((w, d), (d, w)))
+            raise PartTooLarge(fit, f"part {i} ({w:.0f}x{d:.0f} mm) does not fit on the {bw:g}x{bd:g} mm bed "
+                                    f"with {gap:g} mm margins; use a smaller cell_mm or a larger bed_mm",
+                               fields=("cell_mm", "bed_mm"))
         boxes.append((i, a, x0, y0, x1 - x0, y1 - y0))
     boxes.sort(key=lambda b: (-b[5], -b[4], b[0]))
     plates: list[list[tuple[int, np.ndarray]]] = [[]]
@@ -132,3 +134,7 @@ class SheetTooLarge(FabricationError):
         super().__init__(message, fields=fields)
         self.fit = float(fit)
 
+
+
+class PartTooLarge(SheetTooLarge):
+    """One part larger than the print bed; ``fit`` is the factor (< 1) that would make it fit."""
