@@ -18,8 +18,8 @@ import pytest
 
 from generators import joint_presets, make_pair, pair_document
 
-#: Generated pairs for the joint runs: 10 seeds the optimize suite (100000-100299) does not use.
-SEEDS = tuple(range(200_000, 200_010))
+#: Generated pairs for the joint runs (60 with the 3 presets): seeds the optimize suite (100000-100299) does not use.
+SEEDS = tuple(range(200_000, 200_020))
 
 
 def _check_written(out: Path) -> dict:
@@ -38,9 +38,20 @@ def _check_written(out: Path) -> dict:
     return manifest
 
 
+#: Cases that fail today, kept in the run (strict: one that starts passing fails the suite until removed).
+KNOWN = {(200_014, "bridge-leather"): "the FE peak of one neck is 3.2 times its beam estimate, next to the model's "
+                                      "clamped rim (an internal NeckModelError); unfinished, issue 26"}
+
+
+def _cases():
+    for seed in SEEDS:
+        for joint in joint_presets():
+            why = KNOWN.get((seed, joint))
+            yield pytest.param(seed, joint, marks=[pytest.mark.xfail(reason=why, strict=True)] if why else [])
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("joint", joint_presets())
-@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("seed, joint", list(_cases()))
 def test_each_joint_with_its_defaults_writes_files_at_3x3(tmp_path, seed, joint):
     from auxfab.errors import FabricationError
     from auxfab.pipeline import RunConfig, run

@@ -352,15 +352,17 @@ def test_manifest_e_sim_and_iou_are_measured_against_the_input_silhouettes(tmp_p
     searched: dict = {}
     real = inputs.resolve
 
-    def once(specs, points=None):
-        key = (tuple(specs), points)
+    def once(specs, points=None, pick=None):
+        key = (tuple(specs), points, pick)
         if key not in searched:
-            searched[key] = real(specs, points)
+            searched[key] = real(specs, points, pick=pick)
         return searched[key]
 
     monkeypatch.setattr(inputs, "resolve", once)
     specs = ("glyph:♞@DejaVu Sans", "glyph:✈@DejaVu Sans")
-    run(RunConfig(inputs=specs, joint="snap-ring", grid=(2, 2), output=str(tmp_path / "out"), progress=False))
+    # bridge-pla: the report is not the joint's business; the fitted knight meets an anchor in a needle that a
+    # snap ring cannot be seated on (a hinge neighbourhood constraint in the optimizer is issue 28's)
+    run(RunConfig(inputs=specs, joint="bridge-pla", grid=(2, 2), output=str(tmp_path / "out"), progress=False))
     rep = json.loads((tmp_path / "out" / "manifest.json").read_text())["report"]
     source = inputs.resolve(list(specs))
     assert len(searched) == 1  # the run searched these inputs, and this is its search

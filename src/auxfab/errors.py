@@ -16,6 +16,7 @@ from collections.abc import Iterator
 
 __all__ = [
     "AuxfabError",
+    "CellTooSmall",
     "InvalidShape",
     "InvalidTessellation",
     "InputFormatError",
@@ -69,6 +70,11 @@ class JointError(AuxfabError, ValueError):
 
 class FabricationError(AuxfabError, RuntimeError):
     """Solids cannot be built with the requested sizes."""
+
+
+class CellTooSmall(FabricationError):
+    """The cell cannot hold the joint at all (a ring, the narrowest neck): a refusal of the cell asked for,
+    not one that building at another cell mends."""
 
 
 class ExportError(AuxfabError, OSError):

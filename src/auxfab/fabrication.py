@@ -81,40 +81,7 @@ def fabricate(tess: Tessellation, *, joint: str | Path | JointPreset = "snap-rin
     spec = FabricationSpec(**sizes) if spec is None else spec
     preset = joint if isinstance(joint, JointPreset) else load_preset(joint)
     rows, cols = (int(x) for x in grid)
-    if preset.kind == "bridge":
-        return _bridge_at_a_cell(tess, preset, spec, (rows, cols), gap_mm, auxetic)
-    return _parts_at_a_cell(tess, preset, spec, (rows, cols), gap_mm, auxetic, jobs)
-
-
-def _parts_at_a_cell(tess: Tessellation, preset: JointPreset, spec: FabricationSpec, grid: tuple[int, int],
-                     gap_mm: float, auxetic: bool, jobs: int | str) -> Fabrication:
-    """Separate parts at the requested cell, or at the cell where the largest fits the bed.
-
-    A long thin frame can make one tile longer than the bed at the default
-    cell; the parts are then built at a cell the misfit scales down (1 % less;
-    the rings do not scale with the cell, so up to :data:`CELL_TRIES` times),
-    and the warning line and the report's ``cell_choice`` say so.  A build
-    that fails at such a cell for another reason is refused with every
-    cell's reason.
-    """
-    from .joints.plates import PartTooLarge
-
-    cell, tried = spec.cell_mm, []
-    for _ in range(CELL_TRIES + 1):
-        try:
-            fab = _at_cell(tess, preset, dataclasses.replace(spec, cell_mm=cell), grid, gap_mm, auxetic, jobs)
-        except PartTooLarge as exc:
-            tried.append((cell, str(exc)))
-            cell = math.floor(cell * exc.fit * 0.99 * 10) / 10
-            continue
-        except FabricationError as exc:
-            if not tried:
-                raise
-            why = "; ".join(f"at {c:g} mm {e.split(';')[0]}" for c, e in tried)
-            raise FabricationError(f"{why}; at {cell:g} mm, smaller to fit the bed, {exc}", fields=exc.fields) from None
-        return fab if not tried else _with_cell_choice(fab, spec.cell_mm, tried)
-    raise FabricationError("; ".join(f"at {c:g} mm {e.split(';')[0]}" for c, e in tried) + "; use a larger bed_mm",
-                           fields=("cell_mm", "bed_mm"))
+    return _at_a_cell_that_holds(tess, preset, spec, (rows, cols), gap_mm, auxetic, jobs)
 
 
 def _at_cell(tess: Tessellation, preset: JointPreset, spec: FabricationSpec, grid: tuple[int, int],
@@ -134,24 +101,26 @@ def _at_cell(tess: Tessellation, preset: JointPreset, spec: FabricationSpec, gri
     return _build(geom, preset, spec, gap_mm, free, n)
 
 
-#: Cells a bridged sheet's search builds besides the requested one (each is a full FE sizing of the sheet).
+#: Cells the search builds besides the requested one (each a full build: FE sizing of a sheet, or the parts).
 CELL_TRIES = 3
 
 #: Factor between the cells the search tries upward (gaps and neck lengths grow with the cell, not in proportion).
 CELL_STEP = 1.4
 
 
-def _bridge_at_a_cell(tess: Tessellation, preset: JointPreset, spec: FabricationSpec, grid: tuple[int, int],
-                      gap_mm: float, auxetic: bool) -> Fabrication:
-    """A bridged sheet at the requested cell, else at the cell the search finds (:class:`~auxfab.records.CellChoice`).
+def _at_a_cell_that_holds(tess: Tessellation, preset: JointPreset, spec: FabricationSpec, grid: tuple[int, int],
+                          gap_mm: float, auxetic: bool, jobs: int | str = 1) -> Fabrication:
+    """The build at the requested cell, else at the cell the search finds (:class:`~auxfab.records.CellChoice`).
 
-    A sheet larger than its bed is built again at the cell that fits
-    (:class:`~auxfab.joints.plates.SheetTooLarge` ``fit``, 1 % less); a
-    sheet refused on a cell-bound check (a gap the process closes at every
-    fabrication angle, no neck within the allowable strain even over
-    :data:`~auxfab.joints.bridge.MIN_USEFUL_RANGE_DEG`, a sheet that falls
-    apart) is built again at a cell :data:`CELL_STEP` larger, or halfway to a
-    cell known to be too large for the bed; not when the preset fixes the
+    A sheet or a part larger than its bed is built again at the cell that
+    fits (:class:`~auxfab.joints.plates.SheetTooLarge` ``fit``, 1 % less; a
+    part's rings do not scale with the cell, so this may take more than one
+    build); a build refused on a cell-bound check (a bridged sheet's gap the
+    process closes at every fabrication angle, no neck within the allowable
+    strain even over :data:`~auxfab.joints.bridge.MIN_USEFUL_RANGE_DEG`, a
+    sheet that falls apart; a snap-ring tile its neighbours' rings cut apart)
+    is built again at a cell :data:`CELL_STEP` larger, or halfway to a
+    cell known to be too large for the bed; not when a bridge preset fixes the
     neck's length or width (the neck asked for is refused as it is), nor
     when the cell cannot hold the narrowest neck (a cell asked for that small
     is refused).  Every cell is built, so the
@@ -160,17 +129,17 @@ def _bridge_at_a_cell(tess: Tessellation, preset: JointPreset, spec: Fabrication
     no cell is left between one too small and one too large, the first
     refusal is raised with the cells tried.
     """
-    from .joints.bridge import CellTooSmall
+    from .errors import CellTooSmall
     from .joints.plates import SheetTooLarge
 
-    fixed = preset.params["length_mm"] != "auto" or preset.params["width_mm"] != "auto"
+    fixed = preset.kind == "bridge" and (preset.params["length_mm"] != "auto" or preset.params["width_mm"] != "auto")
     requested, cell = spec.cell_mm, spec.cell_mm
     small, large = 0.0, math.inf  # the largest cell refused on a check, the smallest too large for the bed
     tried: list[tuple[float, str]] = []
     first: FabricationError | None = None
     for _ in range(CELL_TRIES + 1):
         try:
-            fab = _at_cell(tess, preset, dataclasses.replace(spec, cell_mm=cell), grid, gap_mm, auxetic)
+            fab = _at_cell(tess, preset, dataclasses.replace(spec, cell_mm=cell), grid, gap_mm, auxetic, jobs)
         except SheetTooLarge as exc:
             large, first = min(large, cell), first or exc
             tried.append((cell, str(exc)))
@@ -187,7 +156,7 @@ def _bridge_at_a_cell(tess: Tessellation, preset: JointPreset, spec: Fabrication
         if not small < cell < large or large - small < 1.0:
             break
     assert first is not None
-    raise _cell_refusal(first, requested, tried, small, large)
+    raise _cell_refusal(first, requested, tried, small, large, sheet=preset.kind == "bridge")
 
 
 def _with_cell_choice(fab: Fabrication, requested: float, tried: list[tuple[float, str]]) -> Fabrication:
@@ -206,12 +175,12 @@ def _with_cell_choice(fab: Fabrication, requested: float, tried: list[tuple[floa
 
 
 def _cell_refusal(first: FabricationError, requested: float, tried: list[tuple[float, str]], small: float,
-                  large: float) -> FabricationError:
+                  large: float, sheet: bool = True) -> FabricationError:
     """The refusal of a sheet that no cell the search built holds: each cell tried and why it failed."""
     why = "; ".join(f"at {c:g} mm {e.split(';')[0]}" for c, e in tried)  # each error without its own fix
     if large < math.inf:
-        fix = (f"no cell between {small:g} and {large:g} mm holds it; use fewer tiles (--grid), so that a larger "
-               "cell fits the bed, or a larger bed")
+        fewer = "fewer tiles (--grid), so that a larger cell fits the bed, or " if sheet else ""  # a part is one tile
+        fix = f"no cell between {small:g} and {large:g} mm holds it; use {fewer}a larger bed"
     else:  # gaps and necks do not grow in proportion to the cell: no larger cell is named that was not built
         fix = f"no cell from {requested:g} to {small:g} mm holds it"
     return FabricationError(f"{why}; {fix}", fields=first.fields)

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import FabricationError, JointError
+from ..errors import CellTooSmall, FabricationError, JointError
 from ..geometry import close_cracks
 from ..parts import Part
 from ..records import Checks, FabricationReport, FabricationSpec, RangeChoice
@@ -54,10 +54,6 @@ def neck_strain(width: float, length: float, rotation: float) -> float:
     0.02094
     """
     return float(width * abs(rotation) / (2.0 * length))
-
-
-class CellTooSmall(FabricationError):
-    """The cell cannot hold the narrowest neck at all: a refusal of the cell asked for, not one a search mends."""
 
 
 def choose_neck(preset: JointPreset, *, thickness: float, kerf: float, rotation: float, fab_angle: float,

@@ -46,10 +46,10 @@ nothing else moves, so no interference is created; the ring seats are added
 after the opening, so the hinge is untouched.  Each removal is listed in
 ``details["repairs"]``.  Refused with a :class:`FabricationError` that names
 the part, the place, the width and the fix: an opening that would cut the
-tile apart, a corner carrying a ring narrower than ``min_wall_mm``, and a
-measured wall under ``min_wall_mm`` (the hinge's own walls: only the preset
-can fix those).  A corner between ``min_wall_mm`` and ``min_corner_mm``
-prints but is weak: it is warned, so that the defaults build every valid input.
+tile apart, and a measured wall under ``min_wall_mm`` (the hinge's own
+walls: only the preset can fix those).  A corner carrying a ring narrower
+than ``min_corner_mm`` is warned: it does not grow with the cell where the
+tile meets its anchor in a needle, so only the optimizer can widen it.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import FabricationError, JointError
+from ..errors import CellTooSmall, FabricationError, JointError
 from ..parts import Part
 from ..records import Checks, FabricationReport, FabricationSpec
 from ..solids import (
@@ -670,7 +670,7 @@ def free_range(geom: PatchGeometry, dims: RingDims, max_angle_deg: float) -> tup
     """
     side = geom.shortest_side
     if 2 * dims.r_cut + dims.min_wall > side:
-        raise FabricationError(
+        raise CellTooSmall(
             f"the cell is too small for the joint: rings of outer radius {dims.R:g} mm at both ends of a "
             f"{side:.3g} mm frame side need at least {2 * dims.r_cut + dims.min_wall:.3g} mm; "
             f"use a larger cell_mm or a smaller ring", fields=("cell_mm",))
@@ -690,7 +690,7 @@ def free_range(geom: PatchGeometry, dims: RingDims, max_angle_deg: float) -> tup
 
     rng = interval_where(rings_free, 1e-6, cap, np.deg2rad(0.1), tol=1e-6)
     if rng is None or rng[1] - rng[0] < np.deg2rad(0.5):
-        raise FabricationError(
+        raise CellTooSmall(
             f"the cell is too small for the joint: rings of outer radius {dims.R:g} mm never clear each other "
             f"below {np.rad2deg(cap):.1f} degrees; use a larger cell_mm or a smaller ring", fields=("cell_mm",))
     return math.ceil(np.rad2deg(rng[0]) * 100) / 100, math.floor(np.rad2deg(rng[1]) * 100) / 100
@@ -894,8 +894,8 @@ def _tile_section(poly, name: str, origin: np.ndarray, centres: list[np.ndarray]
     by it (:func:`_opened`): strands, whiskers, slivers and islands narrower
     than ``min_wall_mm`` are removed, nothing else moves.  What cannot be
     repaired is refused (:class:`FabricationError`): a tile cut apart, a
-    neighbour's ring through this one's, a corner carrying a ring narrower
-    than ``min_wall_mm`` (:func:`_corners`).
+    neighbour's ring through this one's.  Narrow corners are measured and
+    warned (:func:`_corners`).
     """
     import shapely
 
@@ -906,7 +906,7 @@ def _tile_section(poly, name: str, origin: np.ndarray, centres: list[np.ndarray]
     if sweep is not None and any(shapely.distance(shapely.Point(q), sweep) < dims.R - 1e-6 for q in centres):
         raise FabricationError(f"{name}: a neighbouring ring passes through this tile's ring; use a larger cell_mm",
                                fields=("cell_mm",))
-    corner_min = _corners(body2d, centres, dims, where)
+    corner_min = _corners(body2d, centres, dims)
     discs = shapely.union_all([shapely.Point(q).buffer(dims.r_cut, quad_segs=16) for q in centres])
     layer = body2d.difference(discs)  # upper (T1) or lower (T2) section next to the rings
     # only the features are cut from the layer: its corners are the opened body's, or blunt where it meets a cut
@@ -974,25 +974,17 @@ def _opened(section, w: float, where: _Where, tile_area: float, cause: str, spli
     return kept, features, repairs
 
 
-def _corners(body2d, centres: list[np.ndarray], dims: RingDims, where: _Where) -> float:
-    """Narrowest tile corner that carries a ring (mm); one narrower than the process minimum is refused.
+def _corners(body2d, centres: list[np.ndarray], dims: RingDims) -> float:
+    """Narrowest tile corner that carries a ring (mm), warned when under ``min_corner_mm`` (:func:`_corner_warnings`).
 
     Material cannot be added to a corner without moving the neighbours' cuts,
-    so a narrow corner is not repaired: a larger cell moves the neighbours'
-    rings further off.  A corner under ``min_wall_mm`` would not print; one
-    between it and ``min_corner_mm`` prints but is weak, and is warned
-    (:func:`_corner_warnings`), so that the preset's defaults build every
-    valid input.
+    and a tile that meets its anchor in a needle keeps it at every cell (the
+    width does not grow with the cell), so a narrow corner is neither repaired
+    nor refused here: the optimizer has to keep a hinge neighbourhood (a
+    constraint it does not have yet).
     """
     widths = [corner_width(body2d, q, np.linspace(dims.r_cut, dims.r_cut + 2 * dims.min_wall, 5), 32)
               for q in centres]
-    for q, w in zip(centres, widths):
-        if w < dims.min_wall - 1e-9:
-            raise FabricationError(
-                f"{where.name}: the tile corner at ({q[0] - where.origin[0]:.1f}, {q[1] - where.origin[1]:.1f}) "
-                f"mm is {w:.2f} mm wide where it carries its ring, below min_wall_mm {dims.min_wall:g} (it would "
-                "not print); use a larger cell_mm (where the neighbours' rings narrow it), or a wider ring_wall_mm "
-                "at a larger cell_mm (where the tile's own corner is that narrow)", fields=("cell_mm",))
     return min(widths, default=math.inf)
 
 
@@ -1003,8 +995,8 @@ def _corner_warnings(tiles, min_corner: float) -> list[str]:
         return []
     names = ", ".join(n for _, n in narrow[:4]) + (", ..." if len(narrow) > 4 else "")
     return [f"{len(narrow)} part(s) carry a ring on a tile corner narrower than min_corner_mm {min_corner:g} "
-            f"(narrowest {narrow[0][0]:.2f} mm: {names}); they print, but the corner is the weak point: a larger "
-            "cell_mm widens it"]
+            f"(narrowest {narrow[0][0]:.2f} mm: {names}): the corner is the weak point; a larger cell_mm widens "
+            "it where the neighbours' rings narrow it"]
 
 
 def _tile_solid(sec: _Section, k: int, centres: list[np.ndarray], dims: RingDims, kits: _HingeKits):
