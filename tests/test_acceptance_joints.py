@@ -67,7 +67,7 @@ def test_each_joint_with_its_defaults_writes_files_at_3x3(tmp_path, seed, joint)
         # refused only where no cell the bed allows holds the sheet: every cell built is named with its
         # reason, and the fix named (fewer tiles, so that a larger cell fits the bed) is run and works
         text = str(exc)
-        assert "no cell between" in text and "use fewer tiles (--grid)" in text, text
+        assert "no cell " in text and "use fewer tiles (--grid)" in text, text
         assert len(re.findall(r"at \d+(\.\d+)? mm", text)) >= 2, text
         out = tmp_path / "fewer"
         result = run(dataclasses.replace(config, grid=(2, 2), output=str(out)))

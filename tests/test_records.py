@@ -43,16 +43,18 @@ def test_the_cli_has_a_flag_for_every_spec_field():
 
 
 def test_library_errors_name_fields_and_the_cli_names_flags(square_tessellation):
+    # a bed no cell's parts fit on: every cell tried is named, and the bed is the fix
     with pytest.raises(FabricationError) as info:
-        fabricate(square_tessellation, joint="snap-ring", grid=(2, 2), bed_mm=(40.0, 40.0))
-    assert "cell_mm" in str(info.value) and "bed_mm" in str(info.value) and "--" not in str(info.value)
+        fabricate(square_tessellation, joint="snap-ring", grid=(2, 2), bed_mm=(20.0, 20.0))
+    assert "bed_mm" in str(info.value) and "--" not in str(info.value)
+    assert {"cell_mm", "bed_mm"} <= set(info.value.fields)
 
 
 def test_cli_prints_flags_for_a_library_error(tmp_path, capsys):
     out = tmp_path / "out"
-    assert main(["run", "--grid", "2x2", "--bed", "40x40", "-o", str(out), "--quiet"]) == 2
+    assert main(["run", "--grid", "2x2", "--bed", "20x20", "-o", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("auxfab: error:") and "use a smaller --cell or a larger --bed" in err
+    assert err.startswith("auxfab: error:") and "use a larger --bed" in err
     assert "cell_mm" not in err and not out.exists()
 
 

@@ -130,7 +130,8 @@ def test_joint_form_says_what_the_cli_says(page):
     pg.fill("#joint-form input[name=cell]", "abc")
     pg.dispatch_event("#joint-form input[name=cell]", "change")
     pg.wait_for_function("() => document.querySelector('#form-error').textContent !== ''")
-    assert pg.text_content("#form-error") == "argument --cell: 'abc' is not a number (see auxfab run --help)"
+    said = "argument --cell: 'abc' is not a number; write it in the digits 0-9, e.g. 2.5 (see auxfab run --help)"
+    assert pg.text_content("#form-error") == said
     pg.fill("#joint-form input[name=cell]", "")
     pg.dispatch_event("#joint-form input[name=cell]", "change")
     pg.wait_for_function("() => document.querySelector('#form-error').textContent === ''")

@@ -146,7 +146,10 @@ def _at_a_cell_that_holds(tess: Tessellation, preset: JointPreset, spec: Fabrica
             cell = math.floor(cell * exc.fit * 0.99 * 10) / 10
         except FabricationError as exc:
             if "cell_mm" not in exc.fields or isinstance(exc, CellTooSmall) or fixed:
-                raise  # not the cell's doing, a cell too small for any neck, or a neck the preset fixes
+                if not tried:  # the cell asked for: not the cell's doing, too small for the joint, a fixed neck
+                    raise
+                tried.append((cell, str(exc)))  # a cell the bed made the search try: the bed is what to change
+                break
             small, first = max(small, cell), first or exc
             tried.append((cell, str(exc)))
             up = float(round(cell * CELL_STEP))
@@ -180,7 +183,9 @@ def _cell_refusal(first: FabricationError, requested: float, tried: list[tuple[f
     why = "; ".join(f"at {c:g} mm {e.split(';')[0]}" for c, e in tried)  # each error without its own fix
     if large < math.inf:
         fewer = "fewer tiles (--grid), so that a larger cell fits the bed, or " if sheet else ""  # a part is one tile
-        fix = f"no cell between {small:g} and {large:g} mm holds it; use {fewer}a larger bed"
+        cells = f"between {small:g} and {large:g} mm" if small > 0 else "that fits the bed"
+        bed = next((f for f in first.fields if f in ("bed_mm", "sheet_mm")), "bed_mm")  # the CLI names its flag
+        fix = f"no cell {cells} holds it; use {fewer}a larger {bed}"
     else:  # gaps and necks do not grow in proportion to the cell: no larger cell is named that was not built
         fix = f"no cell from {requested:g} to {small:g} mm holds it"
     return FabricationError(f"{why}; {fix}", fields=first.fields)

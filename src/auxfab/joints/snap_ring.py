@@ -591,7 +591,7 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, spec: FabricationS
     if kits.loose is not None:  # one loose pin per hinge, after the tiles (whose order is the cells')
         parts += pin_parts([q for q in parts if q.kind == 0], dims, kits.loose)
     measured = {t.part.name: (t.wall, t.wall_z) for t in tiles}
-    min_wall = _require_walls(measured, dims.min_wall)
+    min_wall = _require_walls(measured, dims.min_wall, warnings)
     checks = _checks(dims, tiles, scan, snap, variants, min_wall)
     details = {"ring": dims.as_dict(), "walls_mm": dims.walls,
                "walls_measured_mm": {n: round(w, 4) for n, (w, _) in measured.items()},
@@ -902,7 +902,8 @@ def _tile_section(poly, name: str, origin: np.ndarray, centres: list[np.ndarray]
     where = _Where(name, origin, dims.min_wall)
     body2d = poly if sweep is None else poly.difference(sweep)
     # the opening's own polygon facets leave no piece over 1e-4 of the area; anything larger was material
-    body2d, _, repairs = _opened(body2d, dims.min_wall, where, poly.area, "the neighbours' rings")
+    seats = shapely.union_all([shapely.Point(q).buffer(dims.R + dims.min_wall, quad_segs=16) for q in centres])
+    body2d, _, repairs = _opened(body2d, dims.min_wall, where, poly.area, "the neighbours' rings", keep=seats)
     if sweep is not None and any(shapely.distance(shapely.Point(q), sweep) < dims.R - 1e-6 for q in centres):
         raise FabricationError(f"{name}: a neighbouring ring passes through this tile's ring; use a larger cell_mm",
                                fields=("cell_mm",))
@@ -910,7 +911,7 @@ def _tile_section(poly, name: str, origin: np.ndarray, centres: list[np.ndarray]
     discs = shapely.union_all([shapely.Point(q).buffer(dims.r_cut, quad_segs=16) for q in centres])
     layer = body2d.difference(discs)  # upper (T1) or lower (T2) section next to the rings
     # only the features are cut from the layer: its corners are the opened body's, or blunt where it meets a cut
-    _, thin, more = _opened(layer, dims.min_wall, where, poly.area, "the ring cuts", split_ok=True)
+    _, thin, more = _opened(layer, dims.min_wall, where, poly.area, "the ring cuts", split_ok=True, keep=seats)
     return _Section(body2d, shapely.union_all(thin) if thin else None, corner_min, tuple(repairs + more))
 
 
@@ -927,7 +928,7 @@ class _Where:
         return f"({c.x - self.origin[0]:.1f}, {c.y - self.origin[1]:.1f}) mm"
 
 
-def _opened(section, w: float, where: _Where, tile_area: float, cause: str, split_ok: bool = False):
+def _opened(section, w: float, where: _Where, tile_area: float, cause: str, split_ok: bool = False, keep=None):
     """``(opened, features, repairs)``: ``section`` with every feature narrower than ``w`` removed, the rest unmoved.
 
     A morphological opening (erode by ``w / 2``, dilate back) keeps exactly
@@ -940,7 +941,10 @@ def _opened(section, w: float, where: _Where, tile_area: float, cause: str, spli
     creates no interference) and is the section itself when there are none.
     Unless ``split_ok`` (the layer beside the rings, whose pieces stand on the
     body), the largest piece is kept; the others must be under 1 % of the tile
-    or the tile is refused as cut apart.
+    or the tile is refused as cut apart.  A piece that touches ``keep`` (the
+    seats of the tile's own rings) stays: it is what carries a ring where the
+    tile meets its anchor in a needle, and removing it would leave the ring
+    a separate solid.
     """
     import shapely
 
@@ -958,7 +962,7 @@ def _opened(section, w: float, where: _Where, tile_area: float, cause: str, spli
     kept = shapely.union_all(pieces) if pieces else shapely.Polygon()
     features, repairs = [], []
     for g in shapely.get_parts(section.difference(kept)):
-        if g.geom_type != "Polygon" or g.area < 1e-6:
+        if g.geom_type != "Polygon" or g.area < 1e-6 or (keep is not None and g.intersects(keep)):
             continue
         reach = g.hausdorff_distance(g.intersection(kept.buffer(1e-6))) if g.intersects(kept) else math.inf
         if reach > w / 2:  # a 60-degree tip or sharper; the rounding of a blunter corner reaches less
@@ -1086,21 +1090,37 @@ def _narrow_range(parts: list[Part], geom: PatchGeometry, dims: RingDims, origin
     return lo, hi, angle_deg, _Scan(max_vol, int(len(vols)), step)
 
 
-def _require_walls(measured: dict[str, tuple[float, float]], min_wall: float) -> float:
-    """The thinnest wall over the parts; a part thinner than ``min_wall`` is refused.
+#: A wall this much thinner than ``min_wall_mm`` (as a share of it) is the polygon chords of a hinge's own
+#: circles; a thinner one is the tile itself where a needle carries a ring seat.
+CHORD_SHORTFALL = 0.1
 
-    The tile sections are opened by ``min_wall`` (:func:`_tile_section`), so
-    a thinner wall left in a solid is the hinge's own (the ring wall, a pin
-    half, a floor), made thinner than the preset's figure by the polygon
-    chords of its circles: only a thicker wall or finer circles fix it.
+
+def _require_walls(measured: dict[str, tuple[float, float]], min_wall: float, warnings: list[str]) -> float:
+    """The thinnest wall over the parts; a hinge wall thinner than ``min_wall`` is refused.
+
+    The tile sections are opened by ``min_wall`` (:func:`_tile_section`)
+    except at the seats of their own rings, so a thinner wall left in a solid
+    is either the hinge's own (the ring wall, a pin half, a floor), made
+    thinner than the preset's figure by the polygon chords of its circles
+    (by less than :data:`CHORD_SHORTFALL`: only a thicker wall or finer
+    circles fix it, and it is refused), or the tile where it meets its anchor
+    in a needle that carries a ring: no cell widens a needle, the optimizer
+    has to keep a hinge neighbourhood, and it is warned.
     """
     below = sorted((w, n, z) for n, (w, z) in measured.items() if w < min_wall - 1e-9)
-    if below:
-        where = ", ".join(f"{n} {w:.2f} mm at z = {z:.2f} mm" for w, n, z in below[:4])
-        short = math.ceil((min_wall - below[0][0]) * 100 + 1) / 100  # the shortfall, rounded up, and 0.01 mm
-        raise FabricationError(f"{len(below)} part(s) have walls thinner than min_wall_mm {min_wall:g} ({where}"
-                               f"{', ...' if len(below) > 4 else ''}); thicken ring_wall_mm by {short:g} mm "
+    chords = [b for b in below if b[0] >= (1.0 - CHORD_SHORTFALL) * min_wall]
+    needles = [b for b in below if b not in chords]
+    if chords:
+        where = ", ".join(f"{n} {w:.2f} mm at z = {z:.2f} mm" for w, n, z in chords[:4])
+        short = math.ceil((min_wall - chords[0][0]) * 100 + 1) / 100  # the shortfall, rounded up, and 0.01 mm
+        raise FabricationError(f"{len(chords)} part(s) have walls thinner than min_wall_mm {min_wall:g} ({where}"
+                               f"{', ...' if len(chords) > 4 else ''}); thicken ring_wall_mm by {short:g} mm "
                                "(the polygon chords of its circles thin it)")
+    if needles:
+        where = ", ".join(f"{n} {w:.2f} mm" for w, n, _ in needles[:4])
+        warnings.append(f"{len(needles)} part(s) carry a ring where the tile meets its anchor in a needle, with "
+                        f"walls under min_wall_mm {min_wall:g} there ({where}{', ...' if len(needles) > 4 else ''}); "
+                        "the ring holds by that corner alone")
     return min(w for w, _ in measured.values())
 
 
