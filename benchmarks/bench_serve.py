@@ -55,7 +55,12 @@ async def _page_headers(client) -> dict:
 async def _load(url: str, count: int) -> list[tuple[int, float]]:
     import httpx
 
-    async with httpx.AsyncClient(base_url=url, timeout=60, limits=httpx.Limits(max_connections=count)) as client:
+    from auxfab.server.limits import MAX_CONNECTIONS
+
+    # the requests share half the server's connections (uvicorn answers a connection over its cap with a plain
+    # 503 at once): every request is sent at once, and the server queues them in its threads
+    pool = httpx.Limits(max_connections=min(count, MAX_CONNECTIONS // 2))
+    async with httpx.AsyncClient(base_url=url, timeout=60, limits=pool) as client:
         headers = await _page_headers(client)
         doc = (await client.get("api/example")).json()["tessellation"]
         bodies = []

@@ -902,7 +902,8 @@ def _tile_section(poly, name: str, origin: np.ndarray, centres: list[np.ndarray]
     where = _Where(name, origin, dims.min_wall)
     body2d = poly if sweep is None else poly.difference(sweep)
     # the opening's own polygon facets leave no piece over 1e-4 of the area; anything larger was material
-    seats = shapely.union_all([shapely.Point(q).buffer(dims.R + dims.min_wall, quad_segs=16) for q in centres])
+    # the ring discs themselves: a needle corner reaches into them, a strand beside the ring does not
+    seats = shapely.union_all([shapely.Point(q).buffer(dims.R, quad_segs=16) for q in centres])
     body2d, _, repairs = _opened(body2d, dims.min_wall, where, poly.area, "the neighbours' rings", keep=seats)
     if sweep is not None and any(shapely.distance(shapely.Point(q), sweep) < dims.R - 1e-6 for q in centres):
         raise FabricationError(f"{name}: a neighbouring ring passes through this tile's ring; use a larger cell_mm",
