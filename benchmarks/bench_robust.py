@@ -99,7 +99,8 @@ def main(argv=None) -> int:
           f"exact {counts['exact']}, true input errors {counts['input error']}, internal {counts['internal']}")
     if args.joints:
         print("joints (3x3): " + ", ".join(f"{k} {v}" for k, v in sorted(joints.items())))
-    return 1 if counts["internal"] else 0
+    internal = counts["internal"] + sum(v for k, v in joints.items() if k.endswith(": internal"))
+    return 1 if internal else 0
 
 
 if __name__ == "__main__":

@@ -39,8 +39,9 @@ def _check_written(out: Path) -> dict:
 
 
 #: Cases that fail today, kept in the run (strict: one that starts passing fails the suite until removed).
-KNOWN = {(200_014, "bridge-leather"): "the FE peak of one neck is 3.2 times its beam estimate, next to the model's "
-                                      "clamped rim (an internal NeckModelError); unfinished, issue 26"}
+#: (Seed 200014 with bridge-leather was one until the root fillets also closed a sharp notch just outside the
+#: trim disc; its neck now measures 0.07, not 0.25, and is a regression case below.)
+KNOWN: dict[tuple[int, str], str] = {}
 
 
 def _cases():
@@ -92,3 +93,23 @@ def test_snap_ring_parts_longer_than_the_bed_are_built_at_the_cell_that_fits(squ
         for index, transform in plate.items:
             x0, y0, x1, y1 = footprint_on_plate(fab.parts[index].outline, transform).bounds
             assert x0 >= 5.0 - 1e-6 and y0 >= 5.0 - 1e-6 and x1 <= 65.0 + 1e-6 and y1 <= 65.0 + 1e-6
+
+
+REGRESSIONS = Path(__file__).parent / "data" / "regressions"
+
+
+@pytest.mark.parametrize("path", [p for p in sorted(REGRESSIONS.glob("*.json"))
+                                  if "joint" in json.loads(p.read_text(encoding="utf-8"))], ids=lambda p: p.stem)
+def test_joint_regression_builds_with_every_neck_model_trusted(tmp_path, path):
+    """A joint run that once failed (its cause in the file) builds, and every neck's FE agrees with its beam."""
+    from auxfab.joints.neck_check import TRUST_FACTOR
+    from auxfab.pipeline import RunConfig, run
+
+    doc = json.loads(path.read_text(encoding="utf-8"))
+    src = tmp_path / "pair.json"
+    src.write_text(json.dumps(doc["input"]), encoding="utf-8")
+    run(RunConfig(inputs=(str(src),), joint=doc["joint"], grid=tuple(doc["grid"]), output=str(tmp_path / "out"),
+                  progress=False))
+    manifest = _check_written(tmp_path / "out")
+    trust = [float(t) for t in re.findall(r'"fe_over_beam": ([0-9.eE+-]+)', json.dumps(manifest))]
+    assert trust and max(trust) <= min(2.0, TRUST_FACTOR), (doc["cause"], max(trust))

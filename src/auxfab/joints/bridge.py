@@ -632,12 +632,26 @@ def _fillet_roots(trimmed: list, necks: list, tiles: list, geom: PatchGeometry, 
             # the tile's outline (a sliver outside both tiles) is filled too, else its tip is a crack (issue 26)
             add = closed.difference(piece).intersection(keep)
             inside = disc.buffer(1e-6 * length)
+            near = reach.buffer(w, quad_segs=quad)  # only the tiles within a neck of the reach can come closer
+            others = shapely.union_all([g for k, g in enumerate(trimmed) if k != t and g.intersects(near)])
             bits = [b for g in getattr(add, "geoms", [add]) for b in (  # a bit within the disc whole: cut, it'd corner
-                [g] if g.within(inside) else getattr(g.intersection(tiles[t]), "geoms", [g.intersection(tiles[t])]))]
+                [g] if g.within(inside) or _clear_of(g, others, w)
+                else getattr(g.intersection(tiles[t]), "geoms", [g.intersection(tiles[t])]))]
             bits = [g for g in bits if g.geom_type == "Polygon" and g.area > 0.02 * w * w
                     and g.distance(piece) < 1e-6]  # fillets touch the tile; slivers of the buffers are dropped
             if bits:
                 trimmed[t] = shapely.union_all([trimmed[t], *bits])
+
+
+def _clear_of(bit, others, clearance: float) -> bool:
+    """Whether the fillet ``bit`` stays ``clearance`` (a neck width) away from every other tile.
+
+    A notch just outside the trim disc, where a neck's end meets the tile's
+    edge outside its outline, is filled only where that leaves the gap to
+    the neighbours wider than a neck (seed 200014 of the joint suite: a sharp
+    corner 0.3 mm past the disc measured 3.2 times the beam strain).
+    """
+    return bool(others.is_empty or bit.distance(others) >= clearance)
 
 
 def _neck_shape(ia, ib, w: float, half: float, need: float, quad: int):
