@@ -113,3 +113,52 @@ def test_joint_regression_builds_with_every_neck_model_trusted(tmp_path, path):
     manifest = _check_written(tmp_path / "out")
     trust = [float(t) for t in re.findall(r'"fe_over_beam": ([0-9.eE+-]+)', json.dumps(manifest))]
     assert trust and max(trust) <= min(2.0, TRUST_FACTOR), (doc["cause"], max(trust))
+
+
+def test_a_cell_given_is_built_as_given_or_refused_naming_the_cell_that_holds(square_tessellation):
+    """``--cell`` given: no silent move; the refusal names the cell the search built, and that cell builds."""
+    from auxfab.errors import FabricationError
+    from auxfab.fabrication import fabricate
+
+    sizes = {"cell_mm": 60.0, "bed_mm": (70.0, 70.0)}
+    with pytest.raises(FabricationError, match=r"the cell [\d.]+ mm holds it: use --cell ([\d.]+)") as info:
+        fabricate(square_tessellation, joint="snap-ring", grid=(2, 2), cell_search=False, **sizes)
+    assert info.value.fields == ("cell_mm",)
+    cell = float(re.search(r"use --cell ([\d.]+)", str(info.value)).group(1))
+    assert cell < 60.0
+    fab = fabricate(square_tessellation, joint="snap-ring", grid=(2, 2), cell_search=False,
+                    **{**sizes, "cell_mm": cell})
+    assert fab.report.cell_mm == cell and fab.report.cell_choice is None
+
+
+def test_the_cli_refuses_a_given_cell_that_does_not_hold_in_one_line(tmp_path):
+    """``auxfab run --cell`` that the bed cannot hold: one line naming the cell that holds, exit 2, no files."""
+    import subprocess
+    import sys
+
+    def cli(*args):
+        return subprocess.run([sys.executable, "-m", "auxfab", "run", "example:", "--joint", "snap-ring",
+                               "--grid", "2x2", "--bed", "70x70", "--quiet", *args], capture_output=True, text=True,
+                              encoding="utf-8", cwd=tmp_path)
+
+    given = cli("--cell", "60", "-o", str(tmp_path / "given"))
+    assert given.returncode == 2 and "use --cell" in given.stderr and len(given.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "given").exists()
+
+
+@pytest.mark.parametrize("joint", ["snap-ring", "bridge-leather"])
+def test_a_default_cell_too_small_for_the_joint_is_grown_to_one_that_holds_it(square_tessellation, joint):
+    """A frame side too short for the rings or the narrowest neck (a thin frame at the default cell): built at the
+    least larger cell that holds the joint, said in one warning and ``cell_choice``; a cell given is refused."""
+    from auxfab.errors import FabricationError
+    from auxfab.fabrication import fabricate
+
+    fab = fabricate(square_tessellation, joint=joint, grid=(2, 2), cell_mm=8.0)
+    choice = fab.report.cell_choice
+    assert choice is not None and choice.requested_mm == 8.0 and choice.reason == "gap-or-strain"
+    assert "too small for the joint" in choice.detail and fab.report.cell_mm == choice.chosen_mm
+    # the jump is to the joint's own least cell (the rings: 2 r_cut + wall = 10 mm on the 8 mm side), not beyond
+    assert 10.0 <= fab.report.cell_mm <= 8.0 * 1.4 ** 3
+    assert any(w.startswith("cell 8 mm -> ") for w in fab.report.warnings)
+    with pytest.raises(FabricationError, match=f"use --cell {fab.report.cell_mm:g}"):
+        fabricate(square_tessellation, joint=joint, grid=(2, 2), cell_mm=8.0, cell_search=False)

@@ -73,8 +73,16 @@ class FabricationError(AuxfabError, RuntimeError):
 
 
 class CellTooSmall(FabricationError):
-    """The cell cannot hold the joint at all (a ring, the narrowest neck): a refusal of the cell asked for,
-    not one that building at another cell mends."""
+    """The cell cannot hold the joint at all (a ring, the narrowest neck).
+
+    ``scale`` is the least factor the cell must grow by (the joint's size does
+    not grow with the cell), or None when it is not known: the cell search
+    of :func:`auxfab.fabrication.fabricate` jumps there instead of stepping.
+    """
+
+    def __init__(self, *args: object, fields: tuple[str, ...] = (), scale: float | None = None) -> None:
+        super().__init__(*args, fields=fields)
+        self.scale = scale
 
 
 class ExportError(AuxfabError, OSError):

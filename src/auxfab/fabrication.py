@@ -36,7 +36,7 @@ __all__ = ["fabricate", "auxetic_angle", "joint_range"]
 
 def fabricate(tess: Tessellation, *, joint: str | Path | JointPreset = "snap-ring", grid: tuple[int, int] = (4, 4),
               spec: FabricationSpec | None = None, gap_mm: float = 5.0, auxetic: bool = False,
-              jobs: int | str = 1, **sizes: Any) -> Fabrication:
+              jobs: int | str = 1, cell_search: bool = True, **sizes: Any) -> Fabrication:
     """Build the parts of an ``R x C`` patch in millimetres and pack them on print plates.
 
     Parameters
@@ -62,6 +62,11 @@ def fabricate(tess: Tessellation, *, joint: str | Path | JointPreset = "snap-rin
         Processes that build the distinct snap-ring parts
         (:mod:`auxfab.parallel`; ``"auto"``: the CPUs this process may use).
         The result is the same for any number.
+    cell_search : bool
+        Whether another cell may be built when ``spec.cell_mm`` does not
+        hold (a gap or neck the process cannot make, a part larger than the
+        bed).  False for a cell the user gave: the build at another cell is
+        then only the proof behind the refusal, which names that cell.
 
     Returns
     -------
@@ -81,7 +86,13 @@ def fabricate(tess: Tessellation, *, joint: str | Path | JointPreset = "snap-rin
     spec = FabricationSpec(**sizes) if spec is None else spec
     preset = joint if isinstance(joint, JointPreset) else load_preset(joint)
     rows, cols = (int(x) for x in grid)
-    return _at_a_cell_that_holds(tess, preset, spec, (rows, cols), gap_mm, auxetic, jobs)
+    fab = _at_a_cell_that_holds(tess, preset, spec, (rows, cols), gap_mm, auxetic, jobs)
+    choice = fab.report.cell_choice if fab.report is not None else None
+    if choice is not None and not cell_search:
+        raise FabricationError(f"{choice.detail.split(': ', 1)[1]}; the cell {choice.chosen_mm:g} mm holds it: "
+                               f"use --cell {choice.chosen_mm:g}, or leave --cell out and auxfab chooses the cell",
+                               fields=("cell_mm",))
+    return fab
 
 
 def _at_cell(tess: Tessellation, preset: JointPreset, spec: FabricationSpec, grid: tuple[int, int],
@@ -120,10 +131,12 @@ def _at_a_cell_that_holds(tess: Tessellation, preset: JointPreset, spec: Fabrica
     strain even over :data:`~auxfab.joints.bridge.MIN_USEFUL_RANGE_DEG`, a
     sheet that falls apart; a snap-ring tile its neighbours' rings cut apart)
     is built again at a cell :data:`CELL_STEP` larger, or halfway to a
-    cell known to be too large for the bed; not when a bridge preset fixes the
+    cell known to be too large for the bed; a cell too small for the joint
+    at all (:class:`~auxfab.errors.CellTooSmall`: the narrowest neck, the
+    rings) at least its ``scale`` larger; not when a bridge preset fixes the
     neck's length or width (the neck asked for is refused as it is), nor
-    when the cell cannot hold the narrowest neck (a cell asked for that small
-    is refused).  Every cell is built, so the
+    for a cell too small for the joint below one too large for the bed
+    (the bed is what to change).  Every cell is built, so the
     one chosen is known to hold; the warning line and the report's
     ``cell_choice`` say why.  After :data:`CELL_TRIES` more builds, or when
     no cell is left between one too small and one too large, the first
@@ -145,14 +158,17 @@ def _at_a_cell_that_holds(tess: Tessellation, preset: JointPreset, spec: Fabrica
             tried.append((cell, str(exc)))
             cell = math.floor(cell * exc.fit * 0.99 * 10) / 10
         except FabricationError as exc:
-            if "cell_mm" not in exc.fields or isinstance(exc, CellTooSmall) or fixed:
-                if not tried:  # the cell asked for: not the cell's doing, too small for the joint, a fixed neck
+            too_small = isinstance(exc, CellTooSmall)
+            if "cell_mm" not in exc.fields or fixed or (too_small and large < math.inf):
+                if not tried:  # the cell asked for: not the cell's doing, or a fixed neck
                     raise
                 tried.append((cell, str(exc)))  # a cell the bed made the search try: the bed is what to change
                 break
             small, first = max(small, cell), first or exc
             tried.append((cell, str(exc)))
             up = float(round(cell * CELL_STEP))
+            if too_small and exc.scale is not None:  # straight to the least cell that can hold the joint
+                up = max(up, math.ceil(cell * exc.scale * 1.01))
             cell = up if up < large else round(0.5 * (cell + large), 1)  # halfway to a cell too large for the bed
         else:
             return fab if cell == requested else _with_cell_choice(fab, requested, tried)

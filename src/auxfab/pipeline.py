@@ -77,6 +77,11 @@ class RunConfig:
         the assembly / fabrication angle per tile (None: the middle of the
         joint's range), the laser kerf (None: the preset's; 0: none) and the
         print bed.
+    cell_search : bool
+        Whether the run may build at another cell when ``cell_mm`` does not
+        hold (:func:`auxfab.fabrication.fabricate`); ``auxfab run`` passes
+        False when ``--cell`` is given, so the cell asked for is built or
+        refused with the cell that holds.
     step : bool
         Also write ``assembly.step``.
     output : str or None
@@ -110,6 +115,7 @@ class RunConfig:
     joint: str = DEFAULT_JOINT
     grid: tuple[int, int] = (4, 4)
     cell_mm: float = FabricationSpec.cell_mm
+    cell_search: bool = True
     height_mm: float = FabricationSpec.height_mm
     angle_deg: float | None = None
     kerf_mm: float | None = None
@@ -627,7 +633,8 @@ def run(config: RunConfig, prepared: Prepared | None = None) -> RunResult:
         prepared = _prepare(config, progress)
     tess, report, deploy = prepared.tessellation, prepared.optimize, prepared.deploy
     with progress.stage("fabricate", f"fabricate ({config.joint}, {config.grid[0]}x{config.grid[1]})"):
-        fab = fabricate(tess, joint=preset, grid=config.grid, spec=config.spec, auxetic=True, jobs=config.jobs)
+        fab = fabricate(tess, joint=preset, grid=config.grid, spec=config.spec, auxetic=True, jobs=config.jobs,
+                        cell_search=config.cell_search)
     for warning in _report(fab).warnings:
         print(f"auxfab: warning: {warning}", file=sys.stderr, flush=True)
 

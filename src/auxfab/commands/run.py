@@ -97,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
         sheet_mm=args.sheet,
         labels=args.labels,
         **{k: v for k, v in given.items() if v is not None},  # the defaults are FabricationSpec's
+        cell_search=args.cell is None,  # a cell the user gave is built as given, or refused naming one that holds
         step=args.step,
         output=args.output,
         frame=args.frame,

@@ -90,7 +90,7 @@ def choose_neck(preset: JointPreset, *, thickness: float, kerf: float, rotation:
     if 2 * w > max_length + 1e-9:
         raise CellTooSmall(f"the cell is too small for the joint: a {w:g} mm neck needs at least {2 * w:g} mm of "
                                f"length but the cell allows {max_length:.2f} mm; use a larger cell_mm",
-                               fields=("cell_mm",))
+                               fields=("cell_mm",), scale=2 * w / max_length)
     if p["length_mm"] == "auto":
         length = math.ceil(max(need) * 100) / 100
         if length > max_length + 1e-9:

@@ -673,7 +673,8 @@ def free_range(geom: PatchGeometry, dims: RingDims, max_angle_deg: float) -> tup
         raise CellTooSmall(
             f"the cell is too small for the joint: rings of outer radius {dims.R:g} mm at both ends of a "
             f"{side:.3g} mm frame side need at least {2 * dims.r_cut + dims.min_wall:.3g} mm; "
-            f"use a larger cell_mm or a smaller ring", fields=("cell_mm",))
+            f"use a larger cell_mm or a smaller ring", fields=("cell_mm",),
+            scale=(2 * dims.r_cut + dims.min_wall) / side)
     cap = min(np.deg2rad(max_angle_deg), geom.open_angle())
     cap = min(cap, geom.body_collision_angle(cap))
     geom = geom.window()  # every kind of hinge pair (PatchGeometry.window): the whole patch's range

@@ -276,7 +276,8 @@ def run_options(form: Mapping[str, Any]) -> dict[str, Any]:
         preset.replace(**overrides)  # the preset's own validation and message
     given = {"cell_mm": args.cell, "height_mm": args.height}
     options = {"joint": joint, "grid": tuple(args.grid), "angle_deg": args.angle, "kerf_mm": args.kerf,
-               "joint_overrides": overrides, **{k: v for k, v in given.items() if v is not None}}
+               "joint_overrides": overrides, **{k: v for k, v in given.items() if v is not None},
+               "cell_search": args.cell is None}  # a cell the designer set is built as set, as auxfab run does
     rows, cols = options["grid"]
     if not (rows <= limits.MAX_GRID and cols <= limits.MAX_GRID):
         raise RequestError(f"grid {rows}x{cols} is too large for a run from the editor; it runs at most "

@@ -84,6 +84,8 @@ def run_point(point: SweepPoint, jobs: int | str = 1) -> dict[str, Any]:
     t0 = time.perf_counter()
     joint_overrides = {k: v for k, v in point.params.items() if k not in RUN_KEYS}
     run_options = {**dict(point.options), **{k: v for k, v in point.params.items() if k in RUN_KEYS}}
+    if "cell_mm" in run_options:  # a cell the sweep varies is a point's value: built as given or refused
+        run_options.setdefault("cell_search", False)
     _Interrupt.running = True
     try:
         if _Interrupt.requested:
