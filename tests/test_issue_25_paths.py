@@ -210,7 +210,7 @@ def record_for(box: Path, outside: Path, name: str) -> list:
 @given(names=st.lists(NAMES, min_size=1, max_size=6), kind=st.sampled_from(["sweep", "run"]),
        links=st.tuples(st.booleans(), st.booleans()))
 def test_no_clean_up_changes_anything_outside_its_folder(names, kind, links):
-    from auxfab.pipeline import _install
+    from auxfab.io.outfolder import install as _install
     from auxfab.sweep import _clear_stale
     from auxfab.sweep.cache import prune
 

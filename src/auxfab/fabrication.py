@@ -167,8 +167,9 @@ def _at_a_cell_that_holds(tess: Tessellation, preset: JointPreset, spec: Fabrica
             small, first = max(small, cell), first or exc
             tried.append((cell, str(exc)))
             up = float(round(cell * CELL_STEP))
-            if too_small and exc.scale is not None:  # straight to the least cell that can hold the joint
-                up = max(up, math.ceil(cell * exc.scale * 1.01))
+            scale = exc.scale if isinstance(exc, CellTooSmall) else None
+            if scale is not None:  # straight to the least cell that can hold the joint
+                up = max(up, math.ceil(cell * scale * 1.01))
             cell = up if up < large else round(0.5 * (cell + large), 1)  # halfway to a cell too large for the bed
         else:
             return fab if cell == requested else _with_cell_choice(fab, requested, tried)

@@ -1,9 +1,11 @@
-"""``auxfab run``: optimize -> deploy check (with repair) -> fabricate -> export.
+"""``auxfab run``: prepare (read, optimize, deploy check with repair) -> fabricate -> export.
 
-:func:`run` only chains the stages and writes the output folder.  Everything
-is written into a temporary sibling folder first and moved into place at the
-end, so a failure (bad parameter, a stage that cannot succeed, a full disk)
-leaves the output folder as it was: absent, or holding the previous run.
+:func:`run` chains the stages; :class:`~auxfab.io.outfolder.OutputFolder`
+is the folder's transaction: everything is written into a temporary sibling
+folder first and moved into place at the end, so a failure (bad parameter,
+a stage that cannot succeed, a full disk) leaves the output folder as it
+was: absent, or holding the previous run.  The files are declared once, in
+:data:`auxfab.run_files.RUN_FILES`.
 
 The folder is auxfab's only as far as its marker ``.auxfab.json`` says
 (:mod:`auxfab.io.ownership`): a rerun replaces the files the earlier run wrote
@@ -21,6 +23,7 @@ The folder holds::
     layout.dxf, layout.svg   the cut drawing, deployed (kerf-compensated with --kerf)
     deployed.png             preview of the deployed panel
     strain.png               bridged sheets: the finite-element strain of the worst neck
+    assembly.svg, .png       snap rings: the assembly guide
     assembly.step            with --step: one B-rep solid per part
 """
 
@@ -29,138 +32,27 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import re
-import shutil
 import sys
-import tempfile
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .errors import ExportError, FabricationError
+from .errors import FabricationError
 from .io.jsonfmt import json_safe as _json_safe
-from .parallel import resolve_jobs
+from .io.outfolder import OutputFolder
 from .parts import part_files, plate_files
 from .provenance import library_versions
-from .records import DeploySummary, FabricationReport, FabricationSpec, OptimizeReport
+from .records import DeploySummary, FabricationReport, OptimizeReport
+from .run_config import DEFAULT_JOINT, PREPARE_FIELDS, RunConfig, default_output, joint_label
+from .run_files import RUN_NAMES
 
 if TYPE_CHECKING:
     from .parts import Fabrication
 
-__all__ = ["RunConfig", "RunResult", "Prepared", "PREPARE_FIELDS", "prepare", "run", "default_output", "joint_label"]
-
-#: Default joint preset of ``auxfab run``.
-DEFAULT_JOINT = "snap-ring"
-
-
-@dataclass(frozen=True)
-class RunConfig:
-    """Parameters of one ``auxfab run``.
-
-    Attributes
-    ----------
-    inputs : tuple of str
-        One tessellation (or ``example:``), or one or two shapes/silhouettes.
-    pick : tuple of int or None
-        The figures of one SVG input to use (numbered from 1 in document
-        order; ``--pick``), for a drawing of more than two.
-    joint : str
-        Preset name (``snap-ring``, ``bridge-pla``, ``bridge-leather``) or a
-        path to a preset TOML file.
-    grid : (int, int)
-        Patch rows and columns.
-    cell_mm, height_mm, angle_deg, kerf_mm, bed_mm
-        The fields of the run's :class:`~auxfab.records.FabricationSpec`
-        (:attr:`spec`), validated there: cell size and unit thickness (mm),
-        the assembly / fabrication angle per tile (None: the middle of the
-        joint's range), the laser kerf (None: the preset's; 0: none) and the
-        print bed.
-    cell_search : bool
-        Whether the run may build at another cell when ``cell_mm`` does not
-        hold (:func:`auxfab.fabrication.fabricate`); ``auxfab run`` passes
-        False when ``--cell`` is given, so the cell asked for is built or
-        refused with the cell that holds.
-    step : bool
-        Also write ``assembly.step``.
-    output : str or None
-        Output folder; None: ``outputs/<input>-<joint>/``.
-    frame, rotation, points, prefer, merge, fit
-        Passed to :func:`auxfab.optimization.optimize_stages`
-        (``prefer="auxetic"``: the frame family whose lattice stays auxetic
-        longest; ``fit="none"``: the paper's pipeline, no fit of a pair of
-        figures to its inputs).
-    repair_target_deg : float
-        Free angle the deploy check asks :func:`auxfab.kinematics.repair`
-        for when the optimized patch collides earlier.
-    max_angle_deg : float
-        End of the range the deploy summary examines.
-    progress : bool
-        Report the stages on stderr.
-    joint_overrides : mapping
-        Preset keys to change (validated like the preset's own values), as a
-        sweep does.
-    clean_stale : bool
-        Remove auxfab's own temporaries older than a day beside and inside
-        the output folder first (a sweep does it once for all its points).
-    jobs : int or "auto"
-        Processes that build the distinct snap-ring parts
-        (:mod:`auxfab.parallel`); the files are the same for any number.
-        ``auxfab run`` passes ``"auto"``; a sweep's points build with one.
-    """
-
-    inputs: tuple[str, ...] = ("example:",)
-    pick: tuple[int, ...] | None = None
-    joint: str = DEFAULT_JOINT
-    grid: tuple[int, int] = (4, 4)
-    cell_mm: float = FabricationSpec.cell_mm
-    cell_search: bool = True
-    height_mm: float = FabricationSpec.height_mm
-    angle_deg: float | None = None
-    kerf_mm: float | None = None
-    bed_mm: tuple[float, float] = FabricationSpec.bed_mm
-    sheet_mm: tuple[float, float] | None = None
-    labels: str | None = None
-    step: bool = False
-    output: str | None = None
-    frame: str = "auto"
-    rotation: str | None = None
-    points: int | None = 100
-    prefer: str = "regular"
-    merge: str = "scalar"
-    fit: str = "auto"
-    repair_target_deg: float = 30.0
-    max_angle_deg: float = 45.0
-    progress: bool = True
-    joint_overrides: Mapping[str, Any] = field(default_factory=dict)
-    clean_stale: bool = True
-    jobs: int | str = 1
-
-    @property
-    def spec(self) -> FabricationSpec:
-        """The sizes as a :class:`~auxfab.records.FabricationSpec` (validated when built)."""
-        w, h = self.bed_mm
-        return FabricationSpec(self.cell_mm, self.height_mm, self.angle_deg, self.kerf_mm, (w, h), self.sheet_mm)
-
-    def validate(self) -> None:
-        """Raise an :class:`~auxfab.errors.AuxfabError` for a parameter out of range."""
-        from .errors import InvalidTessellation
-
-        if not 1 <= len(self.inputs) <= 2:
-            raise InvalidTessellation(f"give one tessellation or one or two shapes, not {len(self.inputs)} inputs")
-        r, c = self.grid
-        if not (1 <= int(r) <= 200 and 1 <= int(c) <= 200):
-            raise InvalidTessellation(f"grid {r}x{c} is out of range; rows and columns run from 1 to 200")
-        if self.labels not in (None, "engrave", "off"):
-            raise InvalidTessellation(f"labels {self.labels!r} is invalid; use engrave or off")
-        from .fit import check_fit
-        from .merge import check_merge
-
-        check_merge(self.merge)  # refused here, before the input is read
-        check_fit(self.fit)
-        self.spec  # noqa: B018 - FabricationSpec validates its fields
-        resolve_jobs(self.jobs)
+__all__ = ["RunConfig", "RunResult", "Prepared", "PREPARE_FIELDS", "DEFAULT_JOINT", "prepare", "run",
+           "default_output", "joint_label", "write_coupon"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -285,19 +177,6 @@ def _report(fab: Fabrication) -> FabricationReport:
     return fab.report
 
 
-def joint_label(joint: str) -> str:
-    """A preset's name for output folders: the name, or the file stem of a ``.toml`` path."""
-    return Path(joint).stem if joint.endswith(".toml") else joint
-
-
-def default_output(config: RunConfig) -> Path:
-    """``outputs/<input-label>-<joint>/`` (the joint's file stem for a path)."""
-    from .io import input_label
-
-    label = input_label(list(config.inputs)) if config.inputs else "input"
-    return Path("outputs") / f"{label}-{joint_label(config.joint)}"
-
-
 class _Progress:
     """Plain progress lines on stderr: ``auxfab: optimize ... 0.52 s``."""
 
@@ -314,79 +193,6 @@ class _Progress:
         self.timings[name] = round(time.perf_counter() - t, 3)
         if self.enabled:
             print(f"auxfab: {what} done in {self.timings[name]:.2f} s", file=sys.stderr, flush=True)
-
-
-#: Every name ``run`` writes in its folder: a foreign file of such a name stops a rerun up front.
-_OUTPUT_NAME = re.compile(r"manifest\.json|coupon\.(stl|3mf|png)|assembly\.(3mf|step|svg|png)|layout\.(dxf|svg)|"
-                          r"deployed\.png|strain\.png|plate\d+\.(stl|3mf|png)|parts(/[^/]+\.stl)?")
-
-
-def _protected(config: RunConfig) -> list[str]:
-    """The run's input files (and preset file): never auxfab's to replace, even inside its folder."""
-    return [p for p in (*config.inputs, config.joint) if os.path.isfile(p)]
-
-
-def _check_output(out: Path, protected: Sequence[str] = (), shown: str | None = None) -> None:
-    """Refuse, before the long stages, an output folder that auxfab may not fill.
-
-    A folder is auxfab's to update only when it is empty or holds auxfab's
-    marker (:mod:`auxfab.io.ownership`); its foreign files are kept, but none
-    may sit where the run writes.
-    """
-    from .io.ownership import MARKER, check_marker, name_list, read_marker, survey
-
-    shown = str(out) if shown is None else shown
-    if out.is_symlink() and not out.exists():
-        raise ExportError(f"output {shown!r} is a broken symbolic link; give a folder with -o")
-    if out.exists():
-        if not out.is_dir():
-            raise ExportError(f"output {shown!r} is a file; give a folder with -o")
-        check_marker(out, shown)
-        marker = read_marker(out)
-        if marker is None:
-            entries = sorted(os.listdir(out))
-            if entries:
-                raise ExportError(f"output folder {shown!r} is not empty and was not written by auxfab (it has no "
-                                  f"{MARKER} marker): it holds {name_list(entries)}; auxfab deletes nothing it did "
-                                  f"not write, so choose another folder with -o")
-        elif marker.get("kind") != "run":
-            raise ExportError(f"output folder {shown!r} holds an auxfab {marker.get('kind')}, not a run output; "
-                              f"choose another folder with -o")
-        else:
-            _, foreign = survey(out, marker, protected)
-            clash = [f for f in foreign if _OUTPUT_NAME.fullmatch(f.rstrip("/"))]
-            if clash:
-                raise ExportError(f"output folder {shown!r} holds {name_list(clash)}, which auxfab would overwrite "
-                                  f"but did not write (or which changed since); move it away or choose another "
-                                  f"folder with -o")
-        if not _can_write(out):
-            raise ExportError(f"output folder {shown!r} is not writable; choose another with -o or fix its permissions")
-    # fail before the long stages, not when the finished folder is moved into place
-    parent = out.parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        raise ExportError(f"cannot create output folder {shown!r}: {str(parent)!r} is a file; "
-                          f"give another path with -o")
-    if not _can_write(parent):
-        raise ExportError(f"cannot create output folder {shown!r}: {str(parent)!r} is not writable; "
-                          f"choose another folder with -o")
-
-
-def _can_write(folder: Path) -> bool:
-    """Try it: permission bits say nothing for root, read-only mounts or ACLs."""
-    try:
-        os.rmdir(tempfile.mkdtemp(prefix=".auxfab-probe-", dir=folder))
-    except OSError:
-        return False
-    return True
-
-
-#: The :class:`RunConfig` fields that :func:`prepare` reads, and so all that its result depends on (with
-#: the input's content): a sweep's cache key (:mod:`auxfab.sweep.cache`).  Joint keys and sizes are not
-#: among them: optimize, repair and the deploy check do not see the joint.
-PREPARE_FIELDS = ("inputs", "pick", "grid", "frame", "rotation", "points", "prefer", "merge", "fit",
-                  "repair_target_deg", "max_angle_deg")
 
 
 @dataclass(frozen=True, eq=False)
@@ -475,121 +281,6 @@ def _deploy_check(tess, config: RunConfig, progress: _Progress) -> tuple[Any, De
     return tess, DeploySummary.from_dict(summary, repair_report)
 
 
-def _write_outputs(fab, folder: Path, config: RunConfig, progress: _Progress) -> dict[str, list[str]]:
-    """Write every file of ``fab`` into ``folder``; the manifest's ``files``."""
-    from .exporters import export, layout
-
-    files: dict[str, list[str]] = {"stl": [], "3mf": [], "dxf": [], "svg": [], "png": []}
-
-    def put(obj, rel: str, key: str, **kw) -> None:
-        export(obj, folder / rel, **kw)
-        files[key].append(rel)
-
-    with progress.stage("export", f"writing {len(fab.parts)} part(s) and {len(fab.plates)} plate(s)"):
-        for pf in part_files(fab.parts):  # one solid per variant; the manifest lists its parts
-            put(fab.parts[pf.index], f"parts/{pf.name}", "stl")
-        plates = plate_files(fab)  # identical plates are written once, "_x<n>" in the name
-        # each layout once for all its files: the deployed one looks for overlapping footprints (0.08 s at 12 x 12)
-        deployed, on_bed = layout(fab), {pl.stem: layout(fab, plate=pl.plates[0]) for pl in plates}
-        for pl in plates:
-            put(on_bed[pl.stem], f"{pl.stem}.stl", "stl")
-        put(deployed, "assembly.3mf", "3mf")
-        for pl in plates:
-            put(on_bed[pl.stem], f"{pl.stem}.3mf", "3mf")
-        kerf = _report(fab).kerf_mm
-        # tile labels are engraved on the show face of a one-piece sheet only when asked for
-        labels = (config.labels or ("off" if fab.kind == "bridge" else "engrave")) == "engrave"
-        put(deployed, "layout.dxf", "dxf", kerf_mm=kerf, labels=labels)
-        put(deployed, "layout.svg", "svg", kerf_mm=kerf, labels=labels)
-        put(deployed, "deployed.png", "png")
-        if fab.kind == "snap-ring":
-            from .guide import assembly_guide
-
-            guide = assembly_guide(fab)
-            put(guide, "assembly.svg", "svg")
-            put(guide, "assembly.png", "png")
-        field = _report(fab).strain_field
-        if field is not None:
-            from .exporters.strain import write_strain
-
-            write_strain(field, folder / "strain.png")
-            files["png"].append("strain.png")
-        for pl in plates:
-            put(on_bed[pl.stem], f"{pl.stem}.png", "png")
-    if config.step:
-        files["step"] = []
-        with progress.stage("step", "writing assembly.step (build123d)"):
-            put(deployed, "assembly.step", "step")
-    return files
-
-
-def _install(tmp: Path, out: Path, protected: Sequence[str] = ()) -> None:
-    """Move the finished folder ``tmp`` to ``out``; only auxfab's own files of an earlier run are replaced.
-
-    A new ``out`` is ``tmp`` renamed (atomic).  Into an existing ``out`` (empty
-    or marked as auxfab's) the files move one by one, under a lock on the
-    parent folder and with the marker accepting old and new versions
-    meanwhile; the old run's files that the new run did not write are
-    removed; foreign files stay where they are.  ``-o .`` thus works from
-    inside an earlier output folder.
-    """
-    from .io.ownership import MARKER, file_record, locked, signals_deferred, write_marker
-
-    names = sorted(p.relative_to(tmp).as_posix() for p in tmp.rglob("*") if p.is_file())
-    names = [n for n in names if n != MARKER]
-    names.sort(key=lambda n: n == "manifest.json")  # the manifest last: it describes a complete folder
-    records = {n: [file_record(tmp / n)] for n in names}
-    with locked(out.parent), signals_deferred():
-        if not out.exists():
-            write_marker(tmp, "run", records)
-            os.replace(tmp, out)
-            return
-        old, owned = _owned_files(out, protected)
-        _replace_in_place(tmp, out, names, records, old, owned)
-    shutil.rmtree(tmp, ignore_errors=True)
-
-
-def _owned_files(out: Path, protected: Sequence[str]) -> tuple[dict[str, list], list[str]]:
-    """The marker's records and auxfab's files of ``out``; an error when ``out`` is not auxfab's."""
-    from .io.ownership import name_list, read_marker, survey
-
-    if not out.is_dir():
-        raise ExportError(f"output {str(out)!r} is a file; give a folder with -o")
-    marker = read_marker(out)
-    if marker is None or marker.get("kind") != "run":
-        if os.listdir(out):  # it changed since the check before the pipeline
-            raise ExportError(f"output folder {str(out)!r} is not empty and was not written by auxfab: it holds "
-                              f"{name_list(sorted(os.listdir(out)))}; choose another folder with -o")
-        marker = {"files": {}}
-    owned, _ = survey(out, marker, protected)
-    return {k: list(v) for k, v in marker["files"].items()}, owned
-
-
-def _replace_in_place(tmp: Path, out: Path, names: list[str], records: dict[str, list], old: dict[str, list],
-                      owned: list[str]) -> None:
-    from .io.ownership import conflicts, file_record, name_list, write_marker
-
-    bad = conflicts(out, names, owned)
-    if bad:
-        raise ExportError(f"output folder {str(out)!r} holds {name_list(bad)}, which auxfab would overwrite but did "
-                          f"not write (or which changed since); move it away or choose another folder with -o")
-    mine = {n: old[n] for n in owned}
-    write_marker(out, "run", {**mine, **{n: [*mine.get(n, []), *r] for n, r in records.items()}})
-    for n in names:
-        (out / n).parent.mkdir(parents=True, exist_ok=True)
-        os.replace(tmp / n, out / n)
-    for n in sorted(set(owned) - set(names)):
-        path = out / n
-        with contextlib.suppress(OSError):
-            if file_record(path) in mine[n]:  # still as auxfab wrote it
-                path.unlink()
-            with contextlib.suppress(OSError):
-                for parent in path.relative_to(out).parents:
-                    if str(parent) != ".":
-                        (out / parent).rmdir()  # only when empty
-    write_marker(out, "run", records)
-
-
 def run(config: RunConfig, prepared: Prepared | None = None) -> RunResult:
     """Run the whole pipeline and write the output folder.
 
@@ -614,69 +305,67 @@ def run(config: RunConfig, prepared: Prepared | None = None) -> RunResult:
         output folder is left untouched.
     """
     config.validate()
-    given = Path(config.output) if config.output else default_output(config)
-    out = Path(os.path.abspath(given))  # "-o ." has no name: its folder is named in its parent
-    protected = _protected(config)
-    _check_output(out, protected, shown=str(given))
-    from .fabrication import fabricate
-    from .joints import load_preset
-
-    preset = load_preset(config.joint)  # a bad preset fails before any long stage
-    if config.joint_overrides:
-        preset = preset.replace(**dict(config.joint_overrides))
+    folder = OutputFolder(Path(config.output) if config.output else default_output(config), RUN_NAMES,
+                          tuple(_protected(config)))
+    folder.check()  # before the long stages
+    preset = _preset(config)  # a bad preset fails before any long stage too
     if config.clean_stale:
-        _clean_stale(out)
+        folder.clean_stale()
     progress = _Progress(config.progress)
     started = time.perf_counter()
     earlier = 0.0 if prepared is None else prepared.total_s  # stages run for this point before the call
     if prepared is None:
         prepared = _prepare(config, progress)
-    tess, report, deploy = prepared.tessellation, prepared.optimize, prepared.deploy
+    fab = _fabricate(prepared.tessellation, preset, config, progress)
+    with folder.staged() as tmp:
+        files = _export(fab, tmp, config, progress)
+        cache = None if prepared.cache is None else {"status": prepared.cache, "key": str(prepared.key)}
+        result = RunResult(folder.given, config, prepared.optimize, prepared.deploy, prepared.tessellation, fab,
+                           files, {**prepared.timings, **progress.timings},
+                           round(time.perf_counter() - started + earlier, 3), cache)
+        text = json.dumps(result.to_dict(), indent=1, allow_nan=False) + "\n"
+        (tmp / "manifest.json").write_text(text, encoding="utf-8")
+    return result
+
+
+def _protected(config: RunConfig) -> list[str]:
+    """The run's input files (and preset file): never auxfab's to replace, even inside its folder."""
+    return [p for p in (*config.inputs, config.joint) if os.path.isfile(p)]
+
+
+def _preset(config: RunConfig) -> Any:
+    """The run's joint preset with its overrides (a bad preset or key is refused here)."""
+    from .joints import load_preset
+
+    preset = load_preset(config.joint)
+    return preset.replace(**dict(config.joint_overrides)) if config.joint_overrides else preset
+
+
+def _fabricate(tess: Any, preset: Any, config: RunConfig, progress: _Progress) -> Fabrication:
+    """The fabricate stage; its warnings go to stderr, one line each."""
+    from .fabrication import fabricate
+
     with progress.stage("fabricate", f"fabricate ({config.joint}, {config.grid[0]}x{config.grid[1]})"):
         fab = fabricate(tess, joint=preset, grid=config.grid, spec=config.spec, auxetic=True, jobs=config.jobs,
                         cell_search=config.cell_search)
     for warning in _report(fab).warnings:
         print(f"auxfab: warning: {warning}", file=sys.stderr, flush=True)
-
-    tmp = _staging_folder(out)
-    try:
-        files = _write_outputs(fab, tmp, config, progress)
-        cache = None if prepared.cache is None else {"status": prepared.cache, "key": str(prepared.key)}
-        result = RunResult(given, config, report, deploy, tess, fab, files, {**prepared.timings, **progress.timings},
-                           round(time.perf_counter() - started + earlier, 3), cache)
-        text = json.dumps(result.to_dict(), indent=1, allow_nan=False) + "\n"
-        (tmp / "manifest.json").write_text(text, encoding="utf-8")
-        _install(tmp, out, protected)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return result
+    return fab
 
 
-def _staging_folder(out: Path) -> Path:
-    """A new marked temporary folder ``.<name>.tmp-XXXXXXXX`` beside ``out``."""
-    from .io import ensure_dir
-    from .io.atomic import default_mode
-    from .io.ownership import mark_temporary
+def _export(fab: Fabrication, folder: Path, config: RunConfig, progress: _Progress) -> dict[str, list[str]]:
+    """Write every file of :data:`~auxfab.run_files.RUN_FILES` this run has into ``folder``; the manifest's
+    ``files``."""
+    from .run_files import RUN_FILES, staging, write_run_files
 
-    ensure_dir(out.parent)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    try:
-        os.chmod(tmp, default_mode(directory=True))  # mkdtemp's 0700 would make the output folder private
-        mark_temporary(tmp)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return tmp
-
-
-def _clean_stale(out: Path) -> None:
-    """Remove auxfab's own temporaries older than a day beside ``out`` and inside it."""
-    from .io.ownership import clean_stale
-
-    for folder in (out.parent, out):
-        if folder.is_dir():
-            clean_stale(folder)
+    step = tuple(f for f in RUN_FILES if f.key == "step")
+    with progress.stage("export", f"writing {len(fab.parts)} part(s) and {len(fab.plates)} plate(s)"):
+        s = staging(fab, labels=config.labels, step=config.step)
+        files = write_run_files(s, folder, tuple(f for f in RUN_FILES if f not in step))
+    if config.step:
+        with progress.stage("step", "writing assembly.step (build123d)"):
+            files.update(write_run_files(s, folder, step))
+    return files
 
 
 def write_coupon(coupon, output: str | os.PathLike | None = None) -> tuple[Path, list[str]]:
@@ -693,23 +382,17 @@ def write_coupon(coupon, output: str | os.PathLike | None = None) -> tuple[Path,
         The written files, relative to the folder.
     """
     from .exporters import export
+    from .run_files import COUPON_FILES
 
-    given = Path(output) if output else Path("outputs") / f"coupon-{joint_label(coupon.joint)}"
-    out = Path(os.path.abspath(given))
-    _check_output(out, shown=str(given))
-    tmp = _staging_folder(out)
-    names = ["coupon.stl", "coupon.3mf", "coupon.png"]
-    try:
+    folder = OutputFolder(Path(output) if output else Path("outputs") / f"coupon-{joint_label(coupon.joint)}",
+                          RUN_NAMES)
+    folder.check()
+    with folder.staged() as tmp:
         title = f"coupon: {len(coupon.pairs)} hinge pair(s), " + ", ".join(q.label for q in coupon.pairs)
-        for name in names:
+        for name in COUPON_FILES:
             export(coupon.fabrication, tmp / name, plate=0, **({"title": title} if name.endswith(".png") else {}))
         manifest = {"coupon": coupon.joint, "units": "mm", "pairs": [q.as_dict() for q in coupon.pairs],
-                    "files": names, "versions": library_versions()}
+                    "files": list(COUPON_FILES), "versions": library_versions()}
         text = json.dumps(_json_safe(manifest), indent=1, allow_nan=False) + "\n"
         (tmp / "manifest.json").write_text(text, encoding="utf-8")
-        _install(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return given, ["manifest.json", *names]
-
+    return folder.given, ["manifest.json", *COUPON_FILES]
