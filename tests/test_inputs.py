@@ -8,6 +8,7 @@ import pytest
 from auxfab import inputs
 from auxfab.errors import InputFormatError
 from auxfab.model import Tessellation
+from auxfab.records import OptimizeOptions
 
 GLYPH = "glyph:♠@DejaVu Sans"
 
@@ -64,9 +65,9 @@ def test_reused_result_is_the_optimize_of_the_winner(spade):
 
 def test_other_options_optimize_the_winner_again(spade, monkeypatch):
     calls = _count_optimizes(monkeypatch)
-    out = inputs.optimized(spade, points=120)
+    out = inputs.optimized(spade, OptimizeOptions(points=120))
     assert len(calls) == 1 and out.tessellation.t1.n == 2 * 120  # the fit works on (and keeps) twice the points
-    plain = inputs.optimized(spade, points=120, fit="none")
+    plain = inputs.optimized(spade, OptimizeOptions(points=120, fit="none"))
     assert len(calls) == 2 and plain.tessellation.t1.n == 120 and plain.report.fit == "none"
 
 

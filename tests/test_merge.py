@@ -86,7 +86,7 @@ def test_search_lambda_maximizes_e_sim(example_tessellation):
     s1 = r.s1
     s1p = Shape(r.deformed[0], s1.anchors, "S1'")
     s2p = Shape(r.deformed[1], r.s2.anchors, "S2'")
-    m = search_lambda(s1, r.s2, s1p, s2p, r.corners, s1.n)
+    m = search_lambda((s1, r.s2), (s1p, s2p), r.corners, s1.n)
     assert 0.0 <= m.lam <= 1.0
     assert m.e_sim == pytest.approx(min(m.sim1.total, m.sim2.total))
     assert m.e_sim >= m.curve[:, 1].max() - 1e-12
@@ -139,8 +139,8 @@ def test_edge_merge_leans_each_edge_towards_its_figure():
     s1 = _bumped_square({0: 0.25})
     s2 = swap_edges(_bumped_square({1: 0.25}))
     corners = s1.anchor_points
-    scalar = search_lambda(s1, s2, s1, s2, corners, s1.n, merge="scalar")
-    edge = search_lambda(s1, s2, s1, s2, corners, s1.n, merge="edge")
+    scalar = search_lambda((s1, s2), (s1, s2), corners, s1.n, merge="scalar")
+    edge = search_lambda((s1, s2), (s1, s2), corners, s1.n, merge="edge")
     assert np.all(scalar.lams == scalar.lam)
     assert edge.e_sim > scalar.e_sim + 1e-3
     assert edge.lams[0] > scalar.lam + 0.05 and edge.lams[1] < scalar.lam - 0.05
@@ -159,8 +159,8 @@ def test_edge_merge_keeps_the_dual_exact_and_is_never_below_scalar(example_tesse
     r = optimize_stages(example_tessellation, merge="edge")
     s1p = Shape(r.deformed[0], r.s1.anchors, "S1'")
     s2p = Shape(r.deformed[1], r.s2.anchors, "S2'")
-    scalar = search_lambda(r.s1, r.s2, s1p, s2p, r.corners, r.s1.n, merge="scalar")
-    edge = search_lambda(r.s1, r.s2, s1p, s2p, r.corners, r.s1.n, merge="edge")
+    scalar = search_lambda((r.s1, r.s2), (s1p, s2p), r.corners, r.s1.n, merge="scalar")
+    edge = search_lambda((r.s1, r.s2), (s1p, s2p), r.corners, r.s1.n, merge="edge")
     # it starts from the scalar best, so it cannot be worse; on the example the edges part ways
     assert edge.e_sim >= scalar.e_sim
     assert np.ptp(edge.lams) > 0.05

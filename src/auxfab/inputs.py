@@ -40,6 +40,7 @@ from typing import TYPE_CHECKING
 
 from .errors import InputFormatError
 from .model import Shape, Tessellation
+from .records import OptimizeOptions
 
 if TYPE_CHECKING:  # optimize and tessellate are imported where they run (heavy, and not every command needs them)
     from .optimization import OptimizationResult
@@ -178,9 +179,7 @@ def load(specs: Specs, points: int | None = None, pick: tuple[int, ...] | None =
     return resolve(specs, points, pick).tessellation
 
 
-def optimized(source: Resolved, *, frame: str = "auto", rotation: str | None = None, points: int | None = 100,
-              s2_anchor_shift: int | None = None, target_angle: float | None = None,
-              prefer: str = "regular", merge: str = "scalar", fit: str = "auto") -> OptimizationResult:
+def optimized(source: Resolved, options: OptimizeOptions = OptimizeOptions()) -> OptimizationResult:
     """``optimize_stages(source.tessellation, ...)``, computed once.
 
     When the anchor search already optimized the winner with these options
@@ -193,29 +192,25 @@ def optimized(source: Resolved, *, frame: str = "auto", rotation: str | None = N
     ----------
     source : Resolved
         From :func:`resolve`.
-    frame, rotation, points, s2_anchor_shift, target_angle, prefer, merge, fit
-        Options of :func:`auxfab.optimization.optimize_stages` (the search
-        fitted its winner as ``fit="auto"`` does).
+    options : OptimizeOptions
+        Of :func:`auxfab.optimization.optimize_stages` (the search fitted
+        its winner as ``fit="auto"`` does).
     """
     from .optimization import optimize_stages
 
     tess = source.tessellation
-    found = source.tessellated
-    if (found is not None and found.optimized is not None and frame == found.frame
-            and (rotation or tess.rotation) == tess.rotation and points == found.points
-            and s2_anchor_shift is None and target_angle is None and prefer == "regular"
-            and merge == found.merge and fit == "auto"):
+    found, o = source.tessellated, options
+    if (found is not None and found.optimized is not None and o.frame == found.frame
+            and (o.rotation or tess.rotation) == tess.rotation and o.points == found.points
+            and o.s2_anchor_shift is None and o.target_angle is None and o.prefer == "regular"
+            and o.merge == found.merge and o.fit == "auto"):
         result = found.optimized
         out = result.tessellation
         meta = {**tess.metadata, "report": out.metadata["report"]}
         return dataclasses.replace(result, tessellation=out.replace(metadata=meta))
-    return optimize_stages(tess, frame=frame, rotation=rotation, points=points, s2_anchor_shift=s2_anchor_shift,
-                           target_angle=target_angle, prefer=prefer, merge=merge, fit=fit)
+    return optimize_stages(tess, **{f.name: getattr(o, f.name) for f in dataclasses.fields(o)})
 
 
-def optimize(source: Resolved, *, frame: str = "auto", rotation: str | None = None,
-             points: int | None = 100, prefer: str = "regular", merge: str = "scalar",
-             fit: str = "auto") -> Tessellation:
-    """``optimized(source, ...).tessellation``: the exact, deployable tessellation."""
-    return optimized(source, frame=frame, rotation=rotation, points=points, prefer=prefer, merge=merge,
-                     fit=fit).tessellation
+def optimize(source: Resolved, options: OptimizeOptions = OptimizeOptions()) -> Tessellation:
+    """``optimized(source, options).tessellation``: the exact, deployable tessellation."""
+    return optimized(source, options).tessellation

@@ -37,6 +37,7 @@ __all__ = [
     "align_edges",
     "contour_of",
     "MergeResult",
+    "LambdaGrid",
     "search_lambda",
     "MERGES",
     "check_merge",
@@ -320,6 +321,31 @@ def check_merge(merge: str) -> None:
 EDGE_SPAN = 0.2
 
 
+@dataclass(frozen=True)
+class LambdaGrid:
+    """The λ values :func:`search_lambda` evaluates.
+
+    Attributes
+    ----------
+    coarse : int
+        Equally spaced values of the scalar pass on [0, 1].
+    fine_step : float
+        The fine pass's step, within one coarse step of the best.
+    edge_span : float
+        How far (in λ) the per-edge search may move an edge from the scalar best.
+    edge_coarse : int
+        Values of each edge's coarse pass.
+    edge_fine_step : float
+        Each edge's fine step.
+    """
+
+    coarse: int = 11
+    fine_step: float = 0.01
+    edge_span: float = EDGE_SPAN
+    edge_coarse: int = 5
+    edge_fine_step: float = 0.025
+
+
 @dataclass(frozen=True, eq=False)
 class MergeResult:
     """The chosen merge.
@@ -414,16 +440,15 @@ def _with(lams: tuple[float, ...], k: int, values: np.ndarray) -> list[tuple[flo
     return [lams[:k] + (round(float(v), 10),) + lams[k + 1:] for v in values]
 
 
-def search_lambda(s1: Shape, s2: Shape, s1p: Shape, s2p: Shape, corners: np.ndarray, total: int,
-                  coarse: int = 11, fine_step: float = 0.01, elastic: bool = True, merge: str = "scalar",
-                  edge_span: float = EDGE_SPAN, edge_coarse: int = 5, edge_fine_step: float = 0.025) -> MergeResult:
+def search_lambda(inputs: tuple[Shape, Shape], deformed: tuple[Shape, Shape], corners: np.ndarray, total: int, *,
+                  merge: str = "scalar", elastic: bool = True, grid: LambdaGrid = LambdaGrid()) -> MergeResult:
     """Find the λ in [0, 1] (one, or one per edge) maximizing ``E_sim`` (paper Eq. 8).
 
     Parameters
     ----------
-    s1, s2 : Shape
-        The input shapes (references for the similarity; any pose).
-    s1p, s2p : Shape
+    inputs : (Shape, Shape)
+        ``S1`` and ``S2``, the input shapes (references for the similarity; any pose).
+    deformed : (Shape, Shape)
         ``S1'`` and ``S2'``: both deformed onto the same template frame
         ``corners (4, 2)`` (S2 already relabelled and aligned).
     total : int
@@ -432,24 +457,27 @@ def search_lambda(s1: Shape, s2: Shape, s1p: Shape, s2p: Shape, corners: np.ndar
         ``scalar``: one λ for the whole contour (the paper's).  ``edge``: a
         λ per edge of T1, so that each shared curve leans towards the figure
         whose feature lies on it; it starts from the scalar search's best
-        and searches each edge in turn (:func:`_edge_search`, ``edge_coarse``
-        values on [0, 1], then ``edge_fine_step`` steps), so its E_sim is never
+        and searches each edge in turn (:func:`_edge_search`, ``grid.edge_coarse``
+        values on [0, 1], then ``grid.edge_fine_step`` steps), so its E_sim is never
         below the scalar one.
-
-    The scalar pass evaluates ``coarse`` equally spaced values; the fine pass
-    steps by ``fine_step`` within one coarse step of the best.  Ties go to
+    grid : LambdaGrid
+        The values evaluated: the scalar pass takes ``grid.coarse`` equally
+        spaced values, the fine pass steps by ``grid.fine_step`` within one
+        coarse step of the best.  Ties go to
     the λ closest to 0.5 (per edge: to the λ before the step).  ``elastic``: the edges correspond by
     :func:`align_edges` (features meet features), not by equal arc lengths.
     """
     check_merge(merge)
+    (s1, s2), (s1p, s2p) = inputs, deformed
     c = np.asarray(corners, float)
     ea, eb = correspond_edges(s1p, swap_edge_arrays(s2p.edges(), c), total)
     if elastic:
         ea, eb = align_edges(ea, eb)
     score = _Scores(s1, s2, ea, eb, c)
-    lam = _scalar_search(score, coarse, fine_step)
+    lam = _scalar_search(score, grid.coarse, grid.fine_step)
     curve = np.array(sorted((k[0], v[0]) for k, v in score.cache.items() if len(set(k)) == 1))
-    lams = _edge_search(score, [lam] * 4, edge_span, edge_coarse, edge_fine_step) if merge == "edge" else (lam,) * 4
+    lams = (_edge_search(score, [lam] * 4, grid.edge_span, grid.edge_coarse, grid.edge_fine_step) if merge == "edge"
+            else (lam,) * 4)
     e, m1, m2 = score.cache[lams]
     return MergeResult(np.array(lams), e, m1, m2, merge_edges(ea, eb, lams, c), curve,
                        len(score.cache))

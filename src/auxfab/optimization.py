@@ -457,7 +457,7 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     t_frame = time.perf_counter()
 
     # 4. merge
-    blended = search_lambda(s1, s2a, s1p, s2p, corners, total, merge=merge)
+    blended = search_lambda((s1, s2a), (s1p, s2p), corners, total, merge=merge)
     merged, merged_anchors = contour_of(blended.edges)
     t_merge = time.perf_counter()
 

@@ -254,8 +254,7 @@ def _prepare(config: RunConfig, progress: _Progress) -> Prepared:
     with progress.stage("load", "reading " + " ".join(config.inputs)):
         source = inputs.resolve(list(config.inputs), pick=config.pick)
     with progress.stage("optimize", "optimize"):
-        tess = inputs.optimize(source, frame=config.frame, rotation=config.rotation, points=config.points,
-                               prefer=config.prefer, merge=config.merge, fit=config.fit)
+        tess = inputs.optimize(source, config.optimize_options)
     report = OptimizeReport.from_dict(tess.metadata["report"])
     tess, deploy = _deploy_check(tess, config, progress)
     return Prepared(tess, report, deploy, dict(progress.timings), round(time.perf_counter() - started, 3))

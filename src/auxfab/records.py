@@ -25,7 +25,7 @@ from typing import Any
 from .errors import FabricationError
 
 __all__ = ["FabricationSpec", "SPEC_FIELDS", "Checks", "FabricationReport", "RangeChoice", "CellChoice",
-           "NeckField",
+           "NeckField", "OptimizeOptions",
            "OptimizeReport", "DeploySummary"]
 
 #: The fields of :class:`FabricationSpec`, in order (the CLI maps each to its flag).
@@ -311,6 +311,40 @@ class NeckField:
     at: tuple[float, float]
     allowable: float
     bent: bool
+
+
+@dataclass(frozen=True)
+class OptimizeOptions:
+    """The options of the optimize stage (:func:`auxfab.optimization.optimize_stages`).
+
+    Attributes
+    ----------
+    frame : {"auto", "square", "rectangle", "rhombus", "parallelogram"}
+        The template's frame family (``auto``: the nearest by FDD).
+    rotation : {"ccw", "cw", "auto"} or None
+        T1's direction of rotation (None: the input's).
+    points : int or None
+        Points of T1's contour (None: as many as the input has).
+    prefer : {"regular", "auxetic"}
+        With ``frame="auto"``: the nearest family, or the one whose lattice stays auxetic longest.
+    merge : {"scalar", "edge"}
+        One λ for the whole contour (the paper's), or one per edge.
+    fit : {"auto", "inputs", "none"}
+        Fit T1 to the figures after the merge (``auto``: when they are known).
+    s2_anchor_shift : int or None
+        Relabel S2's anchors by this shift (None: the best match).
+    target_angle : float or None
+        Degrees: run the non-adjacent edge repair so the patch deploys freely that far.
+    """
+
+    frame: str = "auto"
+    rotation: str | None = None
+    points: int | None = 100
+    prefer: str = "regular"
+    merge: str = "scalar"
+    fit: str = "auto"
+    s2_anchor_shift: int | None = None
+    target_angle: float | None = None
 
 
 @dataclass(frozen=True)

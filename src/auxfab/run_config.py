@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from .parallel import resolve_jobs
-from .records import FabricationSpec
+from .records import FabricationSpec, OptimizeOptions
 
 __all__ = ["RunConfig", "DEFAULT_JOINT", "PREPARE_FIELDS", "default_output", "joint_label"]
 
@@ -97,6 +97,11 @@ class RunConfig:
     joint_overrides: Mapping[str, Any] = field(default_factory=dict)
     clean_stale: bool = True
     jobs: int | str = 1
+
+    @property
+    def optimize_options(self) -> OptimizeOptions:
+        """The optimize stage's options as an :class:`~auxfab.records.OptimizeOptions`."""
+        return OptimizeOptions(self.frame, self.rotation, self.points, self.prefer, self.merge, self.fit)
 
     @property
     def spec(self) -> FabricationSpec:

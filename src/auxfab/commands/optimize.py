@@ -129,15 +129,15 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import ExportError
     from ..inputs import optimized, resolve
     from ..io import write
+    from ..records import OptimizeOptions
 
     for target, suffixes in ((args.output, (".json",)), (args.plot, (".png",))):
         if target is not None and not str(target).lower().endswith(suffixes):
             raise ExportError(f"{target}: expected a {' or '.join(suffixes)} file name")
     check_not_an_input(args, ("-o", args.output), ("--plot", args.plot))
     source = resolve(args.inputs, pick=args.pick)  # optimize resamples once, to --points
-    result = optimized(source, frame=args.frame, rotation=args.rotation, points=args.points,
-                             s2_anchor_shift=args.s2_anchor_shift, target_angle=args.target_angle,
-                             prefer=args.prefer, merge=args.merge, fit=args.fit)
+    result = optimized(source, OptimizeOptions(args.frame, args.rotation, args.points, args.prefer, args.merge,
+                                               args.fit, args.s2_anchor_shift, args.target_angle))
     if args.target_angle is not None:
         rep = result.tessellation.metadata.get("repair", {})
         print(f"repair: {rep.get('status', '?')}, free angle {rep.get('free_angle_before_deg', float('nan')):.2f} -> "
