@@ -154,13 +154,13 @@ def test_run_kerf_zero_switches_the_leather_kerf_off(rhombus_tessellation, tmp_p
     assert cut.symmetric_difference(nominal).area < 1e-6 * nominal.area
 
 
-def test_the_readme_python_example_runs(capsys):
+def test_the_documented_python_example_runs(capsys):
+    """The example of docs/python.md (linked from the README) runs as written."""
     import re
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    section = text.split("## Python use", 1)[1].split("\n## ", 1)[0]
-    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
-    exec(compile(code, "README.md", "exec"), {})  # its asserts check the thickness, the kerf and the checks
+    text = (Path(__file__).resolve().parents[1] / "docs" / "python.md").read_text(encoding="utf-8")
+    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
+    exec(compile(code, "docs/python.md", "exec"), {})  # its asserts check the thickness, the kerf and the checks
     printed = capsys.readouterr().out.strip()
     assert printed.startswith("(0.0, ") and printed.endswith(" 0")  # the range from 0; leather is cut: no plate
