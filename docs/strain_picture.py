@@ -1,4 +1,4 @@
-"""Draw docs/strain.png, the README's picture of a bridged sheet's worst neck (``python docs/strain_picture.py``).
+"""Draw docs/strain.png, the worst neck of a bridged sheet in docs/joints.md (``python docs/strain_picture.py``).
 
 The example, optimized, as a 4x4 leather sheet (``auxfab run --joint bridge-leather`` writes the same
 ``strain.png`` into its output folder).

@@ -1,4 +1,4 @@
-"""Bad input across the CLI (issue 7, README "Bad input").
+"""Bad input across the CLI (issue 7, docs/errors.md "Bad input").
 
 Every case runs the real CLI (``cli.main`` in-process; a representative subset
 as a subprocess to prove no traceback reaches the user) and checks that:
@@ -634,7 +634,7 @@ def test_sweep_refuses_a_bad_input_before_running(name, inputs, work, capsys):
 # child exits 2 with one ``auxfab: error:`` line, prints nothing on stdout, and the folder holding
 # the input, a user's file and the output target is exactly as before (nothing written, nothing
 # touched).  ISSUE_CASES are the ones issue 11 lists; OWN_CASES are more of the same kind (each a
-# row of the README "Bad input" table).
+# row of the "Bad input" table in docs/errors.md).
 
 LIMIT_BYTES, LIMIT_CPU_S = 2**30, 10
 

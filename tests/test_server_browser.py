@@ -5,7 +5,7 @@ runs) and one page go through the whole flow; each step asserts the page's
 state.  The live metric's latency per edit (N = 100 points per shape, the
 server's round trip included) is printed, not asserted.  With
 ``AUXFAB_SCREENSHOT=1`` the test also rewrites ``docs/editor.png``, the
-README's picture.
+picture of docs/editor.md.
 """
 
 from __future__ import annotations

@@ -192,7 +192,7 @@ def test_issue_11_tessellate_builds_from_the_outline_not_a_marker(tmp_path, caps
 
 
 def test_issue_11_svg_caps_are_module_constants(tmp_path, monkeypatch):
-    """Lowered caps refuse what the defaults accept (the README "Limits")."""
+    """Lowered caps refuse what the defaults accept (docs/errors.md "Limits")."""
     from auxfab.io import limits
 
     body = "".join(f'<rect x="{i}" y="0" width="50" height="50"/>' for i in range(20))

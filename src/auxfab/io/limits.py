@@ -4,7 +4,7 @@ Every input is checked against these caps *before* the expensive work
 (decoding, parsing, flattening), so that a small hostile file cannot ask for
 minutes or gigabytes.  The values are module constants, read at call time:
 tests lower them with ``monkeypatch.setattr(auxfab.io.limits, "MAX_...", k)``.
-The README ("Limits") lists them.
+docs/errors.md ("Limits") lists them.
 """
 
 from __future__ import annotations

@@ -2,8 +2,8 @@
 
 They come on top of the readers' own caps (:mod:`auxfab.io.limits`), which
 every upload still passes through.  Module constants read at call time, so
-tests lower them with ``monkeypatch.setattr``; the README ("auxfab serve")
-lists them.
+tests lower them with ``monkeypatch.setattr``; docs/editor.md ("Safety and
+limits") lists them.
 
 Memory is bounded per request, so the server's resident size has a ceiling
 (:func:`memory_ceiling`): an image is decoded only while its request holds one
@@ -56,7 +56,7 @@ CPU_WAIT_S = 30.0
 DECODE_BYTES_PER_PIXEL = 10
 #: The server's own resident size with its modules loaded and idle (about 80 MiB measured), with margin.
 BASE_BYTES = 200 * 2**20
-#: The ceiling stated in the README: :func:`memory_ceiling` of the defaults is below it.
+#: The ceiling stated in docs/editor.md: :func:`memory_ceiling` of the defaults is below it.
 MEMORY_CEILING_BYTES = 1280 * 2**20
 
 
