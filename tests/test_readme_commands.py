@@ -1,4 +1,4 @@
-"""Every ``auxfab`` command in the README's and docs/' shell blocks runs as written (issue 26).
+"""Every ``auxfab`` command in the shell blocks of the README, docs/*.md and CONTRIBUTING.md runs as written (issue 26).
 
 The commands run in order, in a scratch copy of the repository (so that ``outputs/`` and the files one
 command writes for the next are where the README says), through this interpreter's ``python -m auxfab``.
