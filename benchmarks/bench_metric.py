@@ -129,7 +129,7 @@ def run_sizes(sizes: list[int]) -> None:
     """Print time and memory of ``auxfab metric`` at each contour size."""
     from auxfab import io
     from auxfab.examples import example
-    from auxfab.geometry import resample
+    from auxfab.model import resample
 
     ex = example()
     print("auxfab metric --rotation auto, fresh process (imports included)")

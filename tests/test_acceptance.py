@@ -25,9 +25,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 from auxfab.errors import AuxfabError
-from auxfab.geometry import is_simple, resample
+from auxfab.geometry import is_simple
 from auxfab.metric import FAMILIES, evaluate, fdd, opposite
-from auxfab.model import Tessellation
+from auxfab.model import Tessellation, resample
 from auxfab.optimization import optimize
 from generators import PairCase, make_pair, pair_document, pair_from_document, pairs
 from test_fuzz import check_optimized, check_shape_metric

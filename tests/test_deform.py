@@ -13,9 +13,9 @@ from auxfab.deform import (
     boundary_recovery,
     deform_to_template,
 )
-from auxfab.geometry import is_simple, resample, rotation_matrix
+from auxfab.geometry import is_simple, rotation_matrix
 from auxfab.metric import nearest_frame
-from auxfab.model import FAMILIES
+from auxfab.model import FAMILIES, resample
 from auxfab.tiling import dual_tessellation
 from conftest import wavy_tile
 

@@ -15,9 +15,9 @@ from hypothesis import strategies as st
 
 from auxfab import io
 from auxfab.errors import ExportError, InputFormatError, InvalidShape
-from auxfab.geometry import is_simple, perimeter, resample, signed_area
+from auxfab.geometry import is_simple, perimeter, signed_area
 from auxfab.io import jsonfmt, read, txtfmt
-from auxfab.model import Frame, Shape, Tessellation
+from auxfab.model import Frame, Shape, Tessellation, resample
 from auxfab.tiling import dual_error
 
 DATA = Path(__file__).parent / "data"

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from scipy.optimize import least_squares
 
 from auxfab.errors import InvalidShape
-from auxfab.geometry import resample, rotation_matrix, signed_area
+from auxfab.geometry import rotation_matrix, signed_area
 from auxfab.metric import (
     FAMILIES,
     cdd,
@@ -33,7 +33,7 @@ from auxfab.metric import (
     rank,
     shape_metric,
 )
-from auxfab.model import Shape, Tessellation
+from auxfab.model import Shape, Tessellation, resample
 from auxfab.tiling import dual_tessellation
 
 # Which families contain a template of each family (the nesting of docs/geometry.md).

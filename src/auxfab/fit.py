@@ -279,8 +279,7 @@ def fit_to_inputs(points: np.ndarray, anchors, corners: np.ndarray, s1: np.ndarr
 
 def _start(points: np.ndarray, anchors, count: int | None) -> tuple[np.ndarray, tuple[int, int, int, int]]:
     """T1's contour and anchors, resampled to ``count`` points when given."""
-    from .geometry import resample
-    from .model import Shape
+    from .model import Shape, resample
 
     p = np.asarray(points, float)
     if count is None or count == len(p):

@@ -2,15 +2,9 @@
 
 from __future__ import annotations
 
-import dataclasses
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from .errors import InvalidShape
-
-if TYPE_CHECKING:  # model imports this module; a Shape is rebuilt with dataclasses.replace
-    from .model import Shape
 
 __all__ = [
     "signed_area",
@@ -21,7 +15,6 @@ __all__ = [
     "polygon_area",
     "similarity_transform",
     "allocate",
-    "resample",
     "close_cracks",
 ]
 
@@ -158,47 +151,6 @@ def allocate(lengths: np.ndarray, total: int, minimum: int = 2) -> np.ndarray:
     order = np.argsort(-(share - base), kind="stable")
     base[order[: spare - base.sum()]] += 1
     return base + minimum
-
-
-def resample(shape: Shape, n: int = 100) -> Shape:
-    """Resample ``shape`` to ``n`` points.
-
-    Each edge is resampled by arc length with a point count in proportion to
-    its length; anchors stay exactly where they are and the new ``P0`` is
-    point 0.
-
-    Parameters
-    ----------
-    shape : Shape
-        ``N`` points, four anchors.
-    n : int
-        Points of the result, at least 8.
-
-    Returns
-    -------
-    Shape
-        ``(n, 2)`` points, same name.
-
-    Raises
-    ------
-    InvalidShape
-        When ``n < 8`` or when the resampled contour would self-intersect
-        (narrow features need more points).
-    """
-    if int(n) != n or n < 8:
-        raise InvalidShape(f"cannot resample shape {shape.name!r} to {n} points; use at least 8")
-    edges = shape.edges()
-    lengths = np.array([perimeter(e, closed=False) for e in edges])
-    counts = allocate(lengths, int(n))
-    parts = [resample_polyline(e, c + 1)[:-1] for e, c in zip(edges, counts)]
-    pts = np.vstack(parts)
-    a1, a2, a3 = (int(a) for a in np.cumsum(counts)[:-1])
-    anchors = (0, a1, a2, a3)
-    if not is_simple(pts):
-        raise InvalidShape(
-            f"shape {shape.name!r}: resampling to {n} points makes the contour cross itself; use more points (--points)"
-        )
-    return dataclasses.replace(shape, points=pts, anchors=anchors)
 
 
 def close_cracks(polygon, eps: float = 1e-3):

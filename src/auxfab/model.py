@@ -7,6 +7,7 @@ four anchors in CCW cyclic order; ``anchors[k]`` is frame corner ``P_k``; edge
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -16,9 +17,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import InvalidShape, InvalidTessellation
-from .geometry import is_simple, perimeter, signed_area
+from .geometry import allocate, is_simple, perimeter, resample_polyline, signed_area
 
-__all__ = ["Shape", "Frame", "Tessellation", "FAMILIES", "ROTATIONS"]
+__all__ = ["Shape", "Frame", "Tessellation", "FAMILIES", "ROTATIONS", "resample"]
 
 #: Frame template families, most regular first.
 FAMILIES = ("square", "rectangle", "rhombus", "parallelogram")
@@ -316,3 +317,44 @@ class Tessellation:
             and ((self.frame is None) == (other.frame is None))
             and (self.frame is None or other.frame is None or self.frame.isclose(other.frame, atol))
         )
+
+
+def resample(shape: Shape, n: int = 100) -> Shape:
+    """Resample ``shape`` to ``n`` points.
+
+    Each edge is resampled by arc length with a point count in proportion to
+    its length; anchors stay exactly where they are and the new ``P0`` is
+    point 0.
+
+    Parameters
+    ----------
+    shape : Shape
+        ``N`` points, four anchors.
+    n : int
+        Points of the result, at least 8.
+
+    Returns
+    -------
+    Shape
+        ``(n, 2)`` points, same name.
+
+    Raises
+    ------
+    InvalidShape
+        When ``n < 8`` or when the resampled contour would self-intersect
+        (narrow features need more points).
+    """
+    if int(n) != n or n < 8:
+        raise InvalidShape(f"cannot resample shape {shape.name!r} to {n} points; use at least 8")
+    edges = shape.edges()
+    lengths = np.array([perimeter(e, closed=False) for e in edges])
+    counts = allocate(lengths, int(n))
+    parts = [resample_polyline(e, c + 1)[:-1] for e, c in zip(edges, counts)]
+    pts = np.vstack(parts)
+    a1, a2, a3 = (int(a) for a in np.cumsum(counts)[:-1])
+    anchors = (0, a1, a2, a3)
+    if not is_simple(pts):
+        raise InvalidShape(
+            f"shape {shape.name!r}: resampling to {n} points makes the contour cross itself; use more points (--points)"
+        )
+    return dataclasses.replace(shape, points=pts, anchors=anchors)

@@ -417,8 +417,8 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
                     merge: str = "scalar", fit: str = "auto") -> OptimizationResult:
     """Run the optimization and keep the intermediate stages.  See :func:`optimize`."""
     from .deform import deform_to_template
-    from .geometry import resample
     from .merge import check_merge, contour_of, match_anchors, search_lambda
+    from .model import resample
     from .similarity import posed_iou
 
     t_start = time.perf_counter()

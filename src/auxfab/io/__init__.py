@@ -24,8 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ExportError, InputFormatError, InvalidShape, InvalidTessellation
-from ..geometry import resample
-from ..model import Shape, Tessellation
+from ..model import Shape, Tessellation, resample
 from . import jsonfmt, limits, txtfmt
 from .atomic import atomic_path, atomic_write_text, ensure_dir
 from .contour import anchored_shape, provisional_shape
