@@ -12,8 +12,9 @@ from auxfab.errors import FabricationError, JointError
 from auxfab.fabrication import fabricate
 from auxfab.joints import load_preset
 from auxfab.joints.plates import footprint_on_plate
-from auxfab.solids import check_solid, cylinder, planar_to_3d, to_affine3x4, to_mm
+from auxfab.solids import check_solid, cylinder, planar_to_3d, to_affine3x4
 from auxfab.tiling import cell_kind, hinges, placements
+from auxfab.units import to_mm
 
 FAMILIES = ["square_tessellation", "rhombus_tessellation", "parallelogram_tessellation", "wavy_cw_tessellation"]
 GRID = (3, 3)
@@ -347,7 +348,7 @@ def test_issue_7_example_at_clearance_0_2_stays_watertight_in_single_precision(e
 
 @pytest.mark.parametrize("snap", FAMILIES[:2], indirect=True)
 def test_min_wall_is_measured_on_the_solids(snap):
-    from auxfab.solids import part_wall
+    from auxfab.walls import part_wall
 
     tess, fab = snap
     p, d = fab.info["joint"], fab.info["ring"]

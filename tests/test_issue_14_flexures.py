@@ -144,7 +144,7 @@ def _roots(fab):
 
     from auxfab.joints import bridge as B
     from auxfab.joints.patch import PatchGeometry
-    from auxfab.solids import to_mm
+    from auxfab.units import to_mm
 
     b = fab.info["bridge"]
     geom = PatchGeometry(to_mm(exact((1.0, 0.0), (0.0, 1.0)), 40.0), *fab.report.grid)

@@ -11,7 +11,8 @@ from auxfab.joints.patch import PatchGeometry
 from auxfab.joints.snap_ring import RingDims, interference, interference_by_class
 from auxfab.joints.snap_ring import build_snap_ring as build
 from auxfab.records import FabricationSpec
-from auxfab.solids import bounds, surface_area, to_mm, volume
+from auxfab.solids import bounds, surface_area, volume
+from auxfab.units import to_mm
 
 FAMILIES = ["square_tessellation", "rhombus_tessellation", "wavy_cw_tessellation"]
 

@@ -93,7 +93,7 @@ def test_checks_are_measured_on_the_solids(joint, square_tessellation):
         assert checks.max_interference_mm3 is not None and checks.peak_bridge_strain is None
         assert checks.extra["interference_samples"] > 0
     else:
-        from auxfab.solids import part_wall
+        from auxfab.walls import part_wall
 
         b = fab.report.details["bridge"]
         assert checks.peak_bridge_strain == b["peak_strain"] and checks.max_interference_mm3 is None

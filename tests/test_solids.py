@@ -7,7 +7,8 @@ import pytest
 import shapely
 
 from auxfab.errors import FabricationError
-from auxfab.solids import check_solid, cylinder, extrude, mesh_arrays, to_mm, to_trimesh
+from auxfab.solids import check_solid, cylinder, extrude, mesh_arrays, to_trimesh
+from auxfab.units import to_mm
 
 FAMILIES = ["square_tessellation", "rhombus_tessellation", "parallelogram_tessellation"]
 
@@ -143,7 +144,8 @@ def test_booleans_contract_add_subtract_intersect_compose():
 
 def test_vertical_wall_sees_a_floor_that_horizontal_sections_cannot():
     """A 1.2 mm floor under an annular relief: thin only in a vertical section through the axis."""
-    from auxfab.solids import box, cylinder, part_wall, subtract_all, vertical_wall
+    from auxfab.solids import box, cylinder, subtract_all
+    from auxfab.walls import part_wall, vertical_wall
 
     block = box((-5, -5, 0), (5, 5, 4))
     relief = subtract_all(cylinder(3.0, 1.2, 5.0, segments=96), [cylinder(1.5, 0.0, 6.0, segments=96)])
@@ -157,7 +159,8 @@ def test_vertical_wall_sees_a_floor_that_horizontal_sections_cannot():
 def test_part_wall_equals_measuring_every_section():
     # part_wall skips a section whose erosion by half the thinnest width so far keeps its topology; on a
     # solid whose sections thin out and thicken again that gives the minimum over every section
-    from auxfab.solids import box, mesh_arrays, part_wall, section, section_wall, subtract_all, union_all
+    from auxfab.solids import box, mesh_arrays, section, subtract_all, union_all
+    from auxfab.walls import part_wall, section_wall
 
     plate = box((0, 0, 0), (30, 20, 2))
     tubes = [subtract_all(cylinder(ro, z0, z0 + 1.5, center=c, segments=96), [cylinder(ri, z0 - 1, z0 + 3, center=c,
@@ -176,7 +179,7 @@ def test_part_wall_equals_measuring_every_section():
 def test_a_wall_memo_shared_by_a_builds_parts_answers_as_measuring_each_alone():
     """The snap-ring parts share their hinge kits' section pieces: one memo measures each once, same walls."""
     from auxfab.fabrication import fabricate
-    from auxfab.solids import WallMemo, part_wall, vertical_wall
+    from auxfab.walls import WallMemo, part_wall, vertical_wall
     from conftest import exact
 
     fab = fabricate(exact((1.0, 0.0), (0.5, 0.8)), joint="snap-ring", grid=(2, 3))

@@ -29,7 +29,7 @@ from .model import Tessellation
 from .parallel import resolve_jobs
 from .parts import Fabrication
 from .records import FabricationSpec
-from .solids import to_mm
+from .units import to_mm
 
 __all__ = ["fabricate", "auxetic_angle", "joint_range"]
 

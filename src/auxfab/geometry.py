@@ -19,6 +19,7 @@ __all__ = [
     "rotation_matrix",
     "resample_polyline",
     "polygon_area",
+    "ring_area",
     "similarity_transform",
     "allocate",
     "resample",
@@ -45,6 +46,21 @@ def signed_area(points: np.ndarray) -> float:
 
 
 polygon_area = signed_area
+
+
+def ring_area(ring: np.ndarray) -> float:
+    """Unsigned shoelace area of a ring ``(N, 2)`` (first point not repeated), about the origin.
+
+    Unlike :func:`signed_area` it does not centre the points first: it is the
+    area the wall measurement's dust threshold (:func:`auxfab.walls.section_topology`)
+    and :func:`auxfab.solids.footprint` were set with, on rings of a few mm
+    near the origin.
+
+    >>> ring_area(np.array([[0, 0], [0, 1], [1, 1], [1, 0]], float))
+    1.0
+    """
+    x, y = np.asarray(ring, float).T
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
 
 
 def perimeter(points: np.ndarray, closed: bool = True) -> float:

@@ -15,6 +15,10 @@ release (3.2 to 4.x); what differs between releases is wrapped here:
 * an invalid solid raises ``ManifoldError`` when evaluated in 4.x and only
   reports ``status()`` in 3.x: :func:`check_solid` handles both.
 
+What is measured on the solids beyond their own queries lives elsewhere: the
+wall thickness in :mod:`auxfab.walls` (on this module's sections and
+:func:`erode`), the scaling to millimetres in :mod:`auxfab.units`.
+
 >>> import numpy as np
 >>> m = extrude(np.array([[0, 0], [10, 0], [10, 5], [0, 5]], float), 2.0)
 >>> round(volume(m), 6), bounds(m).tolist()
@@ -23,7 +27,6 @@ release (3.2 to 4.x); what differs between releases is wrapped here:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
@@ -31,11 +34,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import FabricationError, InvalidTessellation
-from .model import Frame, Tessellation
+from .errors import FabricationError
+from .geometry import ring_area
 
 __all__ = [
-    "to_mm",
     "cross_section",
     "extrude",
     "cylinder",
@@ -51,11 +53,8 @@ __all__ = [
     "simplify",
     "is_valid",
     "section",
-    "section_topology",
-    "section_wall",
-    "part_wall",
-    "vertical_wall",
-    "WallMemo",
+    "erode",
+    "footprint",
     "section_polygons",
     "mesh_arrays",
     "to_record",
@@ -76,42 +75,6 @@ def manifold_version() -> tuple[int, ...]:
     from importlib.metadata import version
 
     return tuple(int(p) for p in version("manifold3d").split(".")[:3] if p.isdigit())
-
-
-# -- units ---------------------------------------------------------------------
-def to_mm(tess: Tessellation, cell_mm: float) -> Tessellation:
-    """Scale a tessellation so that the frame vector ``u`` is ``cell_mm`` long.
-
-    The scaling is about the origin; the result has ``units == "mm"`` and
-    keeps the rotation, frame family and metadata (plus ``"scale"``, the
-    factor applied, in mm per input unit).
-
-    Parameters
-    ----------
-    tess : Tessellation
-    cell_mm : float
-        Physical length of ``u`` in millimetres (``> 0``).
-
-    >>> from auxfab.tiling import dual_tessellation
-    >>> from auxfab.model import Shape
-    >>> sq = np.array([[0, 0], [1, 0], [2, 0], [2, 1], [2, 2], [1, 2], [0, 2], [0, 1]], float)
-    >>> t = to_mm(dual_tessellation(Shape(sq, (0, 2, 4, 6))), 40.0)
-    >>> float(np.hypot(*t.u)), t.units
-    (40.0, 'mm')
-    """
-    cell_mm = float(cell_mm)
-    if not np.isfinite(cell_mm) or cell_mm <= 0:
-        raise FabricationError(f"cell_mm {cell_mm!r} mm must be a positive number of millimetres (e.g. 40)",
-                               fields=("cell_mm",))
-    length = float(np.hypot(*np.asarray(tess.u, float)))
-    if length <= 0:
-        raise InvalidTessellation("frame vector u has zero length; the tessellation cannot be scaled")
-    s = cell_mm / length
-    frame = None if tess.frame is None else Frame(tess.frame.family, tess.frame.u * s, tess.frame.v * s)
-    meta = dict(tess.metadata)
-    meta["scale"] = s * float(meta.get("scale", 1.0)) if tess.units == "mm" else s
-    return tess.replace(t1=tess.t1.with_points(tess.t1.points * s), t2=tess.t2.with_points(tess.t2.points * s),
-                        frame=frame, metadata=meta, units="mm")
 
 
 # -- 2D -> 3D --------------------------------------------------------------------
@@ -336,210 +299,11 @@ def section(solid, z: float):
     return solid.slice(float(z))
 
 
-def _ring_area(ring: np.ndarray) -> float:
-    x, y = np.asarray(ring, float).T
-    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
-
-
-def section_topology(cs, min_area: float = 0.01) -> tuple[int, int]:
-    """``(pieces, holes)`` of a CrossSection, ignoring pieces and holes under ``min_area`` mm².
-
-    Such pieces and holes are numerical dust: offsets in manifold3d 4.x can
-    leave zero-area slivers that 3.x did not, and they are not material.
-    """
-    pieces = holes = 0
-    for c in cs.decompose():
-        if c.area() < min_area:
-            continue
-        pieces += 1
-        areas = sorted((_ring_area(r) for r in c.to_polygons()), reverse=True)
-        holes += sum(a >= min_area for a in areas[1:])
-    return pieces, holes
-
-
-def section_wall(cs, *, cap: float = 5.0, tol: float = 0.005, min_area: float = 0.01,
-                 step: float | None = None) -> float:
-    """Wall width (mm) of a cross section: the largest ``r`` whose erosion by ``r / 2`` keeps its topology.
-
-    Parameters
-    ----------
-    cs : manifold3d.CrossSection
-    cap : float
-        Widths above ``cap`` are reported as ``cap``.
-    tol : float
-        Bisection tolerance (mm); the result is a lower bound within ``tol``.
-    min_area : float
-        Pieces smaller than this (mm²) are numerical dust, not material.
-    step : float, optional
-        Scan the widths in steps of ``step`` for the first change before
-        bisecting: slower, and right where a plain bisection is fooled
-        because the topology changes and then comes back.
-
-    >>> ring = cross_section(_disc(3.0, 256)) - cross_section(_disc(2.0, 256))
-    >>> round(section_wall(ring), 2)
-    1.0
-    """
+def erode(cs, distance: float):
+    """A CrossSection shrunk by ``distance`` mm with round joins (what the wall measurement erodes by)."""
     from manifold3d import JoinType
 
-    if cs.is_empty():
-        return cap
-    base = section_topology(cs, min_area)
-    if step is not None:
-        # the topology can come back as erosion goes on (a piece splits off, then vanishes): scan up from
-        # zero for its first change, then bisect below it
-        r = float(step)
-        while r < cap and section_topology(cs.offset(-r / 2, JoinType.Round), min_area) == base:
-            r += step
-        lo, hi = max(r - step, 0.0), min(r, float(cap))
-        if r >= cap:
-            return float(cap)
-    elif section_topology(cs.offset(-cap / 2, JoinType.Round), min_area) == base:
-        return float(cap)
-    else:
-        lo, hi = 0.0, float(cap)
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if section_topology(cs.offset(-mid / 2, JoinType.Round), min_area) == base:
-            lo = mid
-        else:
-            hi = mid
-    return float(lo)
-
-
-def _disc(radius: float, segments: int) -> np.ndarray:
-    t = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
-    return radius * np.column_stack([np.cos(t), np.sin(t)])
-
-
-class WallMemo:
-    """Wall measurements shared by the solids of one build, keyed by piece (see :func:`part_wall`).
-
-    The parts of a panel share their hinge kits: every T1 part's pins, rings
-    and reliefs give the same section pieces.  Passed to :func:`part_wall`
-    and :func:`vertical_wall`, a memo answers each question asked of such a
-    piece (its wall, or whether it keeps its topology at a width) once for
-    all the parts; the answers, and so the results, are those of measuring
-    every part on its own.
-
-    >>> memo = WallMemo()
-    >>> ring = cross_section(_disc(3.0, 256)) - cross_section(_disc(2.0, 256))
-    >>> memo.wall(ring, cap=5.0), memo.wall(ring.translate((9.0, 0.0)), cap=5.0) == memo.wall(ring, cap=5.0)
-    (0.99609375, True)
-    >>> len(memo.walls)
-    1
-    """
-
-    def __init__(self) -> None:
-        self.walls: dict[tuple, float] = {}
-        self.keeps: dict[tuple, bool] = {}
-
-    def wall(self, cs, *, cap: float, step: float | None = None) -> float:
-        """:func:`section_wall` of ``cs``, measured once per piece key."""
-        key = (_piece_key(cs), cap, step)
-        if key not in self.walls:
-            self.walls[key] = section_wall(cs, cap=cap, step=step)
-        return self.walls[key]
-
-    def keeps_topology(self, cs, width: float) -> bool:
-        """:func:`_keeps_topology` of ``cs`` at ``width``, computed once per piece key and width."""
-        key = (_piece_key(cs), width)
-        if key not in self.keeps:
-            self.keeps[key] = _keeps_topology(cs, width)
-        return self.keeps[key]
-
-
-def _piece_key(cs) -> tuple:
-    """What identifies a section piece wherever it lies: its area, vertex count and extents (1e-4 mm)."""
-    lo_x, lo_y, hi_x, hi_y = cs.bounds()  # a wall does not depend on where the piece is
-    return round(cs.area(), 4), cs.num_vert(), round(hi_x - lo_x, 4), round(hi_y - lo_y, 4)
-
-
-def part_wall(solid, *, cap: float = 5.0, above: float | None = None,
-              memo: WallMemo | None = None) -> tuple[float, float]:
-    """Thinnest wall ``(width, z)`` of a solid over its horizontal sections (mm, part coordinates).
-
-    The solid is sliced ``min(1e-3, gap / 4)`` above and below each height
-    where it has vertices, so every prismatic stretch and both ends of every
-    cone are seen.  Each section is measured piece by piece (the pieces of
-    a section erode apart, so its wall is its thinnest piece's), and a piece
-    met before (the same area, vertex count and extents, anywhere) is
-    measured once: a tile's body is one piece through all the heights of a
-    pin's lip, and the pins of every hinge are alike.  ``above`` skips the
-    sections below that height (e.g. lettering cut into the bed face).
-    ``memo`` (a :class:`WallMemo`) shares the measurements with the other
-    solids of a build; the result is the same without it.
-    """
-    memo = memo if memo is not None else WallMemo()
-    z = np.unique(np.round(mesh_arrays(solid)[0][:, 2], 4))
-    if above is not None:
-        z = np.concatenate([[above], z[z > above]])
-    best, seen = (float(cap), float(z[0]) if len(z) else 0.0), set()
-    for a, b in zip(z[:-1], z[1:]):
-        if b - a < 1e-3:
-            continue
-        d = min(1e-3, (b - a) / 4)
-        for h in (a + d, b - d):
-            for piece in section(solid, float(h)).decompose():
-                key = _piece_key(piece)
-                if piece.area() < 0.01 or key in seen:  # dust (see section_topology), or measured
-                    continue
-                seen.add(key)
-                # only a piece thinner than the thinnest so far can change the answer: one erosion by half
-                # of that width tells; where the topology changes once as the width grows (what
-                # section_wall's bisection assumes), the result is the same as measuring every section
-                if best[0] < cap and memo.keeps_topology(piece, best[0]):
-                    continue
-                best = min(best, (memo.wall(piece, cap=cap), float(h)))
-    return best
-
-
-def _keeps_topology(cs, width: float, min_area: float = 0.01) -> bool:
-    """True when eroding ``cs`` by ``width / 2`` keeps its pieces and holes: its wall is at least ``width``."""
-    from manifold3d import JoinType
-
-    if cs.is_empty():
-        return True
-    return section_topology(cs.offset(-width / 2, JoinType.Round), min_area) == section_topology(cs, min_area)
-
-
-def _vertical_plane(point: Sequence[float], angle: float) -> np.ndarray:
-    """``(4, 4)`` transform taking the vertical plane through ``point`` at ``angle`` (rad) to ``z = 0``.
-
-    The plane's horizontal direction becomes ``x`` and the part's ``z``
-    becomes ``-y`` of the section.
-    """
-    c, s = math.cos(angle), math.sin(angle)
-    move = np.eye(4)
-    move[:2, 3] = -np.asarray(point, float)[:2]
-    turn = np.array([[c, s, 0, 0], [-s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]], float)
-    tilt = np.array([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]], float)  # y -> z
-    return tilt @ turn @ move
-
-
-def vertical_wall(solid, points: Sequence[Sequence[float]], radius: float, *,
-                  angles: Sequence[float] = (0.0, math.pi / 2), cap: float = 5.0,
-                  offset: float = 1e-3, memo: WallMemo | None = None) -> tuple[float, tuple[float, float, float]]:
-    """Thinnest wall ``(width, (x, y, angle))`` of a solid over vertical sections (mm, rad).
-
-    Each section is the vertical plane through one of ``points`` (part
-    coordinates, ``(P, 2)``) at each of ``angles`` about ``z``, moved by
-    ``offset`` so that it does not hold a symmetry face, and kept within
-    ``radius`` of the point: a plane that grazes a far, oblique face would
-    show a sliver of the plane's own making.  Its wall width is
-    :func:`section_wall`'s, as for the horizontal sections of
-    :func:`part_wall`: a floor under a relief, for example, is seen only here.  ``memo`` shares the
-    measurements with the other solids of a build, as for :func:`part_wall`.
-    """
-    memo = memo if memo is not None else WallMemo()
-    best: tuple[float, tuple[float, float, float]] = (float(cap), (0.0, 0.0, 0.0))
-    lo, hi = bounds(solid)[2] - 1.0, bounds(solid)[5] + 1.0
-    for q in points:
-        near = solid ^ cylinder(radius, lo, hi, center=q, segments=96)
-        for a in angles:
-            m = _vertical_plane(q, a)
-            cs = section(near.transform(to_affine3x4(m)), float(offset))
-            best = min(best, (memo.wall(cs, cap=cap, step=0.1), (float(q[0]), float(q[1]), float(a))))
-    return best
+    return cs.offset(-float(distance), JoinType.Round)
 
 
 def footprint(solid):
@@ -551,7 +315,7 @@ def footprint(solid):
     import shapely
 
     rings = [np.asarray(r, float) for r in solid.project().to_polygons()]
-    outer = [shapely.Polygon(r) for r in rings if len(r) >= 3 and _ring_area(r) > 0]
+    outer = [shapely.Polygon(r) for r in rings if len(r) >= 3 and ring_area(r) > 0]
     return shapely.union_all(outer) if outer else shapely.Polygon()
 
 

@@ -40,7 +40,8 @@ from ..errors import CellTooSmall, FabricationError, JointError
 from ..geometry import close_cracks
 from ..parts import Part
 from ..records import Checks, FabricationReport, FabricationSpec, RangeChoice
-from ..solids import SolidCheck, check_solid, extrude, part_wall
+from ..solids import SolidCheck, check_solid, extrude
+from ..walls import part_wall
 from . import JointPreset
 from .patch import PatchGeometry, corner_width, longest_arc
 

@@ -65,7 +65,6 @@ from ..parts import Part
 from ..records import Checks, FabricationReport, FabricationSpec
 from ..solids import (
     SolidCheck,
-    WallMemo,
     bounds,
     box,
     check_solid,
@@ -75,7 +74,6 @@ from ..solids import (
     footprint,
     from_record,
     mesh_arrays,
-    part_wall,
     planar_to_3d,
     revolve_profile,
     simplify,
@@ -83,9 +81,9 @@ from ..solids import (
     to_affine3x4,
     to_record,
     union_all,
-    vertical_wall,
     volume,
 )
+from ..walls import WallMemo, part_wall, vertical_wall
 from . import JointPreset
 from .loose_pin import bridge_length, loose_pin, pin_parts, t1_socket
 from .neighbourhood import motion, neighbourhoods, pair_classes, sweep_region
