@@ -53,9 +53,11 @@ def _stable(value):
 
 
 def file_hashes(folder: Path) -> dict[str, str]:
-    """SHA-256 of every file under ``folder`` by relative path (the manifest as :func:`_stable` keeps it)."""
+    """SHA-256 of every file under ``folder`` but the marker, by relative path (the manifest as :func:`_stable`
+    keeps it)."""
     hashes = {}
-    for path in sorted(p for p in folder.rglob("*") if p.is_file()):
+    # the marker is left out: it records the manifest's hash, timings included (every other file is here)
+    for path in sorted(p for p in folder.rglob("*") if p.is_file() and p.name != ".auxfab.json"):
         data = path.read_bytes()
         if path.name == "manifest.json":
             data = json.dumps(_stable(json.loads(data)), sort_keys=True).encode()
