@@ -55,9 +55,9 @@ def main() -> None:
                   f"{dt / base:6.1f} {per:14.1f}")
     tess = cases["non-adjacent bumps"]
     dt, (out, rep) = best_of(lambda: repair(tess, 30.0), repeat=1)
-    print(f"repair to 30 deg (4x4, N=100): {dt:.2f} s, status {rep['status']}, "
-          f"{rep['free_angle_before_deg']:.2f} -> {rep['free_angle_after_deg']:.2f} deg, "
-          f"IoU T1 {rep['iou']['T1']:.4f} T2 {rep['iou']['T2']:.4f}, iterations {rep['iterations']}")
+    print(f"repair to 30 deg (4x4, N=100): {dt:.2f} s, status {rep.status}, "
+          f"{rep.free_angle_before_deg:.2f} -> {rep.free_angle_after_deg:.2f} deg, "
+          f"IoU T1 {rep.iou['T1']:.4f} T2 {rep.iou['T2']:.4f}, iterations {rep.iterations}")
 
 
 if __name__ == "__main__":

@@ -10,7 +10,15 @@ import pytest
 from auxfab.cli import SPEC_FLAGS, main
 from auxfab.errors import FabricationError
 from auxfab.fabrication import fabricate
-from auxfab.records import SPEC_FIELDS, Checks, DeploySummary, FabricationReport, FabricationSpec, OptimizeReport
+from auxfab.records import (
+    SPEC_FIELDS,
+    Checks,
+    DeploySummary,
+    FabricationReport,
+    FabricationSpec,
+    OptimizeReport,
+    RepairReport,
+)
 
 
 @pytest.mark.parametrize("changes, field, words", [
@@ -123,7 +131,11 @@ def test_records_are_frozen_and_serialize():
     dep = {"grid": [4, 4], "rotation": "ccw", "max_free_angle_deg": 20.0,
            "auxetic_range_deg": {"start_deg": 0.0, "end_deg": 14.3}, "limit": None, "poisson": [], "area_ratio": []}
     assert DeploySummary.from_dict(dep).to_dict() == dep
-    assert DeploySummary.from_dict(dep, {"moved": 3}).to_dict() == {**dep, "repair": {"moved": 3}}
+    rep = RepairReport(30.0, 12.5, "reached", 30.2, True, 3, 17, 0.01, 0.002, {"T1": 0.99, "T2": 0.98}, 0.0,
+                       {"T1": 0.0, "T2": 0.0})
+    with_repair = DeploySummary.from_dict(dep, rep)
+    assert with_repair.repair is rep and with_repair.to_dict() == {**dep, "repair": rep.to_dict()}
+    assert DeploySummary.from_dict(with_repair.to_dict()) == with_repair  # a cached run's document
 
 
 def test_run_kerf_zero_switches_the_leather_kerf_off(rhombus_tessellation, tmp_path, capsys):

@@ -64,7 +64,8 @@ def test_an_entry_round_trips_exactly_with_the_repair(tmp_path):
     write(non_adjacent_design(), tmp_path / "design.json")
     config = RunConfig(inputs=(str(tmp_path / "design.json"),), grid=(2, 2), progress=False)
     fresh = prepare(config)
-    assert fresh.deploy.repair["status"] == "reached" and "repair" in fresh.tessellation.metadata  # it ran
+    assert fresh.deploy.repair is not None and fresh.deploy.repair.status == "reached"  # it ran
+    assert "repair" in fresh.tessellation.metadata
     out = tmp_path / "sweep"
     out.mkdir()
     write_entry(out, "k" * 32, fresh)

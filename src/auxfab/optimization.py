@@ -640,7 +640,7 @@ def _repair(out: Tessellation, target_angle: float, reference: tuple[Shape, Shap
     if cdd(t1, out.rotation) != 0.0 or cdd(t2, opposite(out.rotation)) != 0.0:  # pragma: no cover
         raise InternalError("the collision repair broke contour deployability")
     meta = dict(out.metadata)
-    meta["repair"] = info
+    meta["repair"] = info.to_dict()
     return out.replace(t1=t1, t2=t2, metadata=meta)
 
 

@@ -26,7 +26,7 @@ from .errors import FabricationError
 
 __all__ = ["FabricationSpec", "SPEC_FIELDS", "Checks", "FabricationReport", "RangeChoice", "CellChoice",
            "NeckField",
-           "OptimizeReport", "DeploySummary"]
+           "OptimizeReport", "RepairReport", "DeploySummary"]
 
 #: The fields of :class:`FabricationSpec`, in order (the CLI maps each to its flag).
 SPEC_FIELDS = ("cell_mm", "height_mm", "angle_deg", "kerf_mm", "bed_mm", "sheet_mm")
@@ -407,6 +407,84 @@ class OptimizeReport:
 
 
 @dataclass(frozen=True)
+class RepairReport:
+    """What the repair stage did (:func:`auxfab.repair.repair`).
+
+    Attributes
+    ----------
+    target_angle_deg : float
+        Per-tile angle up to which the patch had to deploy freely.
+    free_angle_before_deg, free_angle_after_deg : float
+        The free angle of the input and of the result (4 decimals).
+    status : str
+        ``"already-free"``, ``"reached"``, ``"stalled"`` (no step gains
+        anything more) or ``"max-iterations"``.
+    reached : bool
+        The result is free up to the target.
+    iterations : int
+        Rounds run.
+    points_moved : int
+        Contour points of T1 that moved.
+    max_move, max_move_rel : float
+        The largest move, in the tessellation's units and as a fraction of
+        the frame size.
+    iou : mapping
+        ``{"T1": ..., "T2": ...}``: each shape against the input's.
+    dual_error : float
+        Of the result (0 to rounding: T2 is rebuilt as T1's edge swap).
+    cdd : mapping
+        ``{"T1": ..., "T2": ...}`` of the result (0: contour-deployable).
+    limit_before, limit_after : mapping or None
+        The collision that ends the free range before and after
+        (:meth:`auxfab.kinematics.Collision.to_dict`); None when free.
+    iou_reference : mapping or None
+        ``{"before": {"T1", "T2"}, "after": {...}}``: IoU with the reference
+        shapes (the optimizer's inputs), when given.
+    """
+
+    target_angle_deg: float
+    free_angle_before_deg: float
+    status: str
+    free_angle_after_deg: float
+    reached: bool
+    iterations: int
+    points_moved: int
+    max_move: float
+    max_move_rel: float
+    iou: Mapping[str, float]
+    dual_error: float
+    cdd: Mapping[str, float]
+    limit_before: Mapping[str, Any] | None = None
+    limit_after: Mapping[str, Any] | None = None
+    iou_reference: Mapping[str, Mapping[str, float]] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``repair`` of ``manifest.json`` and of ``metadata["repair"]`` (keys in the order they were found)."""
+        doc: dict[str, Any] = {"target_angle_deg": self.target_angle_deg,
+                               "free_angle_before_deg": self.free_angle_before_deg}
+        if self.limit_before is not None:
+            doc["limit_before"] = self.limit_before
+        doc.update({"status": self.status, "free_angle_after_deg": self.free_angle_after_deg,
+                    "reached": self.reached, "iterations": self.iterations})
+        if self.limit_after is not None:
+            doc["limit_after"] = self.limit_after
+        doc.update({"points_moved": self.points_moved, "max_move": self.max_move,
+                    "max_move_rel": self.max_move_rel, "iou": self.iou})
+        if self.iou_reference is not None:
+            doc["iou_reference"] = self.iou_reference
+        doc.update({"dual_error": self.dual_error, "cdd": self.cdd})
+        return doc
+
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any]) -> RepairReport:
+        """The record back from :meth:`to_dict` (e.g. a cached run's ``deploy["repair"]``)."""
+        return cls(doc["target_angle_deg"], doc["free_angle_before_deg"], doc["status"],
+                   doc["free_angle_after_deg"], doc["reached"], doc["iterations"], doc["points_moved"],
+                   doc["max_move"], doc["max_move_rel"], doc["iou"], doc["dual_error"], doc["cdd"],
+                   doc.get("limit_before"), doc.get("limit_after"), doc.get("iou_reference"))
+
+
+@dataclass(frozen=True)
 class DeploySummary:
     """The deploy check of a run (``auxfab deploy``'s document, and the repair if one ran).
 
@@ -421,7 +499,7 @@ class DeploySummary:
         ``angle_deg``, ``nu_xy``, ``nu_yx`` per sampled angle.
     area_ratio : tuple of mapping
         ``angle_deg``, ``ratio`` per sampled angle.
-    repair : mapping or None
+    repair : RepairReport or None
         The repair stage's report, when the patch collided before the target.
     auxetic_range : mapping or None
         ``start_deg``, ``end_deg``: where the lattice widens in every
@@ -434,7 +512,7 @@ class DeploySummary:
     limit: Mapping[str, Any] | None
     poisson: tuple[Mapping[str, Any], ...]
     area_ratio: tuple[Mapping[str, Any], ...]
-    repair: Mapping[str, Any] | None = None
+    repair: RepairReport | None = None
     auxetic_range: Mapping[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
@@ -444,12 +522,18 @@ class DeploySummary:
                                "auxetic_range_deg": self.auxetic_range, "limit": self.limit,
                                "poisson": list(self.poisson), "area_ratio": list(self.area_ratio)}
         if self.repair is not None:
-            doc["repair"] = self.repair
+            doc["repair"] = self.repair.to_dict()
         return doc
 
     @classmethod
-    def from_dict(cls, doc: Mapping[str, Any], repair: Mapping[str, Any] | None = None) -> DeploySummary:
-        """From :func:`auxfab.kinematics.deploy_summary`'s document."""
+    def from_dict(cls, doc: Mapping[str, Any], repair: RepairReport | None = None) -> DeploySummary:
+        """From :func:`auxfab.kinematics.deploy_summary`'s document, or back from :meth:`to_dict`.
+
+        ``repair`` is the repair stage's record; without it, the document's
+        own ``"repair"`` (a cached run's), if it has one.
+        """
+        if repair is None and doc.get("repair") is not None:
+            repair = RepairReport.from_dict(doc["repair"])
         rows, cols = doc["grid"]
         return cls((rows, cols), doc["rotation"], doc["max_free_angle_deg"], doc["limit"], tuple(doc["poisson"]),
                    tuple(doc["area_ratio"]), repair, doc.get("auxetic_range_deg"))

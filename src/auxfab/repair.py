@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -19,6 +18,7 @@ from .errors import InvalidShape, NotDeployable
 from .geometry import rotation_matrix
 from .kinematics import REL_AREA, DeployedPolygons, FreeAngle, max_free_angle, require_exact_dual
 from .model import Shape, Tessellation
+from .records import RepairReport
 from .similarity import iou
 from .tiling import dual_error, swap_edges
 
@@ -167,7 +167,7 @@ def _apply_moves(tess: Tessellation, moves, width_frac: float, scale: float) -> 
 
 def repair(tess: Tessellation, target_angle_deg: float = 30.0, *, rows: int = 4, cols: int = 4,
            max_iter: int = 40, width: float = 0.08, margin: float = 2e-3, rel_area: float = REL_AREA,
-           reference: tuple[Shape, Shape] | None = None) -> tuple[Tessellation, dict]:
+           reference: tuple[Shape, Shape] | None = None) -> tuple[Tessellation, RepairReport]:
     """Move colliding edge points until the patch deploys freely up to ``target_angle_deg``.
 
     Each round deploys the patch just past the current limit (and at the
@@ -201,8 +201,9 @@ def repair(tess: Tessellation, target_angle_deg: float = 30.0, *, rows: int = 4,
 
     Returns
     -------
-    (Tessellation, dict)
-        The repaired tessellation (the input when nothing was needed) and a
+    (Tessellation, RepairReport)
+        The repaired tessellation (the input when nothing was needed; else
+        with the report, less its limits, in ``metadata["repair"]``) and the
         report: ``status`` (``"already-free"``, ``"reached"``, ``"stalled"``:
         no step gains anything more, ``"max-iterations"``), the free angle
         before and after, iterations, points moved, the largest move and the
@@ -214,10 +215,6 @@ def repair(tess: Tessellation, target_angle_deg: float = 30.0, *, rows: int = 4,
     # search a little past the target so the result keeps a margin
     cfg = _Settings(rows, cols, min(target_angle_deg + 0.5, 90.0), rel_area, width, margin)
     start = max_free_angle(tess, rows, cols, cfg.search_deg, rel_area=rel_area)
-    report: dict[str, Any] = {"target_angle_deg": float(target_angle_deg),
-                              "free_angle_before_deg": round(start.angle_deg, 4)}
-    if start.limit is not None:
-        report["limit_before"] = start.limit.to_dict()
     cur, res, it, step = tess, start, 0, 1.0
     status = "already-free" if start.angle_deg >= target_angle_deg else None
     while status is None:
@@ -232,13 +229,18 @@ def repair(tess: Tessellation, target_angle_deg: float = 30.0, *, rows: int = 4,
         cur, res, step = found
         if res.angle_deg >= target_angle_deg:
             status = "reached"
-    report.update({
-        "status": status,
-        "free_angle_after_deg": round(res.angle_deg, 4),
-        "reached": res.angle_deg >= target_angle_deg,
-        "iterations": it,
-    })
-    return _finish(tess, cur, res, report, reference)
+    return _finish(tess, cur, _Outcome(float(target_angle_deg), start, res, status, it), reference)
+
+
+@dataclass(frozen=True)
+class _Outcome:
+    """How the rounds of :func:`repair` ended: the target, the free angle before and after, the status, rounds."""
+
+    target_angle_deg: float
+    start: FreeAngle
+    res: FreeAngle
+    status: str
+    iterations: int
 
 
 @dataclass(frozen=True)
@@ -301,31 +303,37 @@ def _halving_step(cur: Tessellation, res: FreeAngle, moves, step: float, probe_a
     return None
 
 
-def _finish(tess: Tessellation, cur: Tessellation, res: FreeAngle, report: dict[str, Any],
-            reference: tuple[Shape, Shape] | None) -> tuple[Tessellation, dict]:
-    """Complete the report (moves, IoU, dual error, CDD) and record it in ``cur.metadata["repair"]``."""
+def _finish(tess: Tessellation, cur: Tessellation, done: _Outcome,
+            reference: tuple[Shape, Shape] | None) -> tuple[Tessellation, RepairReport]:
+    """The report (moves, IoU, dual error, CDD), also recorded in ``cur.metadata["repair"]``."""
     from .metric import cdd, opposite
 
-    if res.limit is not None:
-        report["limit_after"] = res.limit.to_dict()
     scale = max(float(np.hypot(*tess.u)), float(np.hypot(*tess.v)))
     moved = np.hypot(*(cur.t1.points - tess.t1.points).T)
-    report["points_moved"] = int(np.sum(moved > 1e-12 * scale))
-    report["max_move"] = float(moved.max())
-    report["max_move_rel"] = float(moved.max() / scale)
-    # a shape compared with an edited copy of itself: equal when both are empty
-    report["iou"] = {"T1": iou(tess.t1.points, cur.t1.points, empty=1.0),
-                     "T2": iou(tess.t2.points, cur.t2.points, empty=1.0)}
+    iou_reference = None
     if reference is not None:
-        report["iou_reference"] = {
+        iou_reference = {
             when: {"T1": iou(reference[0].points, t.t1.points, empty=1.0),
                    "T2": iou(reference[1].points, t.t2.points, empty=1.0)}
             for when, t in (("before", tess), ("after", cur))
         }
-    report["dual_error"] = float(dual_error(cur.t1, cur.t2))
-    report["cdd"] = {"T1": cdd(cur.t1, cur.rotation), "T2": cdd(cur.t2, opposite(cur.rotation))}
+    start, res = done.start, done.res
+    report = RepairReport(
+        target_angle_deg=done.target_angle_deg, free_angle_before_deg=round(start.angle_deg, 4),
+        status=done.status, free_angle_after_deg=round(res.angle_deg, 4),
+        reached=res.angle_deg >= done.target_angle_deg, iterations=done.iterations,
+        points_moved=int(np.sum(moved > 1e-12 * scale)), max_move=float(moved.max()),
+        max_move_rel=float(moved.max() / scale),
+        # a shape compared with an edited copy of itself: equal when both are empty
+        iou={"T1": iou(tess.t1.points, cur.t1.points, empty=1.0), "T2": iou(tess.t2.points, cur.t2.points, empty=1.0)},
+        dual_error=float(dual_error(cur.t1, cur.t2)),
+        cdd={"T1": cdd(cur.t1, cur.rotation), "T2": cdd(cur.t2, opposite(cur.rotation))},
+        limit_before=None if start.limit is None else start.limit.to_dict(),
+        limit_after=None if res.limit is None else res.limit.to_dict(),
+        iou_reference=iou_reference)
     if cur is not tess:
         md = dict(cur.metadata)
-        md["repair"] = {k: v for k, v in report.items() if k not in ("limit_before", "limit_after")}
+        # its provenance: the report without the collisions before and after
+        md["repair"] = {k: v for k, v in report.to_dict().items() if k not in ("limit_before", "limit_after")}
         cur = cur.replace(metadata=md)
     return cur, report

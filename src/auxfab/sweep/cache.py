@@ -167,7 +167,7 @@ def _from_document(doc: Any, key: str, source: str) -> Prepared | None:
         return None
     deploy = doc["deploy"]
     return Prepared(tess.replace(metadata=doc["metadata"]), OptimizeReport.from_dict(doc["optimize"]),
-                    DeploySummary.from_dict(deploy, deploy.get("repair")))
+                    DeploySummary.from_dict(deploy))
 
 
 def prepared(out: Path, input_sha: str, config: RunConfig) -> Prepared:
