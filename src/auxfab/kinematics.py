@@ -43,6 +43,9 @@ import numpy as np
 from .errors import NotDeployable
 from .geometry import rotation_matrix
 from .model import Tessellation
+
+# the auxetic range is a property of the lattice's strain rate (auxfab.poisson); importable from here too
+from .poisson import AuxeticRange, area_ratio, auxetic_range, poisson_ratio
 from .tiling import (
     Hinge,
     Placement,
@@ -399,123 +402,6 @@ def max_free_angle(tess: Tessellation, rows: int = 4, cols: int = 4, max_angle_d
     return FreeAngle(lo, top, _limit(tess, rows, cols, hi, rel_area), evals)
 
 
-# -- the auxetic range -------------------------------------------------------
-
-@dataclass(frozen=True)
-class AuxeticRange:
-    """Result of :func:`auxetic_range`: the per-tile angles at which the lattice widens in every direction.
-
-    Attributes
-    ----------
-    start_deg, end_deg : float
-        The first interval ``[start_deg, end_deg]`` of ``[0, max_angle_deg]``
-        on which the strain rate is positive definite (degrees); both 0 when
-        there is none.
-    max_angle_deg : float
-        End of the searched range.
-    """
-
-    start_deg: float
-    end_deg: float
-    max_angle_deg: float
-
-    @property
-    def empty(self) -> bool:
-        """True when no angle of the searched range is auxetic."""
-        return not self.end_deg > self.start_deg
-
-    def contains(self, angle_deg: float) -> bool:
-        """True when ``angle_deg`` lies in ``[start_deg, end_deg]``."""
-        return not self.empty and self.start_deg <= angle_deg <= self.end_deg
-
-    def to_dict(self) -> dict | None:
-        """``{"start_deg", "end_deg"}`` rounded to 1e-4 degree, None when empty."""
-        if self.empty:
-            return None
-        return {"start_deg": round(self.start_deg, 4), "end_deg": round(self.end_deg, 4)}
-
-
-def _lattice_basis(tess: Tessellation) -> tuple[np.ndarray, np.ndarray]:
-    """``(C, S)``, each ``(2, 2)``, with lattice vectors ``L(t) = cos(t) C + sin(t) S``.
-
-    Every tile turns by ``+t`` or ``-t``, so each lattice vector is a sum of
-    ``R(t) w`` and ``R(-t) w'`` terms, which is exactly of this form; two
-    evaluations of :func:`auxfab.tiling.lattice_vectors` give it.
-    """
-    from .tiling import lattice_vectors
-
-    return lattice_vectors(tess, 0.0), lattice_vectors(tess, 0.5 * math.pi)
-
-
-def _min_strain_rate(c: np.ndarray, s: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """``(n,)`` smallest eigenvalue of the symmetric strain rate ``sym(L' L^-1)`` at angles ``t`` ``(n,)``."""
-    cos, sin = np.cos(t)[:, None, None], np.sin(t)[:, None, None]
-    lat, dlat = cos * c + sin * s, cos * s - sin * c
-    with np.errstate(divide="ignore", invalid="ignore"):
-        g = dlat @ np.linalg.inv(lat)
-    exx, eyy, exy = g[:, 0, 0], g[:, 1, 1], 0.5 * (g[:, 0, 1] + g[:, 1, 0])
-    return 0.5 * (exx + eyy) - np.hypot(0.5 * (exx - eyy), exy)
-
-
-def auxetic_range(tess: Tessellation, max_angle_deg: float = 45.0, *, tol_deg: float = 1e-6) -> AuxeticRange:
-    """The per-tile angles at which the deploying lattice widens in every direction.
-
-    The lattice is auxetic at angle ``theta`` when its strain rate ``E``
-    (the symmetric part of ``(dL/dtheta) L^-1``, see :mod:`auxfab.poisson`)
-    is positive definite: every line of the plane lengthens as the structure
-    opens, so the Poisson's ratio is negative in every direction.  It usually
-    holds from the closed state on and ends well before the free angle
-    (:func:`max_free_angle`): rotating ``a x b`` rectangles are auxetic up
-    to ``atan(min(a/b, b/a))``.
-
-    Parameters
-    ----------
-    tess : Tessellation
-        Only its frame and rotation matter.
-    max_angle_deg : float
-        End of the searched range ``[0, max_angle_deg]``, degrees.
-    tol_deg : float
-        Accuracy of the interval's ends, degrees.
-
-    Returns
-    -------
-    AuxeticRange
-        The first auxetic interval of the range (``start_deg`` is 0 unless
-        the closed lattice shears).
-
-    Examples
-    --------
-    >>> from auxfab.optimization import optimize
-    >>> from auxfab.examples import example
-    >>> tess = optimize(example())
-    >>> r = auxetic_range(tess)
-    >>> r.start_deg, 0 < r.end_deg < max_free_angle(tess).angle_deg
-    (0.0, True)
-    """
-    c, s = _lattice_basis(tess)
-    top = math.radians(max_angle_deg)
-    n = max(2, int(math.ceil(max_angle_deg / 0.05)) + 1)
-    t = np.linspace(0.0, top, n)
-    pos = _min_strain_rate(c, s, t) > 0
-    if not pos.any():
-        return AuxeticRange(0.0, 0.0, float(max_angle_deg))
-    i = int(np.argmax(pos))
-    j = i + int(np.argmin(pos[i:])) - 1 if not pos[i:].all() else n - 1
-
-    def edge(lo: float, hi: float, inside_lo: bool) -> float:
-        while math.degrees(hi - lo) > tol_deg:
-            mid = 0.5 * (lo + hi)
-            if (_min_strain_rate(c, s, np.array([mid]))[0] > 0) == inside_lo:
-                lo = mid
-            else:
-                hi = mid
-        return lo if inside_lo else hi
-
-    start = 0.0 if i == 0 else edge(float(t[i - 1]), float(t[i]), False)
-    end = top if j == n - 1 else edge(float(t[j]), float(t[j + 1]), True)
-    return AuxeticRange(math.degrees(start), math.degrees(end), float(max_angle_deg))
-
-
 # -- the paper's inequality ---------------------------------------------------
 
 def _holes(tess: Tessellation, rows: int, cols: int) -> list[tuple[Hinge, Hinge]]:
@@ -645,8 +531,6 @@ def deploy_summary(tess: Tessellation, rows: int = 4, cols: int = 4, max_angle_d
     (``angle_deg``, ``ratio`` deployed/closed at the same angles).
     Non-finite ratios (where a strain rate vanishes) are null.
     """
-    from .poisson import area_ratio, poisson_ratio
-
     require_exact_dual(tess)
     if free is None:
         free = max_free_angle(tess, rows, cols, max_angle_deg)
