@@ -200,7 +200,7 @@ def test_merged_edges_never_repeat_points_and_keep_the_curve():
 
 
 def test_a_point_on_the_hinge_gets_a_radius_of_its_own():
-    from auxfab.optimization import _outward_radii
+    from auxfab.deployable import _outward_radii
 
     rho = _outward_radii(np.array([0.0, 0.0, 0.5, 1.0, 2.0]), np.zeros(4), 1e-6)
     assert np.all(np.diff(rho) > 0) and rho[-1] == 2.0  # strictly outward, the far anchor fixed

@@ -431,7 +431,7 @@ def test_enforcement_falls_back_toward_the_chord_when_rays_cannot_fix_an_edge():
 
 @pytest.mark.parametrize("seed", range(20))
 def test_outward_radii_property(seed):
-    from auxfab.optimization import _outward_radii
+    from auxfab.deployable import _outward_radii
 
     rng = np.random.default_rng(seed)
     m = int(rng.integers(3, 40))
