@@ -8,6 +8,7 @@ from auxfab.errors import InvalidShape
 from auxfab.io import read_outline
 from auxfab.similarity import posed_iou, silhouette_iou
 from auxfab.tessellate import Outline
+from auxfab.tessellate import candidates as ca
 from auxfab.tessellate import search as se
 from conftest import exact
 
@@ -31,10 +32,10 @@ def test_posed_iou_finds_a_figure_turned_half_round_where_one_start_does_not():
     assert posed_iou(knight, plane) < 0.8
 
 
-def _candidate(sa, sb, angle_deg: float, proxy: float, rotation: str = "ccw") -> se._Candidate:
+def _candidate(sa, sb, angle_deg: float, proxy: float, rotation: str = "ccw") -> ca._Candidate:
     tess = exact([1.0, 0.0], [0.0, 1.0], rotation=rotation)
     z = complex(np.exp(1j * np.deg2rad(angle_deg)))
-    return se._Candidate(np.asarray(sa, float), np.asarray(sb, float), (z, 0j), proxy=proxy, tess=tess, raw=tess.t1)
+    return ca._Candidate(np.asarray(sa, float), np.asarray(sb, float), (z, 0j), proxy=proxy, tess=tess, raw=tess.t1)
 
 
 def test_finalists_drop_near_twins_and_try_each_rotation_of_b_first():
@@ -44,23 +45,23 @@ def test_finalists_drop_near_twins_and_try_each_rotation_of_b_first():
     same_turn = _candidate(np.add(base, 0.1), base, 10.0, 0.8)
     quarter = _candidate(np.add(base, 0.05), np.add(base, 0.2), 95.0, 0.6)
     other_way = _candidate(base, base, 0.0, 0.7, rotation="cw")  # the other turn is no twin
-    fallback = _candidate(np.add(base, 0.15), base, 180.0, se.FALLBACK)
-    order = se._diverse([twin, quarter, fallback, same_turn, other_way, best], keep=10)
+    fallback = _candidate(np.add(base, 0.15), base, 180.0, ca.FALLBACK)
+    order = ca._diverse([twin, quarter, fallback, same_turn, other_way, best], keep=10)
     # the best of B's rotations near 0 and near 95 degrees first; a fallback is no rotation's head
-    assert [c.proxy for c in order] == [0.9, 0.6, 0.8, 0.7, se.FALLBACK]
+    assert [c.proxy for c in order] == [0.9, 0.6, 0.8, 0.7, ca.FALLBACK]
     assert all(c is not twin for c in order)
-    assert len(se._diverse([twin, quarter, fallback, same_turn, other_way, best], keep=2)) == 2
+    assert len(ca._diverse([twin, quarter, fallback, same_turn, other_way, best], keep=2)) == 2
 
 
 def test_single_shape_t1_is_built_by_arap_where_the_cheap_warp_crosses(monkeypatch):
     outline = Outline(*read_outline(KNIGHT))
-    anchors = [c.sa for c in se.tessellate_one(outline, keep=8)]
+    anchors = [c.sa for c in ca.tessellate_one(outline, keep=8)]
 
     def crossing(shape, targets):
         raise InvalidShape("the cheap warp crosses")
 
-    monkeypatch.setattr(se, "_warp_shape", crossing)
-    built = [se._single_build(outline, sa, 160, "auto") for sa in anchors]
+    monkeypatch.setattr(ca, "_warp_shape", crossing)
+    built = [ca._single_build(outline, sa, 160, "auto") for sa in anchors]
     built = [b for b in built if b[2] is not None]
     assert len(built) >= 2  # ARAP builds the knight with a simple dual on several of its best anchor sets
     s1, t1, t2, _ = built[0]
@@ -75,9 +76,9 @@ def test_pair_candidates_whose_cheap_blend_crosses_still_reach_the_full_pipeline
     from auxfab.metric import cdd, opposite
 
     a, b = (Outline(*read_outline(f"glyph:{c}@DejaVu Sans")) for c in "♥★")
-    monkeypatch.setattr(se, "_merged", lambda *args: None)  # every cheap blend "crosses"
-    cands = se.tessellate_two(a, b, keep=3)
-    assert cands and all(c.proxy == se.FALLBACK and c.iou == () for c in cands)
+    monkeypatch.setattr(ca, "_merged", lambda *args: None)  # every cheap blend "crosses"
+    cands = ca.tessellate_two(a, b, keep=3)
+    assert cands and all(c.proxy == ca.FALLBACK and c.iou == () for c in cands)
     best, spent = se._best_optimized(cands, "auto", [a, b])
     assert spent == min(len(cands), se.BUDGET)
     out = best.result.tessellation
@@ -87,7 +88,7 @@ def test_pair_candidates_whose_cheap_blend_crosses_still_reach_the_full_pipeline
 
 def test_placement_refinement_moves_one_anchor_and_never_loses_to_the_winner():
     a, b = (Outline(*read_outline(f"glyph:{c}@DejaVu Sans")) for c in "♥★")
-    best, _ = se._best_optimized(se.tessellate_two(a, b, keep=2), "auto", [a, b])
+    best, _ = se._best_optimized(ca.tessellate_two(a, b, keep=2), "auto", [a, b])
     near = se._nudged(best, [a, b], 160, "auto")
     assert len(near) >= 8
     here = np.concatenate([best.sa, best.sb])

@@ -25,7 +25,8 @@ outline) in three stages:
    hinge distance), and scored by the IoU of each input with its tile.
 
 The package holds the batch scores (:mod:`.batch`), the shape helpers
-(:mod:`.shapes`) and the search itself (:mod:`.search`).
+(:mod:`.shapes`), the candidates built and scored cheaply (:mod:`.candidates`)
+and the search over them (:mod:`.search`).
 
 The best ``candidates`` then go through the full :func:`auxfab.optimization.optimize`
 (near twins dropped, the best candidate of each rotation of ``B`` first, within a
@@ -44,7 +45,8 @@ arrays and knows no file names: :mod:`auxfab.inputs` reads them (through
 from __future__ import annotations
 
 from .batch import GRID, FrameLimits
-from .search import DEFAULT_POINTS, Tessellated, check_options, from_outlines, tessellate_one, tessellate_two
+from .candidates import DEFAULT_POINTS, tessellate_one, tessellate_two
+from .search import Tessellated, check_options, from_outlines
 from .shapes import Outline, best_fit_iou, monotone_edges, silhouette_iou
 
 __all__ = [
