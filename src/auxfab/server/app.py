@@ -43,6 +43,17 @@ from typing import Any
 from ..errors import AuxfabError
 from . import editor, limits
 from .guard import server_config
+from .handling import (
+    RequestError,
+    answer,
+    capped_receive,
+    check_declared,
+    compute,
+    error_response,
+    read_body,
+    require_type,
+    run_cpu,
+)
 from .jobs import Busy, Job, JobManager
 
 __all__ = ["create_app", "serve", "ServeError", "STATIC"]
@@ -53,143 +64,6 @@ STATIC = Path(str(resources.files("auxfab.server") / "static"))
 
 class ServeError(AuxfabError, OSError):
     """The server cannot start (the address is taken or invalid)."""
-
-
-class _HTTPError(Exception):
-    def __init__(self, status: int, message: str, close: bool = False) -> None:
-        super().__init__(message)
-        self.status = status
-        self.close = close  # the body may be unread: end the connection after the answer
-
-
-def _error(status: int, message: str, headers: dict | None = None):
-    from starlette.responses import JSONResponse
-
-    return JSONResponse({"error": message}, status_code=status, headers=headers)
-
-
-def _media_type(request) -> str:
-    return (request.headers.get("content-type") or "").split(";", 1)[0].strip().lower()
-
-
-def _require_type(request, media: str, what: str) -> None:
-    """Refuse (415) a body that is not of type ``media`` (a text/plain "JSON" body is how a form posts)."""
-    got = _media_type(request)
-    if got != media:
-        raise _HTTPError(415, f"{what} must be sent as {media}, not {got or 'no content type'}", close=True)
-
-
-def _too_large(cap: int) -> _HTTPError:
-    return _HTTPError(413, f"the request is over {cap} bytes; the editor takes at most {cap} bytes", close=True)
-
-
-def _declared(request, cap: int) -> None:
-    """Refuse at once a body whose Content-Length is over ``cap`` (the bytes read are counted anyway)."""
-    size = request.headers.get("content-length")
-    if size is not None and (not size.isdigit() or int(size) > cap):
-        raise _too_large(cap)
-
-
-def _capped(receive, cap: int):
-    """``receive`` that counts the body bytes actually received and refuses (413) past ``cap``.
-
-    Content-Length and Transfer-Encoding are not trusted: the count is of what arrives.
-    """
-    total = 0
-
-    async def counted():
-        nonlocal total
-        message = await receive()
-        if message["type"] == "http.request":
-            total += len(message.get("body", b""))
-            if total > cap:
-                raise _too_large(cap)
-        return message
-
-    return counted
-
-
-async def _body(request, cap: int, keep: bool = True) -> bytes:
-    """The request body, read until ``cap`` bytes and refused (413) past them (``keep=False``: dropped)."""
-    from starlette.requests import ClientDisconnect, Request
-
-    _declared(request, cap)
-    chunks = []
-    try:
-        async for chunk in Request(request.scope, _capped(request.receive, cap)).stream():
-            if keep:
-                chunks.append(chunk)
-    except ClientDisconnect:
-        raise _HTTPError(400, "the client went away before the request ended", close=True) from None
-    return b"".join(chunks)
-
-
-def _depth_ok(doc: Any, cap: int) -> bool:
-    """Whether ``doc`` nests arrays and objects at most ``cap`` deep (an iterative walk: no recursion)."""
-    stack = [(doc, 1)]
-    while stack:
-        value, depth = stack.pop()
-        if isinstance(value, (dict, list)):
-            if depth > cap:
-                return False
-            items = value.values() if isinstance(value, dict) else value
-            stack.extend((v, depth + 1) for v in items if isinstance(v, (dict, list)))
-    return True
-
-
-def _parse(body: bytes) -> dict:
-    """A JSON object from ``body``: 400 when it is not JSON, not an object, or nested too deep."""
-    try:
-        doc = json.loads(body)
-    except RecursionError:
-        doc = None
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise _HTTPError(400, f"the request is not JSON ({exc})") from None
-    if doc is None or not _depth_ok(doc, limits.MAX_JSON_DEPTH):
-        raise _HTTPError(400, f"the request nests arrays or objects over {limits.MAX_JSON_DEPTH} deep")
-    if not isinstance(doc, dict):
-        raise _HTTPError(400, "the request must be a JSON object")
-    return doc
-
-
-async def _cpu(request, fn, *args):
-    """``fn(*args)`` in a thread, at most :data:`limits.CPU_THREADS` at once; 503 after waiting too long."""
-    import anyio
-
-    limiter = request.app.state.cpu
-    try:
-        with anyio.fail_after(limits.CPU_WAIT_S):
-            await limiter.acquire()
-    except TimeoutError:
-        raise Busy(f"busy: the server computed other requests for {limits.CPU_WAIT_S:g} s; try again") from None
-    try:
-        return await anyio.to_thread.run_sync(_contained, fn, args)
-    finally:
-        limiter.release()
-
-
-def _contained(fn, args):
-    try:
-        return fn(*args)
-    except RecursionError:  # a structure the checks let through nests too deep for a reader
-        raise _HTTPError(400, "the request nests too deeply for the editor") from None
-
-
-async def _compute(request, fn):
-    """Read a JSON request and compute ``fn(doc)``, parsing and computing off the event loop."""
-    _require_type(request, "application/json", "the request")
-    body = await _body(request, limits.MAX_BODY_BYTES)
-    return await _cpu(request, lambda: fn(_parse(body)))
-
-
-async def _answer(request, fn):
-    """Answer a JSON request with ``fn(doc)`` (a JSON value), rendered in the thread too.
-
-    A 12 x 12 pose of 5,000-point tiles is megabytes of JSON: not for the event loop.
-    """
-    from starlette.responses import JSONResponse
-
-    return await _compute(request, lambda doc: JSONResponse(fn(doc)))
 
 
 def _shown(name: str | None, k: int) -> str:
@@ -205,7 +79,7 @@ def _suffix(name: str) -> str:
     suffix = Path(name).suffix.lower()
     if suffix not in READERS:
         known = ", ".join(sorted(READERS))
-        raise _HTTPError(415, f"{name}: unknown file type {suffix or '(none)'!r}; upload one of {known}")
+        raise RequestError(415, f"{name}: unknown file type {suffix or '(none)'!r}; upload one of {known}")
     return suffix
 
 
@@ -265,7 +139,7 @@ async def _example(request):
 
     from ..examples import example as built_in
 
-    return await _cpu(request, lambda: JSONResponse(editor.view(built_in())))
+    return await run_cpu(request, lambda: JSONResponse(editor.view(built_in())))
 
 
 def _tessellation_and_grid(doc: dict):
@@ -273,21 +147,21 @@ def _tessellation_and_grid(doc: dict):
 
 
 async def _metric(request):
-    return await _answer(request, lambda doc: editor.metric_view(editor.read_tessellation(doc.get("tessellation"))))
+    return await answer(request, lambda doc: editor.metric_view(editor.read_tessellation(doc.get("tessellation"))))
 
 
 async def _deploy(request):
-    return await _answer(request, lambda doc: editor.deploy_view(*_tessellation_and_grid(doc)))
+    return await answer(request, lambda doc: editor.deploy_view(*_tessellation_and_grid(doc)))
 
 
 async def _pose(request):
-    return await _answer(request, lambda doc: editor.pose_view(*_tessellation_and_grid(doc), doc.get("angle_deg")))
+    return await answer(request, lambda doc: editor.pose_view(*_tessellation_and_grid(doc), doc.get("angle_deg")))
 
 
 async def _presets(request):
     from starlette.responses import JSONResponse
 
-    return await _cpu(request, lambda: JSONResponse({"presets": editor.preset_forms()}))
+    return await run_cpu(request, lambda: JSONResponse({"presets": editor.preset_forms()}))
 
 
 def _checked(doc: dict) -> dict:
@@ -296,7 +170,7 @@ def _checked(doc: dict) -> dict:
 
 
 async def _check(request):
-    return await _answer(request, _checked)
+    return await answer(request, _checked)
 
 
 async def _read_form(request, folder: Path) -> tuple[list[str], list[str]]:
@@ -304,12 +178,12 @@ async def _read_form(request, folder: Path) -> tuple[list[str], list[str]]:
     from starlette.datastructures import UploadFile
     from starlette.requests import ClientDisconnect, Request
 
-    capped = Request(request.scope, _capped(request.receive, limits.MAX_UPLOAD_BYTES))
+    capped = Request(request.scope, capped_receive(request.receive, limits.MAX_UPLOAD_BYTES))
     try:
         async with capped.form(max_files=2, max_fields=4) as form:
             files = [f for _, f in form.multi_items() if isinstance(f, UploadFile)]
             if not 1 <= len(files) <= 2:
-                raise _HTTPError(400, f"upload one tessellation or one or two shapes, not {len(files)} files")
+                raise RequestError(400, f"upload one tessellation or one or two shapes, not {len(files)} files")
             shown = [_shown(f.filename, k) for k, f in enumerate(files)]
             names = [f"input{k + 1}{_suffix(s)}" for k, s in enumerate(shown)]
             for f, name in zip(files, names):
@@ -317,7 +191,7 @@ async def _read_form(request, folder: Path) -> tuple[list[str], list[str]]:
                     while chunk := await f.read(2**20):
                         out.write(chunk)
     except ClientDisconnect:
-        raise _HTTPError(400, "the client went away before the upload ended", close=True) from None
+        raise RequestError(400, "the client went away before the upload ended", close=True) from None
     return names, shown
 
 
@@ -326,17 +200,17 @@ async def _upload(request):
     from starlette.responses import JSONResponse
 
     manager = _jobs(request)
-    _require_type(request, "multipart/form-data", "an upload")
-    _declared(request, limits.MAX_UPLOAD_BYTES)
+    require_type(request, "multipart/form-data", "an upload")
+    check_declared(request, limits.MAX_UPLOAD_BYTES)
     try:
         slot = manager.reserve()  # Busy (503) before the upload is stored or decoded
     except Busy:
-        await _body(request, limits.MAX_UPLOAD_BYTES, keep=False)  # so that the client reads the answer
+        await read_body(request, limits.MAX_UPLOAD_BYTES, keep=False)  # so that the client reads the answer
         raise
     folder = manager.new_folder()
     try:
         names, shown = await _read_form(request, folder)
-        view = await _cpu(request, _readable, [folder / n for n in names], shown)
+        view = await run_cpu(request, _readable, [folder / n for n in names], shown)
         if view is not None:
             return JSONResponse(view)
         return _job_answer(manager.submit("tessellate", {"inputs": names, "shown": shown}, folder, slot=slot))
@@ -352,7 +226,7 @@ def _glyph_specs(doc: dict) -> list[str]:
     chars = [c for c in (doc.get("char"), doc.get("char2")) if c]
     if not chars or not all(isinstance(c, str) and 1 <= len(c) <= limits.MAX_GLYPH_CHARS and "@" not in c
                             for c in chars):
-        raise _HTTPError(400, "give one character (or U+XXXX) per glyph; the font is always the default")
+        raise RequestError(400, "give one character (or U+XXXX) per glyph; the font is always the default")
     specs = [f"glyph:{c}" for c in chars]
     for s in specs:
         parse_glyph_spec(s)  # the CLI's message for a bad character
@@ -360,7 +234,7 @@ def _glyph_specs(doc: dict) -> list[str]:
 
 
 async def _glyph(request):
-    specs = await _compute(request, _glyph_specs)
+    specs = await compute(request, _glyph_specs)
     return _job_answer(_jobs(request).submit("tessellate", {"inputs": specs}))
 
 
@@ -370,26 +244,26 @@ def _job_payload(doc: dict) -> dict:
 
     kind = doc.get("kind")
     if kind not in ("optimize", "run"):
-        raise _HTTPError(400, f"kind {str(kind)[:40]!r} is unknown; use optimize or run")
+        raise RequestError(400, f"kind {str(kind)[:40]!r} is unknown; use optimize or run")
     tess = editor.read_tessellation(doc.get("tessellation"))
     payload: dict[str, Any] = {"tessellation": jsonfmt.to_document(tess)}
     if kind == "run":
         form = doc.get("form")
         if form is not None and not isinstance(form, dict):
-            raise _HTTPError(400, "form must be an object of the run form's fields")
+            raise RequestError(400, "form must be an object of the run form's fields")
         payload["options"] = editor.run_options(form or {})
     return {"kind": kind, "payload": payload}
 
 
 async def _submit(request):
-    job = await _compute(request, _job_payload)
+    job = await compute(request, _job_payload)
     return _job_answer(_jobs(request).submit(job["kind"], job["payload"]))
 
 
 def _job_of(request) -> Job:
     job = _jobs(request).get(request.path_params["id"])
     if job is None:
-        raise _HTTPError(404, "no such job (it finished and was removed, or never existed)")
+        raise RequestError(404, "no such job (it finished and was removed, or never existed)")
     return job
 
 
@@ -433,7 +307,7 @@ async def _cancel(request):
 def _finished_run(request) -> tuple[Job, list[str]]:
     job = _job_of(request)
     if job.kind != "run" or job.outcome is None or job.state != "done":
-        raise _HTTPError(409, f"the job is a {job.kind} job in state {job.state}; only a finished run has files")
+        raise RequestError(409, f"the job is a {job.kind} job in state {job.state}; only a finished run has files")
     return job, job.outcome["result"]["files"]
 
 
@@ -443,7 +317,7 @@ async def _file(request):
     job, files = _finished_run(request)
     k = request.path_params["k"]
     if not 0 <= k < len(files):
-        raise _HTTPError(404, f"the run wrote {len(files)} files; there is no file {k}")
+        raise RequestError(404, f"the run wrote {len(files)} files; there is no file {k}")
     media = "model/stl" if files[k].endswith(".stl") else "application/octet-stream"
     return FileResponse(job.folder / "out" / files[k], media_type=media)
 
@@ -457,7 +331,7 @@ async def _download(request):
     job, _ = _finished_run(request)
     manager = _jobs(request)
     if not manager.begin_download(job):
-        raise _HTTPError(404, "no such job (it finished and was removed, or never existed)")
+        raise RequestError(404, "no such job (it finished and was removed, or never existed)")
     try:
         zip_path = await run_in_threadpool(_zip, job.folder / "out", job.folder)
     except BaseException:
@@ -515,21 +389,21 @@ def _handlers() -> dict:
 
     async def on_auxfab(request, exc):
         if isinstance(exc, Busy):
-            return _error(503, str(exc), {"Retry-After": "5"})
-        return _error(422, error_text(exc))
+            return error_response(503, str(exc), {"Retry-After": "5"})
+        return error_response(422, error_text(exc))
 
     async def on_http(request, exc):
-        if isinstance(exc, _HTTPError):
-            return _error(exc.status, str(exc), {"Connection": "close"} if exc.close else None)
-        return _error(exc.status_code, str(exc.detail))
+        if isinstance(exc, RequestError):
+            return error_response(exc.status, str(exc), {"Connection": "close"} if exc.close else None)
+        return error_response(exc.status_code, str(exc.detail))
 
     async def on_gone(request, exc):
-        return _error(400, "the client went away before the request ended", {"Connection": "close"})
+        return error_response(400, "the client went away before the request ended", {"Connection": "close"})
 
     async def on_bug(request, exc):  # the server's boundary: one line for the page (Starlette logs the bug)
-        return _error(500, f"internal error: {type(exc).__name__}: {exc} (a bug in auxfab)")
+        return error_response(500, f"internal error: {type(exc).__name__}: {exc} (a bug in auxfab)")
 
-    return {AuxfabError: on_auxfab, _HTTPError: on_http, HTTPException: on_http, ClientDisconnect: on_gone,
+    return {AuxfabError: on_auxfab, RequestError: on_http, HTTPException: on_http, ClientDisconnect: on_gone,
             Exception: on_bug}
 
 
