@@ -22,11 +22,12 @@ from test_kinematics import non_adjacent_design
 
 #: RunConfig fields that optimize, repair and the deploy check never see: a new field must be put here or
 #: in PREPARE_FIELDS (and so in the cache key), which is what this list makes someone decide.
-NOT_PREPARE = {"joint", "cell_mm", "cell_search", "height_mm", "angle_deg", "kerf_mm", "bed_mm", "sheet_mm", "labels", "step",
-               "output", "progress", "joint_overrides", "clean_stale", "jobs"}
+NOT_PREPARE = {"joint", "cell_mm", "cell_search", "height_mm", "angle_deg", "kerf_mm", "bed_mm", "sheet_mm",
+               "labels", "step", "output", "progress", "joint_overrides", "clean_stale", "jobs"}
 
 #: A value other than the default for each RunConfig field.
-OTHER = {"inputs": ("other.json",), "joint": "bridge-pla", "grid": (2, 3), "cell_mm": 30.0, "cell_search": False, "height_mm": 5.0,
+OTHER = {"inputs": ("other.json",), "joint": "bridge-pla", "grid": (2, 3), "cell_mm": 30.0, "cell_search": False,
+         "height_mm": 5.0,
          "angle_deg": 10.0, "kerf_mm": 0.1, "bed_mm": (200.0, 200.0), "sheet_mm": (300.0, 300.0),
          "labels": "off", "step": True, "output": "elsewhere", "frame": "square", "rotation": "cw", "points": 80,
          "prefer": "auxetic", "merge": "edge", "fit": "none", "repair_target_deg": 20.0, "max_angle_deg": 40.0,
