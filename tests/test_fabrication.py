@@ -242,10 +242,11 @@ def test_bad_parameters_are_clear_errors(square_tessellation, tmp_path):
         fabricate(square_tessellation, joint=bad, grid=(2, 2))
     with pytest.raises(JointError, match="unknown"):
         fabricate(square_tessellation, joint="snap", grid=(2, 2))
+    # a cell given that is too small for the joint is refused (a default one grows: test_acceptance_joints)
     with pytest.raises(FabricationError, match="too small"):
-        fabricate(square_tessellation, joint="snap-ring", grid=(2, 2), cell_mm=8.0)
-    with pytest.raises(FabricationError, match="too small"):
-        fabricate(square_tessellation, joint="bridge-leather", grid=(2, 2), cell_mm=8.0)  # necks <= 0.45 x 8 mm
+        fabricate(square_tessellation, joint="snap-ring", grid=(2, 2), cell_mm=8.0, cell_search=False)
+    with pytest.raises(FabricationError, match="too small"):  # necks <= 0.45 x 8 mm
+        fabricate(square_tessellation, joint="bridge-leather", grid=(2, 2), cell_mm=8.0, cell_search=False)
     with pytest.raises(FabricationError, match="outside"):
         fabricate(square_tessellation, joint="snap-ring", grid=(2, 2), angle_deg=1.0)
 
