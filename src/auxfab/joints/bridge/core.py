@@ -36,13 +36,13 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import CellTooSmall, FabricationError, JointError
-from ..geometry import close_cracks
-from ..parts import Part
-from ..records import Checks, FabricationReport, FabricationSpec, RangeChoice
-from ..solids import SolidCheck, check_solid, extrude, part_wall
-from . import JointPreset
-from .patch import PatchGeometry, corner_width, longest_arc
+from ...errors import CellTooSmall, FabricationError, JointError
+from ...geometry import close_cracks
+from ...parts import Part
+from ...records import Checks, FabricationReport, FabricationSpec, RangeChoice
+from ...solids import SolidCheck, check_solid, extrude, part_wall
+from .. import JointPreset
+from ..patch import PatchGeometry, corner_width, longest_arc
 
 __all__ = ["build_bridge", "neck_strain", "choose_neck"]
 
@@ -271,7 +271,7 @@ def _fits_bed(tiles: list, p: Mapping[str, Any], spec: FabricationSpec, grid: tu
     """Refuse a sheet whose placed tiles are already larger than the print or laser bed."""
     import shapely
 
-    from .plates import check_sheet_fits
+    from ..plates import check_sheet_fits
 
     check_sheet_fits(shapely.union_all(tiles).convex_hull, p["process"], spec, 5.0, grid)
 
@@ -511,8 +511,8 @@ MESH_PER_WIDTH = 4.0
 def _fe_checks(geom: PatchGeometry, tiles: list, necks: _Necks, hp: np.ndarray, sheet: Any, w: float,
                length: float, rotations: tuple[float, float], allowable: float) -> tuple[list, Any]:
     """The FE check of every hinge's neck, each distinct neck (:func:`neck_key`) solved once."""
-    from ..records import NeckField
-    from .neck_check import check_neck, neck_key, neck_model
+    from ...records import NeckField
+    from ..neck_check import check_neck, neck_key, neck_model
 
     cache: dict[tuple, Any] = {}
     checks = []

@@ -60,10 +60,10 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import CellTooSmall, FabricationError, JointError
-from ..parts import Part
-from ..records import Checks, FabricationReport, FabricationSpec
-from ..solids import (
+from ...errors import CellTooSmall, FabricationError, JointError
+from ...parts import Part
+from ...records import Checks, FabricationReport, FabricationSpec
+from ...solids import (
     SolidCheck,
     WallMemo,
     bounds,
@@ -86,14 +86,14 @@ from ..solids import (
     vertical_wall,
     volume,
 )
-from . import JointPreset
-from .loose_pin import bridge_length, loose_pin, pin_parts, t1_socket
-from .neighbourhood import motion, neighbourhoods, pair_classes, sweep_region
-from .part_ids import deboss_ids
-from .patch import PatchGeometry, corner_width, interval_where
-from .pin_styles import HardwareKit, hardware_kit
-from .snapfit import SnapCheck, insertion_check, require_insertion
-from .variants import part_variants
+from .. import JointPreset
+from ..loose_pin import bridge_length, loose_pin, pin_parts, t1_socket
+from ..neighbourhood import motion, neighbourhoods, pair_classes, sweep_region
+from ..part_ids import deboss_ids
+from ..patch import PatchGeometry, corner_width, interval_where
+from ..pin_styles import HardwareKit, hardware_kit
+from ..snapfit import SnapCheck, insertion_check, require_insertion
+from ..variants import part_variants
 
 __all__ = ["RingDims", "build_snap_ring", "interference", "assembly_matrices", "FLIP_T2"]
 
@@ -751,7 +751,7 @@ def _build_classes(geom: PatchGeometry, dims: RingDims, kits: _HingeKits, todo: 
     the files written from them, are the same bytes for any ``jobs``.  Two
     classes per job at least, or the pool costs more than it saves.
     """
-    from ..parallel import map_jobs
+    from ...parallel import map_jobs
 
     chunks = [todo[k::jobs] for k in range(jobs)] if jobs > 1 and len(todo) >= 2 * jobs else [todo]
     if len(chunks) == 1:
