@@ -73,14 +73,13 @@ def _pair(preset, params: dict, index: int, spec: FabricationSpec):
     from .errors import AuxfabError
     from .fabrication import fabricate
     from .joints.part_ids import deboss_ids
-    from .joints.snap_ring import RingDims
+    from .joints.registry import kind_of
     from .joints.variants import Variant
 
-    p = preset.replace(**params, id_depth_mm=0.0)  # the value is debossed instead of a variant ID
-    if p["pin"] == "auto":  # a coupon tests the printed snap: a pin that cannot snap is refused, not swapped
-        p = p.replace(pin="printed")
-    dims = RingDims(p, spec.height_mm)
-    cell = max(CELL_MM, 4 * dims.r_cut + 4.0)  # small tiles: a coupon should cost little filament
+    joint = kind_of(preset)
+    p = joint.coupon_preset(preset, params)  # the value is debossed instead of a variant ID
+    keepout = joint.keepout_mm(p, spec)
+    cell = max(CELL_MM, 4 * keepout + 4.0)  # small tiles: a coupon should cost little filament
     label = _label(params or {"clearance_mm": p["clearance_mm"]})  # the preset as is: its clearance
     try:
         fab = fabricate(square_pair(), joint=p, grid=(1, 2), spec=replace(spec, cell_mm=cell, angle_deg=None))
@@ -90,7 +89,7 @@ def _pair(preset, params: dict, index: int, spec: FabricationSpec):
     parts = [replace(q, name=n) for q, n in zip(sorted(fab.parts, key=lambda q: q.kind), names)]
     variants = [Variant(label, q.kind, (q.name,)) for q in parts]
     depth = preset["id_depth_mm"] or 0.5
-    parts, marks, missing = deboss_ids(parts, variants, keepout=dims.r_cut, depth=depth, smallest=2.0)
+    parts, marks, missing = deboss_ids(parts, variants, keepout=keepout, depth=depth, smallest=2.0)
     if missing:
         from .errors import FabricationError
 
@@ -121,13 +120,13 @@ def build_coupon(preset, varies: Sequence[tuple[str, list]], spec: FabricationSp
     FabricationError
         A pair that fails the joint's checks, or pairs that do not fit one bed.
     """
-    from .errors import FabricationError, JointError
+    from .errors import FabricationError
     from .joints.plates import pack_plates
+    from .joints.registry import kind_of
     from .parts import Fabrication
 
     spec = spec or FabricationSpec()
-    if preset.kind != "snap-ring":
-        raise JointError(f"joint preset {preset.name!r} is a {preset.kind} joint; coupons test snap-ring hinges")
+    kind_of(preset).coupon_preset(preset, {})  # a kind without coupons is refused before its values are checked
     combos = _combos(preset, varies)
     parts, pairs = [], []
     for i, params in enumerate(combos, start=1):
@@ -138,7 +137,7 @@ def build_coupon(preset, varies: Sequence[tuple[str, list]], spec: FabricationSp
     if len(plates) > 1:
         raise FabricationError(f"{len(pairs)} hinge pairs do not fit one {spec.bed_mm[0]:g}x{spec.bed_mm[1]:g} mm "
                                "bed; vary fewer values or give a larger bed", fields=("bed_mm",))
-    fab = Fabrication("snap-ring", tuple(parts), tuple(plates), 0.0, None)
+    fab = Fabrication(preset.kind, tuple(parts), tuple(plates), 0.0, None)
     return Coupon(preset.name, tuple(pairs), fab)
 
 

@@ -1,9 +1,10 @@
 """The fabricate stage: an exact tessellation -> real-size parts with joints.
 
-The joint builders (:mod:`auxfab.joints.snap_ring`, :mod:`auxfab.joints.bridge`)
-take ``(geometry, preset, spec)`` and return the parts and their
-:class:`~auxfab.records.FabricationReport`; this stage packs the parts on
-print plates (:func:`auxfab.joints.plates.pack_plates`).
+The preset's joint kind (:func:`auxfab.joints.registry.kind_of`: the snap
+rings of :mod:`auxfab.joints.snap_ring`, the bridges of
+:mod:`auxfab.joints.bridge`) builds the parts from ``(geometry, preset,
+spec)`` with their :class:`~auxfab.records.FabricationReport` and lays them
+out on print plates; this stage chooses the cell and the angle.
 
 >>> import numpy as np
 >>> from auxfab.model import Shape
@@ -24,7 +25,7 @@ from typing import Any
 from .errors import FabricationError
 from .joints import JointPreset, load_preset
 from .joints.patch import PatchGeometry
-from .joints.plates import pack_plates
+from .joints.registry import kind_of
 from .model import Tessellation
 from .parallel import resolve_jobs
 from .parts import Fabrication
@@ -145,7 +146,7 @@ def _at_a_cell_that_holds(tess: Tessellation, preset: JointPreset, spec: Fabrica
     from .errors import CellTooSmall
     from .joints.plates import SheetTooLarge
 
-    fixed = preset.kind == "bridge" and (preset.params["length_mm"] != "auto" or preset.params["width_mm"] != "auto")
+    fixed = kind_of(preset).fixes_size(preset)
     requested, cell = spec.cell_mm, spec.cell_mm
     small, large = 0.0, math.inf  # the largest cell refused on a check, the smallest too large for the bed
     tried: list[tuple[float, str]] = []
@@ -176,7 +177,7 @@ def _at_a_cell_that_holds(tess: Tessellation, preset: JointPreset, spec: Fabrica
         if not small < cell < large or large - small < 1.0:
             break
     assert first is not None
-    raise _cell_refusal(first, requested, tried, small, large, sheet=preset.kind == "bridge")
+    raise _cell_refusal(first, requested, tried, small, large, sheet=kind_of(preset).one_piece)
 
 
 def _with_cell_choice(fab: Fabrication, requested: float, tried: list[tuple[float, str]]) -> Fabrication:
@@ -210,15 +211,7 @@ def _cell_refusal(first: FabricationError, requested: float, tried: list[tuple[f
 
 def joint_range(geom: PatchGeometry, preset: JointPreset, spec: FabricationSpec) -> tuple[float, float]:
     """``(lo, hi)`` degrees: the per-tile angles the joint allows before its 3D checks (2D free range)."""
-    if preset.kind == "snap-ring":
-        from .joints.snap_ring import RingDims, free_range, resolve_pin
-
-        preset = resolve_pin(preset, spec.height_mm)[0]
-        return free_range(geom, RingDims(preset, spec.height_mm), preset.params["max_angle_deg"])
-    from .joints.bridge import deploy_range
-
-    lo, hi, _ = deploy_range(geom, preset.params, None)
-    return lo, hi
+    return kind_of(preset).free_range(geom, preset, spec)
 
 
 def auxetic_angle(tess: Tessellation, joint: tuple[float, float]) -> float | None:
@@ -249,33 +242,7 @@ def auxetic_angle(tess: Tessellation, joint: tuple[float, float]) -> float | Non
 def _build(geom: PatchGeometry, preset: JointPreset, spec: FabricationSpec, gap_mm: float,
            free: tuple[float, float] | None = None, jobs: int = 1) -> Fabrication:
     """The parts and plates; ``free`` is :func:`joint_range`'s answer when it is known already."""
-    if preset.kind == "snap-ring":
-        from .joints.snap_ring import build_snap_ring
-
-        parts, report = build_snap_ring(geom, preset, spec, free_range_deg=free, jobs=jobs)
-        plates = pack_plates([q.outline for q in parts], bed=spec.bed_mm, gap=gap_mm)
-    elif preset.kind == "bridge":
-        from .joints.bridge import build_bridge
-
-        parts, report = build_bridge(geom, preset, spec)
-        plates = _sheet_plates(parts[0].outline, preset, spec, gap_mm, grid=(geom.rows, geom.cols))
-    else:  # pragma: no cover - the registry only knows these kinds
-        raise FabricationError(f"joint kind {preset.kind!r} has no builder")
+    joint = kind_of(preset)
+    parts, report = joint.build(geom, preset, spec, free=free, jobs=jobs)
+    plates = joint.plates(tuple(parts), preset, spec, gap_mm, (geom.rows, geom.cols))
     return Fabrication(report.kind, tuple(parts), tuple(plates), report.angle_deg, report)
-
-
-def _sheet_plates(outline: Any, preset: JointPreset, spec: FabricationSpec, gap_mm: float, *,
-                  grid: tuple[int, int]) -> list:
-    """The print plate of a printed sheet, none for a cut one; a sheet larger than its bed is refused.
-
-    A printed sheet must fit the print bed (``bed_mm``), a cut one the laser
-    bed (``sheet_mm``, when given): :func:`auxfab.joints.plates.check_sheet_fits`
-    (the bridge builder checks the placed tiles before its FE sizing, this is
-    the check of the sheet as built).
-    """
-    from .joints.plates import check_sheet_fits
-
-    check_sheet_fits(outline, preset["process"], spec, gap_mm, grid)
-    if preset["process"] == "cut":
-        return []
-    return pack_plates([outline], bed=spec.bed_mm, gap=gap_mm)

@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING, Any
 from .errors import FabricationError
 from .io.jsonfmt import json_safe as _json_safe
 from .io.outfolder import OutputFolder
+from .joints.registry import get as joint_kind
 from .parts import part_files, plate_files
 from .provenance import library_versions
 from .records import DeploySummary, FabricationReport, OptimizeReport
@@ -132,9 +133,8 @@ class RunResult:
         }
         if fab.kerf_mm:
             manifest["kerf_mm"] = fab.kerf_mm
-        necks = fab.details.get("bridge", {}).get("necks")
-        if necks is not None:  # a bridged sheet: every neck's FE figures
-            manifest["necks"] = _json_safe(list(necks))
+        for key, value in joint_kind(fab.kind).manifest(fab).items():  # the joint's own sections: a sheet's necks
+            manifest[key] = _json_safe(value)
         if fab.warnings:
             manifest["warnings"] = list(fab.warnings)
         if fab.range_choice is not None:  # a bridged sheet built for another range than its preset's, and why

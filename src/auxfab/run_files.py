@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .joints.registry import get as joint_kind
 from .parts import part_files, plate_files
 
 if TYPE_CHECKING:
@@ -96,6 +97,11 @@ def _always(s: Staging) -> bool:
     return True
 
 
+def _has_guide(s: Staging) -> bool:
+    """Whether the joint kind has an assembly guide for the fabrication (a one-piece sheet has none)."""
+    return joint_kind(s.fab.kind).guide(s.fab) is not None
+
+
 @dataclass(frozen=True)
 class RunFile:
     """One entry of :data:`RUN_FILES`.
@@ -127,8 +133,8 @@ RUN_FILES: tuple[RunFile, ...] = (
     RunFile(r"layout\.dxf", "dxf", _deployed("layout.dxf", drawing=True)),
     RunFile(r"layout\.svg", "svg", _deployed("layout.svg", drawing=True)),
     RunFile(r"deployed\.png", "png", _deployed("deployed.png")),
-    RunFile(r"assembly\.svg", "svg", _guide("svg"), lambda s: s.fab.kind == "snap-ring"),
-    RunFile(r"assembly\.png", "png", _guide("png"), lambda s: s.fab.kind == "snap-ring"),
+    RunFile(r"assembly\.svg", "svg", _guide("svg"), _has_guide),
+    RunFile(r"assembly\.png", "png", _guide("png"), _has_guide),
     RunFile(r"strain\.png", "png", _strain, lambda s: s.fab.report.strain_field is not None),
     RunFile(r"plate\d+(_x\d+)?\.png", "png", _per_plate("png")),
     RunFile(r"assembly\.step", "step", _deployed("assembly.step"), lambda s: s.step),
@@ -150,7 +156,7 @@ def staging(fab: Fabrication, *, labels: str | None, step: bool) -> Staging:
     # each layout once for all its files: the deployed one looks for overlapping footprints (0.08 s at 12 x 12)
     deployed, on_bed = layout(fab), {pl.stem: layout(fab, plate=pl.plates[0]) for pl in plates}
     # tile labels are engraved on the show face of a one-piece sheet only when asked for
-    engrave = (labels or ("off" if fab.kind == "bridge" else "engrave")) == "engrave"
+    engrave = (labels or joint_kind(fab.kind).labels) == "engrave"
     kerf = fab.report.kerf_mm if fab.report is not None else 0.0  # a joint builder always reports
     return Staging(fab, deployed, plates, on_bed, kerf, engrave, step)
 

@@ -1,11 +1,12 @@
 """Joint presets: TOML files in the top-level ``joints/`` folder, validated.
 
-A preset names a joint ``kind`` (``"snap-ring"`` or ``"bridge"``) and its
-parameters.  :func:`load_preset` takes a preset name (``"snap-ring"``,
-``"bridge-pla"``, ``"bridge-leather"``) or a path to a ``.toml`` file and
-returns a frozen :class:`JointPreset`; an unknown key, a wrong type or a value
-out of range raises :class:`~auxfab.errors.JointError` with the key, the value
-and the allowed range.
+A preset names a joint ``kind`` (``"snap-ring"`` or ``"bridge"``: a
+:mod:`.registry` entry, which holds the kind's schema) and its parameters.
+:func:`load_preset` takes a preset name (``"snap-ring"``, ``"bridge-pla"``,
+``"bridge-leather"``) or a path to a ``.toml`` file and returns a frozen
+:class:`JointPreset`; an unknown key, a wrong type or a value out of range
+raises :class:`~auxfab.errors.JointError` with the key, the value and the
+allowed range.
 
 Where presets are found
 -----------------------
@@ -29,13 +30,14 @@ from __future__ import annotations
 
 import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
 from ..errors import JointError
+from . import registry as _kinds
 
 __all__ = ["JointPreset", "Key", "SCHEMAS", "load_preset", "preset_names", "preset_dirs"]
 
@@ -55,60 +57,23 @@ class Key:
     choices: tuple[str, ...] = ()
 
 
-_SNAP = {
-    "ring_height_mm": Key("auto", "height of each ring (at most h/2), or auto = (h - axial_play_mm) / 2",
-                          kind="auto-float", lo=0.0, lo_open=True, hi=50.0),
-    "axial_play_mm": Key(0.4, "axial play between the two rings when ring_height_mm is auto", lo=0.0, hi=10.0),
-    "pin_radius_mm": Key(1.8, "radius of the slotted pin", lo=0.5, hi=20.0),
-    "ring_wall_mm": Key(1.2, "radial wall of the upper ring at its thinnest", lo=0.1, hi=20.0),
-    "clearance_mm": Key(0.3, "radial and axial play between moving surfaces", lo=0.0, hi=2.0),
-    "lip_mm": Key(0.5, "radial depth of the snap lip (45 degree cones)", lo=0.05, hi=5.0),
-    "slot_width_mm": Key(1.0, "width of the slot that lets the pin flex", lo=0.1, hi=10.0),
-    "nozzle_mm": Key(0.4, "printer nozzle width", lo=0.1, hi=2.0),
-    "min_wall_mm": Key(0.8, "the process minimum (2 nozzle widths): thinner features are removed, "
-                        "thinner walls refused", lo=0.1, hi=10.0),
-    "min_corner_mm": Key(3.0, "tile material where a ring joins its tile; thinner is refused", lo=0.0,
-                          hi=100.0),
-    "layer_height_mm": Key(0.2, "print layer height (the pin floor is at least 3 layers)", lo=0.04, hi=1.0),
-    "pin_floor_mm": Key(1.2, "solid floor under the pin relief (at least 1.2 mm and 3 layers)", lo=1.2, hi=20.0),
-    "pin_fillet_mm": Key(0.4, "fillet radius where the pin rises from its floor", lo=0.0, hi=5.0),
-    "permissible_strain": Key(0.025, "permissible short-term strain of the pin at insertion (PLA)",
-                              lo=0.0, lo_open=True, hi=0.5),
-    "max_angle_deg": Key(45.0, "upper end of the deployment range considered", lo=0.0, lo_open=True, hi=89.0),
-    "angle_step_deg": Key(1.0, "sampling step of the interference check", lo=0.01, hi=1.0),
-    "segments": Key(48, "polygon segments of a full circle", kind="int", lo=12, hi=512),
-    "pin": Key("auto", "auto (the printed snap pin where it passes its insertion check, else a steel dowel), "
-               "printed snap pin, loose (a snap pin printed lying flat), or hardware: dowel (a steel dowel pin) or "
-               "screw (M3 screw and nut)", kind="choice", choices=("auto", "printed", "loose", "dowel", "screw")),
-    "pin_diameter_mm": Key(3.0, "diameter of the steel dowel (pin = dowel)", lo=1.0, hi=10.0),
-    "press_fit_mm": Key(0.05, "radial interference of the dowel in the T1 ring (pin = dowel)", lo=0.0, hi=0.5),
-    "id_depth_mm": Key(0.5, "depth of the variant ID debossed into each part's bed face (0: none)", lo=0.0, hi=1.0),
-}
+class _Schemas(Mapping[str, Mapping[str, Key]]):
+    """The schema of every joint kind, by kind name: a view of :mod:`.registry` (each kind holds its own)."""
 
-_BRIDGE = {
-    "process": Key("print", "print (FDM) or cut (laser)", kind="choice", choices=("print", "cut")),
-    "material": Key("PLA", "material name, for the report", kind="str"),
-    "width_mm": Key("auto", "neck width w, or auto", kind="auto-float", lo=0.05, hi=50.0),
-    "length_mm": Key("auto", "neck length L, or auto", kind="auto-float", lo=0.1, hi=200.0),
-    "allowable_strain": Key(0.03, "allowable strain of the material (finite elements), or auto: the materials "
-                                  "table's value for material and service", kind="auto-float", lo=0.0, lo_open=True,
-                            hi=0.5),
-    "service": Key("few-cycles", "which allowable auto takes: few-cycles or cyclic", kind="choice",
-                   choices=("few-cycles", "cyclic")),
-    "materials": Key({}, "materials table: name -> cyclic_strain, few_cycles_strain, source", kind="materials"),
-    "nozzle_mm": Key(0.4, "printer nozzle width (print: w >= 2 nozzles)", lo=0.1, hi=2.0),
-    "thickness_mm": Key("auto", "sheet thickness; auto uses height_mm", kind="auto-float", lo=0.1, hi=100.0),
-    "kerf_mm": Key(0.0, "laser kerf (cut: gaps >= 2 kerf)", lo=0.0, hi=5.0),
-    "fabrication_angle_deg": Key("mid", "per-tile angle of the layout, or mid", kind="angle", lo=0.0, hi=89.0),
-    "min_angle_deg": Key(0.0, "lower end of the deployment range", lo=0.0, hi=89.0),
-    "max_angle_deg": Key(45.0, "upper end of the deployment range", lo=0.0, lo_open=True, hi=89.0),
-    "max_length_fraction": Key(0.35, "longest neck as a fraction of the shortest frame side", lo=0.01, hi=0.5),
-    "corner_width_factor": Key(2.0, "tile material at a neck root, in neck widths; less is warned", lo=1.0, hi=20.0),
-    "segments": Key(32, "polygon segments of a full circle", kind="int", lo=12, hi=512),
-}
+    def __getitem__(self, kind: str) -> Mapping[str, Key]:
+        if kind not in _kinds.names():
+            raise KeyError(kind)
+        return _kinds.get(kind).schema
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(_kinds.names())
+
+    def __len__(self) -> int:
+        return len(_kinds.names())
+
 
 #: Schema of every joint kind.
-SCHEMAS: Mapping[str, Mapping[str, Key]] = MappingProxyType({"snap-ring": _SNAP, "bridge": _BRIDGE})
+SCHEMAS: Mapping[str, Mapping[str, Key]] = _Schemas()
 
 
 @dataclass(frozen=True, eq=False)
@@ -236,48 +201,17 @@ def validate(kind: str, params: dict[str, Any], name: str = "preset") -> dict[st
     fabrication stage, which knows ``h``.
     """
     where = f"joint preset {name!r}"
-    if not isinstance(kind, str) or kind not in SCHEMAS:
-        raise JointError(f"{where}: kind {_show(kind)} is unknown; use one of {', '.join(SCHEMAS)}")
-    schema = SCHEMAS[kind]
+    if not isinstance(kind, str) or kind not in _kinds.names():
+        raise JointError(f"{where}: kind {_show(kind)} is unknown; use one of {', '.join(_kinds.names())}")
+    joint = _kinds.get(kind)
+    schema = joint.schema
     unknown = sorted(set(params) - set(schema) - {"kind"})
     if unknown:
         raise JointError(f"{where}: unknown key {_show(unknown[0])} for kind {kind!r}; known keys: {', '.join(schema)}")
     out = {}
     for key, spec in schema.items():
         out[key] = _check_value(kind, key, spec, params.get(key, spec.default), where)
-    if kind == "snap-ring":
-        half_pin = out["pin_radius_mm"] - out["slot_width_mm"] / 2
-        if out["min_wall_mm"] < out["nozzle_mm"] - 1e-9:
-            raise JointError(f"{where}: min_wall_mm {out['min_wall_mm']:g} is thinner than one nozzle "
-                             f"({out['nozzle_mm']:g} mm); use at least 2 nozzle widths")
-        if out["ring_wall_mm"] < out["min_wall_mm"] - 1e-9:
-            raise JointError(f"{where}: ring_wall_mm {out['ring_wall_mm']:g} is below min_wall_mm "
-                             f"{out['min_wall_mm']:g}; thicken the ring wall")
-        if half_pin < out["min_wall_mm"] - 1e-9:
-            raise JointError(f"{where}: each pin half is {half_pin:g} mm thick (pin_radius_mm - slot_width_mm/2), "
-                             f"below min_wall_mm {out['min_wall_mm']:g}; use a thicker pin or a narrower slot")
-        if out["pin_floor_mm"] < 3 * out["layer_height_mm"] - 1e-9:
-            raise JointError(f"{where}: pin_floor_mm {out['pin_floor_mm']:g} is under 3 layers of "
-                             f"layer_height_mm {out['layer_height_mm']:g}; raise pin_floor_mm")
-        if out["pin_fillet_mm"] >= out["slot_width_mm"] - 1e-9:
-            raise JointError(f"{where}: pin_fillet_mm {out['pin_fillet_mm']:g} fills the pin relief "
-                             f"(slot_width_mm {out['slot_width_mm']:g}); lower pin_fillet_mm")
-        if out["lip_mm"] <= out["clearance_mm"]:
-            raise JointError(f"{where}: lip_mm {out['lip_mm']:g} must exceed clearance_mm "
-                             f"{out['clearance_mm']:g}, or the snap does not hold")
-        if out["slot_width_mm"] < 2 * (out["lip_mm"] - out["clearance_mm"]) - 1e-9:
-            raise JointError(f"{where}: slot_width_mm {out['slot_width_mm']:g} is too narrow for the pin halves "
-                             f"to close by 2*(lip - clearance) = {2 * (out['lip_mm'] - out['clearance_mm']):g} mm")
-    else:
-        if out["min_angle_deg"] >= out["max_angle_deg"]:
-            raise JointError(f"{where}: min_angle_deg {out['min_angle_deg']:g} must be below max_angle_deg "
-                             f"{out['max_angle_deg']:g}")
-        if out["allowable_strain"] == "auto" and out["material"] not in out["materials"]:
-            known = ", ".join(sorted(out["materials"])) or "none"
-            raise JointError(f"{where}: allowable_strain = \"auto\" needs material {out['material']!r} in the "
-                             f"materials table (it has {known}); add it, or give allowable_strain as a number")
-        if out["process"] == "cut" and out["thickness_mm"] == "auto":
-            raise JointError(f"{where}: a cut (laser) preset needs thickness_mm, the material thickness")
+    joint.check(out, where)  # the kind's checks across keys
     return out
 
 
