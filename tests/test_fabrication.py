@@ -311,7 +311,7 @@ def test_parts_print_flat_without_supports(snap):
 
 def test_the_3d_check_narrows_the_range(square_tessellation, monkeypatch):
     """Where the 3D check finds overlap, the reported range shrinks to the longest clean run."""
-    import auxfab.joints.snap_ring.core as sr
+    import auxfab.joints.snap_ring.checks as sr
 
     real = sr.interference_by_class
 

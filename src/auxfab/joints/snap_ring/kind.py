@@ -56,7 +56,7 @@ SCHEMA: Mapping[str, Key] = MappingProxyType({
 
 
 class SnapRing(JointKind):
-    """Snap-ring hinges: one printed part per tile, rings at every hinge (:mod:`.core`)."""
+    """Snap-ring hinges: one printed part per tile, rings at every hinge (:mod:`..snap_ring`)."""
 
     name = "snap-ring"
     schema = SCHEMA
@@ -87,16 +87,18 @@ class SnapRing(JointKind):
                              f"to close by 2*(lip - clearance) = {2 * (p['lip_mm'] - p['clearance_mm']):g} mm")
 
     def free_range(self, geom: PatchGeometry, preset: JointPreset, spec: FabricationSpec) -> tuple[float, float]:
-        """Where the rings of every two hinges clear each other (:func:`.core.free_range`), for the pin built."""
-        from .core import RingDims, free_range, resolve_pin
+        """Where the rings of every two hinges clear each other (:func:`.checks.free_range`), for the pin built."""
+        from .build import resolve_pin
+        from .checks import free_range
+        from .ring import RingDims
 
         preset = resolve_pin(preset, spec.height_mm)[0]
         return free_range(geom, RingDims(preset, spec.height_mm), preset.params["max_angle_deg"])
 
     def build(self, geom: PatchGeometry, preset: JointPreset, spec: FabricationSpec, *,
               free: tuple[float, float] | None = None, jobs: int = 1) -> tuple[tuple[Part, ...], FabricationReport]:
-        """One part per tile (:func:`.core.build_snap_ring`)."""
-        from .core import build_snap_ring
+        """One part per tile (:func:`.build.build_snap_ring`)."""
+        from .build import build_snap_ring
 
         return build_snap_ring(geom, preset, spec, free_range_deg=free, jobs=jobs)
 
@@ -118,7 +120,7 @@ class SnapRing(JointKind):
 
     def keepout_mm(self, preset: JointPreset, spec: FabricationSpec) -> float:
         """The cut radius about each hinge, where the other tile's ring turns."""
-        from .core import RingDims
+        from .ring import RingDims
 
         return float(RingDims(preset, spec.height_mm).r_cut)
 
