@@ -47,7 +47,7 @@ SCHEMA: Mapping[str, Key] = MappingProxyType({
 
 
 class Bridge(JointKind):
-    """Thin bridges: the whole patch is one sheet, its tiles joined by a neck at every hinge (:mod:`.core`)."""
+    """Thin bridges: the whole patch is one sheet, its tiles joined at every hinge by a neck (:mod:`..bridge`)."""
 
     name = "bridge"
     schema = SCHEMA
@@ -71,16 +71,16 @@ class Bridge(JointKind):
         return preset.params["length_mm"] != "auto" or preset.params["width_mm"] != "auto"
 
     def free_range(self, geom: PatchGeometry, preset: JointPreset, spec: FabricationSpec) -> tuple[float, float]:
-        """From ``min_angle_deg`` to the first collision or the cap (:func:`.core.deploy_range`)."""
-        from .core import deploy_range
+        """From ``min_angle_deg`` to the first collision or the cap (:func:`.build.deploy_range`)."""
+        from .build import deploy_range
 
         lo, hi, _ = deploy_range(geom, preset.params, None)
         return lo, hi
 
     def build(self, geom: PatchGeometry, preset: JointPreset, spec: FabricationSpec, *,
               free: tuple[float, float] | None = None, jobs: int = 1) -> tuple[tuple[Part, ...], FabricationReport]:
-        """The one bridged sheet (:func:`.core.build_bridge`); it finds its own range, in one process."""
-        from .core import build_bridge
+        """The one bridged sheet (:func:`.build.build_bridge`); it finds its own range, in one process."""
+        from .build import build_bridge
 
         return build_bridge(geom, preset, spec)
 
