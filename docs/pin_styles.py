@@ -20,7 +20,7 @@ STYLES = (("printed", 6.0), ("loose", 12.0), ("dowel", 6.0), ("screw", 10.0))
 
 def _hardware(d):
     """The dowel, or the screw and its nut, as solids on the hinge axis."""
-    from auxfab.joints.pin_styles import M3
+    from auxfab.joints.snap_ring.pin_styles import M3
     from auxfab.solids import cylinder
 
     kit = d.kit

@@ -16,6 +16,7 @@ from auxfab.joints import SCHEMAS, load_preset, preset_dirs
 from auxfab.joints.bridge import allowable_strain, choose_neck, neck_strain
 from auxfab.joints.plates import footprint_on_plate, pack_plates
 from auxfab.joints.snap_ring import RingDims
+from auxfab.joints.snap_ring.pins import t1_pin
 
 PRESETS = ["snap-ring", "bridge-pla", "bridge-leather"]
 REPO_JOINTS = Path(__file__).resolve().parents[1] / "joints"
@@ -95,7 +96,7 @@ def test_ring_dimensions_follow_the_preset_and_respect_walls():
     assert min(d.walls.values()) >= p["min_wall_mm"] - 1e-12
     assert 0 < d.snap_strain < 0.05
     # the T1 disc+pin and the T2 cut are watertight kits of the expected height
-    pin = d.t1_pin()
+    pin = t1_pin(d)
     assert pin.status().name == "NoError" and pin.volume() > 0
     assert np.asarray(pin.bounding_box())[5] == pytest.approx(6.0)
 

@@ -13,7 +13,7 @@ from auxfab.errors import JointError
 from auxfab.exporters import export
 from auxfab.fabrication import fabricate
 from auxfab.joints import load_preset
-from auxfab.joints.pin_styles import DOWEL_LENGTHS_MM, M3, M3_LENGTHS_MM
+from auxfab.joints.snap_ring.pin_styles import DOWEL_LENGTHS_MM, M3, M3_LENGTHS_MM
 from auxfab.solids import bounds, check_solid
 from conftest import mesh_section, prusa_slice
 

@@ -15,14 +15,15 @@ from ...parts import Part
 from ...records import FabricationReport, FabricationSpec
 from ...solids import check_solid
 from .. import JointPreset
-from ..loose_pin import pin_parts
 from ..neighbourhood import pair_classes
 from ..part_ids import deboss_ids
 from ..patch import PatchGeometry
 from ..snapfit import require_insertion
 from ..variants import part_variants
 from .checks import _assembly_angle, _checks, _narrow_range, _require_walls, free_range, snap_check
-from .ring import RingDims, _HingeKits, assembly_matrices
+from .loose_pin import pin_parts
+from .pins import _HingeKits
+from .ring import RingDims, assembly_matrices
 from .tiles import _build_tiles, _corner_warnings, _repairs
 
 __all__ = ["build_snap_ring", "resolve_pin"]

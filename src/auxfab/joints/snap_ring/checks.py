@@ -16,7 +16,8 @@ from ...records import Checks
 from ...solids import bounds, compose, extrude, footprint, mesh_arrays, to_affine3x4, volume
 from ..patch import PatchGeometry, interval_where
 from ..snapfit import SnapCheck, insertion_check
-from .ring import RingDims, _HingeKits, assembly_matrices
+from .pins import _HingeKits
+from .ring import RingDims, assembly_matrices
 
 if TYPE_CHECKING:
     from .tiles import _Tile

@@ -1,9 +1,9 @@
-"""The snap ring's dimensions and hinge solids: :class:`RingDims` (from the preset and the unit height),
-the hinge kits built once per build (:class:`_HingeKits`), and the assembly transforms.
+"""The snap ring's dimensions: :class:`RingDims` (from the preset and the unit height), and the transforms
+that place the parts in the assembly.
 
-The joint's design is in :mod:`auxfab.joints.snap_ring`; the pin styles other
-than the printed snap pin are :mod:`auxfab.joints.pin_styles` (hardware) and
-:mod:`auxfab.joints.loose_pin`.
+The joint's design is in :mod:`auxfab.joints.snap_ring`; the hinge solids of
+each pin style are :mod:`.pins`, the hardware's sizes :mod:`.pin_styles` and
+the loose pin :mod:`.loose_pin`.
 """
 
 from __future__ import annotations
@@ -14,11 +14,11 @@ from typing import Any
 import numpy as np
 
 from ...errors import JointError
-from ...solids import box, cylinder, planar_to_3d, revolve_profile, subtract_all
+from ...solids import planar_to_3d
 from .. import JointPreset
-from ..loose_pin import bridge_length, loose_pin, t1_socket
 from ..patch import PatchGeometry
-from ..pin_styles import HardwareKit, hardware_kit
+from .loose_pin import bridge_length
+from .pin_styles import HardwareKit, hardware_kit
 
 __all__ = ["RingDims", "FLIP_T2", "assembly_matrices"]
 
@@ -81,7 +81,7 @@ class RingDims:
         }
 
     def _hardware(self, p, name: str) -> None:
-        """Dimensions of a dowel or screw hinge (:mod:`auxfab.joints.pin_styles`)."""
+        """Dimensions of a dowel or screw hinge (:mod:`.pin_styles`)."""
         if self.ring_h > self.h / 2 + 1e-9:
             raise JointError(f"joint preset {name!r}: ring_height_mm {self.ring_h:g} is taller than h/2 = "
                              f"{self.h / 2:g} mm (height_mm {self.h:g}); lower ring_height_mm or raise height_mm",
@@ -128,84 +128,6 @@ class RingDims:
                 "snap_strain": self.snap_strain, "pin_floor_mm": self.floor, "pin_fillet_mm": self.fillet,
                 "lip_lobe_offset_mm": self.lobe, "lip_lobe_radius_mm": self.lobe_r}
 
-    # -- the hinge kits (built once, translated per hinge) -------------------
-    # The tile is extruded with its ring discs (radius R) included, so no
-    # boolean has coplanar faces: cuts cross the tile's walls transversally
-    # and the pin's base is buried in the disc floor.
-    def t1_cut(self):
-        """The upper part inside ``R + c`` (the T2 ring turns there)."""
-        return cylinder(self.r_cut, self.ring_h, self.h + 1.0, segments=self.seg)
-
-    def t1_relief(self):
-        """Room around the pin down to the relief floor, so the pin halves flex along their length."""
-        return cylinder(self.r_pin + self.slot, self.floor, self.h + 1.0, segments=self.seg_small)
-
-    def t1_pin(self):
-        """The slotted pin with its root fillet and snap lip (two 45-degree cones), base buried in the floor."""
-        h, d, rp, s = self.h, self.lip, self.r_pin, self.slot
-        base = self.floor - 0.3
-        prof = np.array([[0, base], *self._root_fillet(base), [rp, h - 2 * d], [rp + d, h - d], [rp, h], [0, h]],
-                        float)
-        pin = revolve_profile(prof, self.seg_small)
-        # the slot floor sits above the relief floor: the halves stand on a solid base.  Inside the
-        # relief the slot stays clear of the disc wall; above the disc it also splits the lip.
-        z0, z1 = self.root_z, self.ring_h + 0.2
-        low, high = rp + s / 2, rp + d + 0.3
-        slot = box((-low, -s / 2, z0), (low, s / 2, z1)) + \
-            box((-high, -s / 2, self.ring_h + 0.1), (high, s / 2, h + 1.1))
-        return pin - self._lip_trim() - slot
-
-    def _root_fillet(self, base: float) -> list[tuple[float, float]]:
-        """Profile points ``(r, z)`` of a quarter-circle fillet between the pin and its floor.
-
-        Its centre sits a tenth of the radius low, so the fillet meets the
-        floor face at an angle (no tangent, coplanar contact for the boolean).
-        """
-        f, rp = self.fillet, self.r_pin
-        if f <= 0:
-            return [(rp + 0.2, base), (rp + 0.2, self.floor - 0.1), (rp, self.floor - 0.1)]
-        cz = self.floor + 0.9 * f
-        t = np.linspace(1.5 * np.pi, np.pi, 7)  # from the floor up to the pin wall
-        arc = [(rp + f + f * math.cos(a), cz + f * math.sin(a)) for a in t]
-        return [(rp + f, base)] + arc
-
-    def _lip_trim(self):
-        """What is cut off the lip so each half fits a circle of ``lobe_r`` about ``(0, +-lobe)``."""
-        z_lo, big = self.h - 2 * self.lip - 0.05, self.r_pin + self.lip + 1.0
-        keep = []
-        for sign in (1.0, -1.0):
-            disc = cylinder(self.lobe_r, z_lo - 0.5, self.h + 1.5, center=(0.0, sign * self.lobe),
-                            segments=2 * self.seg_small)
-            half = box((-big, 0.0, z_lo - 1.0), (big, big, self.h + 2.0)) if sign > 0 else \
-                box((-big, -big, z_lo - 1.0), (big, 0.0, self.h + 2.0))
-            keep.append(disc ^ half)
-        return subtract_all(box((-big, -big, z_lo), (big, big, self.h + 1.0)), keep)
-
-    def t1_hardware(self):
-        """The T1 bore through the ring, with the nut trap in its bottom face (screws)."""
-        bore = cylinder(self.kit.t1_hole_r, -1.0, self.h + 1.0, segments=self.seg_small)
-        if self.kit.t1_recess is None:
-            return bore
-        r, depth, sides = self.kit.t1_recess
-        return bore + cylinder(r, -1.0, depth, segments=sides)
-
-    def t2_hardware(self):
-        """The T2 bore through the ring, with the head's counterbore in its top face (screws)."""
-        bore = cylinder(self.kit.t2_hole_r, -1.0, self.h + 1.0, segments=self.seg_small)
-        if self.kit.t2_recess is None:
-            return bore
-        r, depth, _ = self.kit.t2_recess
-        return bore + cylinder(r, self.h - depth, self.h + 1.0, segments=self.seg_small)
-
-    def t2_cut(self):
-        """The lower part inside ``R + c`` (the T1 disc turns there)."""
-        return cylinder(self.r_cut, -1.0, self.h - self.ring_h, segments=self.seg)
-
-    def t2_bore(self):
-        h, d, rb = self.h, self.lip, self.r_bore
-        prof = np.array([[0, -1.0], [rb, -1.0], [rb, h - 2 * d], [rb + 2 * d + 0.5, h + 0.5], [0, h + 0.5]], float)
-        return revolve_profile(prof, self.seg_small)
-
 
 #: T2 parts print upside down: part (print) coordinates -> tile coordinates, an involution.
 def FLIP_T2(h: float) -> np.ndarray:  # noqa: N802 - a constant-like transform
@@ -224,20 +146,3 @@ def assembly_matrices(geom: PatchGeometry, parts_origin: list[np.ndarray], kinds
         t[:2, 3] += m[:2, :2] @ parts_origin[i]
         out.append(t @ FLIP_T2(h) if kinds[i] == 1 else t)
     return out
-
-
-class _HingeKits:
-    """The hinge solids of both sides, built once and translated to every hinge."""
-
-    def __init__(self, dims: RingDims):
-        self.t1_cut, self.t2_cut = dims.t1_cut(), dims.t2_cut()
-        self.loose = None
-        if dims.style == "printed":
-            self.t1_relief, self.t1_pin, self.t2_bore = dims.t1_relief(), dims.t1_pin(), dims.t2_bore()
-        elif dims.style == "loose":  # the same socket in both rings, and the pin on its own
-            self.t2_bore = dims.t2_bore()
-            self.t1_relief, self.t1_pin = t1_socket(self.t2_bore, dims.h), None
-            self.loose = loose_pin(dims, dims._lip_trim())
-        else:  # a dowel or a screw: bores (and recesses) through both rings, no printed pin
-            self.t1_relief, self.t1_pin, self.t2_bore = dims.t1_hardware(), None, dims.t2_hardware()
-        self.quad = max(3, dims.seg // 4)  # quarter-circle segments of the ring and bore discs

@@ -29,7 +29,8 @@ from ...solids import (
 )
 from ..neighbourhood import motion, neighbourhoods, sweep_region
 from ..patch import PatchGeometry, corner_width
-from .ring import FLIP_T2, RingDims, _HingeKits
+from .pins import _HingeKits
+from .ring import FLIP_T2, RingDims
 
 __all__: list[str] = []
 

@@ -8,7 +8,7 @@ bore of ``r_pin + clearance`` with a 45-degree countersink in the ring's free
 face; the pin has a snap lip at each end, split by a slot from each end to a
 solid bridge in the middle (in the axial play between the rings), and each
 lip is trimmed as the printed pin's is, so the insertion check of
-:mod:`.snapfit` holds at both ends.
+:mod:`auxfab.joints.snapfit` holds at both ends.
 
 Users of such pins report that pins below about 2.5 mm diameter x 4 mm are
 too fragile; the strain check refuses short ones.
@@ -29,10 +29,10 @@ def bridge_length(dims) -> float:
 def loose_pin(dims, lip_trim):
     """The pin on the ``z`` axis from ``z = 0`` to ``h`` (assembly pose), slot along ``x``, flats at ``+-x``.
 
-    ``lip_trim`` is the printed pin's top-lip trim (:meth:`RingDims._lip_trim`);
+    ``lip_trim`` is the printed pin's top-lip trim (:func:`.pins.lip_trim`);
     its mirror image trims the bottom lip.
     """
-    from ..solids import box, revolve_profile, subtract_all
+    from ...solids import box, revolve_profile, subtract_all
 
     h, d, rp, s = dims.h, dims.lip, dims.r_pin, dims.slot
     prof = np.array([[0, 0], [rp, 0], [rp + d, d], [rp, 2 * d], [rp, h - 2 * d], [rp + d, h - d], [rp, h], [0, h]],
@@ -69,8 +69,8 @@ def pin_parts(t1_parts, dims, pin) -> list:
     """One loose pin part per T1 hinge, printed flat, placed in its sockets in the assembly."""
     import shapely
 
-    from ..parts import Part
-    from ..solids import bounds, to_affine3x4
+    from ...parts import Part
+    from ...solids import bounds, to_affine3x4
 
     pose = print_pose(dims)
     flat = pin.transform(to_affine3x4(pose))

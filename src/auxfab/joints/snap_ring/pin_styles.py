@@ -1,6 +1,6 @@
 """Hardware pin styles of the snap-ring joint: a metal dowel, or an M3 screw and nut.
 
-The printed snap pin (``pin = "printed"``) is built in :mod:`.snap_ring`; the
+The printed snap pin (``pin = "printed"``) is built in :mod:`.pins`; the
 styles here replace it with bought hardware through both rings, for thin
 panels (a printed pin in PLA needs about h >= 6 mm to flex within its strain)
 or for joints that must come apart.
@@ -88,7 +88,7 @@ def hardware_kit(style: str, params, h: float, ring_h: float, name: str) -> Hard
     ``params`` are the preset's (``pin_diameter_mm``, ``press_fit_mm``,
     ``clearance_mm``, ``ring_wall_mm``, ``min_wall_mm``).
     """
-    from ..errors import JointError
+    from ...errors import JointError
 
     c, wall, floor = max(params["clearance_mm"], 0.01), params["ring_wall_mm"], params["min_wall_mm"]
     where = f"joint preset {name!r} (pin = {style!r})"
