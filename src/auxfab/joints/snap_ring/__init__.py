@@ -51,18 +51,21 @@ walls: only the preset can fix those).  A corner carrying a ring narrower
 than ``min_corner_mm`` is warned: it does not grow with the cell where the
 tile meets its anchor in a needle, so only the optimizer can widen it.
 
-The package, by job: :mod:`.ring` (the dimensions and hinge solids),
-:mod:`.tiles` (each tile's section and solid), :mod:`.checks` (free range,
-interference, insertion, walls), :mod:`.build` (the steps), :mod:`.kind` (the
-joint kind the registry holds) and :mod:`.guide` (the assembly guide).
+The package, by job: :mod:`.ring` (the dimensions and the assembly
+transforms), :mod:`.pins` (the hinge solids of each pin style, with
+:mod:`.pin_styles` for hardware and :mod:`.loose_pin`), :mod:`.tiles` (each
+tile's section and solid), :mod:`.checks` (free range, interference,
+insertion, walls), :mod:`.build` (the steps), :mod:`.kind` (the joint kind the
+registry holds) and :mod:`.guide` (the assembly guide).
 """
 
 from __future__ import annotations
 
 from .build import build_snap_ring, resolve_pin
 from .checks import _HingePieces, _placed, free_range, interference, interference_by_class, snap_check
+from .pins import _HingeKits
 from .ring import FLIP_T2, RingDims, assembly_matrices
 from .tiles import _opened, _Where
 
 __all__ = ["RingDims", "build_snap_ring", "interference", "interference_by_class", "assembly_matrices", "FLIP_T2",
-           "free_range", "resolve_pin", "snap_check", "_HingePieces", "_placed", "_opened", "_Where"]
+           "free_range", "resolve_pin", "snap_check", "_HingeKits", "_HingePieces", "_placed", "_opened", "_Where"]

@@ -148,7 +148,7 @@ def interference_by_class(parts: list[Part], geom: PatchGeometry, dims: RingDims
                           pairs: list[list[tuple[int, int]]]) -> list[float]:
     """Largest overlap volume (mm³) between two parts at each angle of ``thetas``, one pair per class.
 
-    ``pairs`` are the classes of :func:`.neighbourhood.pair_classes`: the
+    ``pairs`` are the classes of :func:`auxfab.joints.neighbourhood.pair_classes`: the
     pairs of one class are the same two solids in the same relative placement
     (the lattice's periodicity, checked on the geometry), so the first pair
     of each class stands for all; the result equals :func:`interference`'s
