@@ -1,6 +1,6 @@
 """Benchmark: max collision-free angle of R x C patches at N = 100 points per tile.
 
-Prints the time of :func:`auxfab.kinematics.max_free_angle` (sweep at 0.5
+Prints the time of :func:`auxfab.mechanism.kinematics.max_free_angle` (sweep at 0.5
 degrees, bisection to 0.05 degrees over [0, 45]) for 4x4, 8x8 and 16x16
 patches, for a tessellation that collides (non-adjacent bumps) and one that
 deploys freely (the full sweep), the number of patch checks and the cost per
@@ -15,12 +15,12 @@ import time
 
 import numpy as np
 
-from auxfab.examples import edge_curve
-from auxfab.geometry import resample_polyline
-from auxfab.kinematics import max_free_angle
-from auxfab.model import Shape
-from auxfab.repair import repair
-from auxfab.tiling import dual_tessellation
+from auxfab.core.examples import edge_curve
+from auxfab.core.geometry import resample_polyline
+from auxfab.core.model import Shape
+from auxfab.core.tiling import dual_tessellation
+from auxfab.design.repair import repair
+from auxfab.mechanism.kinematics import max_free_angle
 
 
 def design(bumps: dict, per_edge: int = 25):

@@ -17,7 +17,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from auxfab.fabrication import fabricate  # noqa: E402
+from auxfab.fab.fabrication import fabricate  # noqa: E402
 from conftest import exact  # noqa: E402
 
 

@@ -32,8 +32,8 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from auxfab.metric import cdd_edges_batch, depdis_batch, fdd_batch, shape_metric  # noqa: E402
-from auxfab.model import Shape  # noqa: E402
+from auxfab.core.model import Shape  # noqa: E402
+from auxfab.design.metric import cdd_edges_batch, depdis_batch, fdd_batch, shape_metric  # noqa: E402
 
 
 def random_shapes(batch: int, n: int, seed: int = 0, noise: float = 0.04) -> tuple[np.ndarray, np.ndarray]:
@@ -114,8 +114,8 @@ def zigzag_pair(n: int):
     About a third of that edge is obstructed by the rest, from either end: many
     obstructed pairs, and the same curve at every ``n``.
     """
-    from auxfab.model import Shape
-    from auxfab.tiling import dual_tessellation
+    from auxfab.core.model import Shape
+    from auxfab.core.tiling import dual_tessellation
 
     k = n // 4
     t = np.arange(k) / k
@@ -128,8 +128,8 @@ def zigzag_pair(n: int):
 def run_sizes(sizes: list[int]) -> None:
     """Print time and memory of ``auxfab metric`` at each contour size."""
     from auxfab import io
-    from auxfab.examples import example
-    from auxfab.model import resample
+    from auxfab.core.examples import example
+    from auxfab.core.model import resample
 
     ex = example()
     print("auxfab metric --rotation auto, fresh process (imports included)")

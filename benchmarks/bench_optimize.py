@@ -1,4 +1,4 @@
-"""Time of ``auxfab.optimization.optimize`` per tessellation at N = 100, 200, 400 points.
+"""Time of ``auxfab.design.optimization.optimize`` per tessellation at N = 100, 200, 400 points.
 
 Runs the built-in example (both rotation directions) and the imperfect
 tessellations of ``tests/test_optimization.py`` (irregular frames, mismatched
@@ -38,9 +38,9 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
 
-    from auxfab.metric import cdd, opposite
-    from auxfab.optimization import optimize_stages
-    from auxfab.similarity import anchored_iou
+    from auxfab.design.metric import cdd, opposite
+    from auxfab.design.optimization import optimize_stages
+    from auxfab.design.similarity import anchored_iou
 
     cases = list(_inputs())
     optimize_stages(cases[0][1], points=60)  # imports and caches out of the timings

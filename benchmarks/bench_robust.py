@@ -5,12 +5,12 @@ Usage::
     PYTHONPATH=src python benchmarks/bench_robust.py SEED N [--joints]
 
 Runs ``N`` dihedral pairs of ``tests/generators.py`` (seeds ``SEED * 100000 + i``)
-through :func:`auxfab.optimization.optimize` and sorts each outcome as the
+through :func:`auxfab.design.optimization.optimize` and sorts each outcome as the
 acceptance tests do (``tests/test_acceptance.py``):
 
 - ``exact``: CDD 0, FDD <= 1e-9, T2 the exact edge swap of T1, simple contours;
-- ``input error``: an :class:`~auxfab.errors.AuxfabError` whose claim holds for the input;
-- ``internal``: anything else (an :class:`~auxfab.errors.InternalError`, another
+- ``input error``: an :class:`~auxfab.core.errors.AuxfabError` whose claim holds for the input;
+- ``internal``: anything else (an :class:`~auxfab.core.errors.InternalError`, another
   exception, a false claim, an inexact result), each listed with its seed.
 
 ``--joints`` also runs every exact pair through :func:`auxfab.pipeline.run`
@@ -30,8 +30,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from auxfab.errors import AuxfabError  # noqa: E402
-from auxfab.optimization import optimize  # noqa: E402
+from auxfab.core.errors import AuxfabError  # noqa: E402
+from auxfab.design.optimization import optimize  # noqa: E402
 from generators import joint_presets, make_pair, pair_document  # noqa: E402
 from test_acceptance import check_claim, check_exact  # noqa: E402
 

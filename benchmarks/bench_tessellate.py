@@ -2,8 +2,8 @@
 
 Prints per case the wall time and the CPU time (the same on an idle core), E_sim (against the input
 silhouettes), the exactness checks (CDD, FDD, dual error) and the similarity-aligned, area-equalized
-IoU of each input silhouette with its tile (:func:`auxfab.tessellate.silhouette_iou`, or
-:func:`auxfab.similarity.posed_iou` where its search finds the better pose), then the
+IoU of each input silhouette with its tile (:func:`auxfab.design.tessellate.silhouette_iou`, or
+:func:`auxfab.design.similarity.posed_iou` where its search finds the better pose), then the
 medians and the worst.  Run it on one core:
 
     .venv/bin/python benchmarks/bench_tessellate.py [--pairs-only | --singles-only] [--merge edge|scalar]
@@ -24,12 +24,12 @@ import statistics
 import sys
 import time
 
+from auxfab.design.metric import cdd, opposite
+from auxfab.design.similarity import posed_iou
+from auxfab.design.tessellate import silhouette_iou
 from auxfab.inputs import tessellate
 from auxfab.io import read_outline
-from auxfab.kinematics import require_exact_dual
-from auxfab.metric import cdd, opposite
-from auxfab.similarity import posed_iou
-from auxfab.tessellate import silhouette_iou
+from auxfab.mechanism.kinematics import require_exact_dual
 
 SYM2, SYM, DJ = "Noto Sans Symbols2", "Noto Sans Symbols", "DejaVu Sans"
 #: (label, glyph specs): the paper's kind of pairings, from fonts under the SIL OFL / DejaVu licence
@@ -60,7 +60,7 @@ def case(label: str, specs: list[str], partner: str = "auto", merge: str = "scal
     sil = [read_outline(s)[1] for s in specs]
     partner_name = found.tessellation.metadata["tessellate"].get("partner")
     if partner_name:  # a single shape paired with a library figure: T2 is compared with that figure
-        from auxfab.tessellate.partners import library
+        from auxfab.design.tessellate.partners import library
 
         sil.append(next(p.points for p in library() if p.label == partner_name))
     tiles = [out.t1.points, out.t2.points][: len(sil)]

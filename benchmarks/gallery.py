@@ -21,11 +21,11 @@ def main(out: str = "docs/gallery.png") -> None:
     import matplotlib.pyplot as plt
     from bench_tessellate import PAIRS
 
+    from auxfab.core.tiling import patch_polygons
+    from auxfab.fab.parts import T_COLORS
     from auxfab.inputs import tessellate
     from auxfab.io import read_contour
-    from auxfab.kinematics import auxetic_range, max_free_angle
-    from auxfab.parts import T_COLORS
-    from auxfab.tiling import patch_polygons
+    from auxfab.mechanism.kinematics import auxetic_range, max_free_angle
 
     pairs = PAIRS[:6]
     colours = [np.array(c[:3]) / 255 for c in T_COLORS]

@@ -26,9 +26,9 @@ JOINTS = ("snap-ring", "bridge-pla", "bridge-leather")
 
 
 def fingerprint(inputs: list[str], grid: tuple[int, int]) -> dict:
-    from auxfab import solids
+    from auxfab.fab import solids
+    from auxfab.core.provenance import library_versions
     from auxfab.pipeline import RunConfig, run
-    from auxfab.provenance import library_versions
 
     out: dict = {"versions": library_versions(), "runs": {}}
     for source in inputs:

@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 import shapely
 
-from auxfab.geometry import is_simple, signed_area
+from auxfab.core.geometry import is_simple, signed_area
+from auxfab.design.similarity import closed_resample
 from auxfab.io.glyph import read_glyph, resolve_font
-from auxfab.similarity import closed_resample
 
 POINTS = 160
 MIN_SOLIDITY = 0.55

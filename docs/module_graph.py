@@ -2,8 +2,9 @@
 
 The graph is read from the code by ``tests/test_imports.py`` (function-local
 and ``importlib`` imports included).  Layout without graphviz: a module sits
-one row above the deepest module it imports, so every arrow points down; a
-known cycle's edge (``KNOWN`` in the test, empty now) would be drawn dashed red.
+one row above the deepest module it imports, so every arrow points down (there
+is no cycle: import-linter's contracts in ``.importlinter``); each box is
+coloured by its layer (core, io, mechanism, design, fab, the application).
 """
 
 from __future__ import annotations
@@ -13,6 +14,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: Box colour of each layer, bottom to top.
+COLOURS = {"core": "#eaf2f8", "io": "#e8f8f5", "mechanism": "#fef9e7", "design": "#f5eef8", "fab": "#fdedec",
+           "app": "#f2f3f4"}
+NAMES = {"core": "blue", "io": "green", "mechanism": "yellow", "design": "violet", "fab": "red", "app": "grey"}
+
 
 def layers(graph: dict[str, set[str]]) -> dict[str, int]:
     """Row of every module: 0 for modules importing nothing inside the package."""
@@ -20,7 +26,7 @@ def layers(graph: dict[str, set[str]]) -> dict[str, int]:
 
     def visit(node: str) -> int:
         if node not in depth:
-            depth[node] = 0  # guards a cycle (there is none once KNOWN edges are dropped)
+            depth[node] = 0  # guards a cycle (import-linter refuses one)
             depth[node] = 1 + max((visit(n) for n in graph[node]), default=-1)
         return depth[node]
 
@@ -36,11 +42,10 @@ def main(out: Path = ROOT / "docs" / "module-graph.png") -> None:
     import matplotlib.pyplot as plt
 
     sys.path.insert(0, str(ROOT / "tests"))
-    from test_imports import KNOWN, import_graph
+    from test_imports import import_graph
 
     graph = import_graph()
-    dag = {m: {t for t in ts if (m, t) not in KNOWN} for m, ts in graph.items()}
-    depth = layers(dag)
+    depth = layers(graph)
     rows: dict[int, list[str]] = {}
     for mod in sorted(graph):
         rows.setdefault(depth[mod], []).append(mod)
@@ -52,20 +57,18 @@ def main(out: Path = ROOT / "docs" / "module-graph.png") -> None:
     for mod, targets in graph.items():
         for t in targets:
             (x0, y0), (x1, y1) = pos[mod], pos[t]
-            known = (mod, t) in KNOWN
             ax.annotate("", xy=(x1, y1 + 0.12), xytext=(x0, y0 - 0.12),
-                        arrowprops={"arrowstyle": "->", "lw": 1.4 if known else 0.5, "alpha": 0.9 if known else 0.3,
-                                    "color": "#c0392b" if known else "#34495e", "ls": "--" if known else "-"})
+                        arrowprops={"arrowstyle": "->", "lw": 0.5, "alpha": 0.3, "color": "#34495e"})
     for mod, (x, y) in pos.items():
         name = mod.removeprefix("auxfab.") if mod != "auxfab" else "auxfab"
-        ax.text(x, y, name, ha="center", va="center", fontsize=8,
-                bbox={"boxstyle": "round,pad=0.25", "fc": "#fdfefe", "ec": "#7f8c8d", "lw": 0.6})
+        layer = name.split(".")[0] if name.split(".")[0] in COLOURS else "app"
+        ax.text(x, y, name, ha="center", va="center", fontsize=7,
+                bbox={"boxstyle": "round,pad=0.25", "fc": COLOURS[layer], "ec": "#7f8c8d", "lw": 0.6})
     ax.set_xlim(-0.02, 1.02)
     ax.set_ylim(-0.6, max(rows) + 0.6)
     ax.axis("off")
-    cycles = "; red dashed: known cycle edges" if KNOWN else "; no import cycle"
-    ax.set_title(f"auxfab import graph (arrows: imports; each module sits above what it imports{cycles})",
-                 fontsize=10)
+    key = ", ".join(f"{k} {v}" for k, v in NAMES.items())
+    ax.set_title(f"auxfab import graph (arrows: imports; each module sits above what it imports; {key})", fontsize=10)
     fig.savefig(out, dpi=110, bbox_inches="tight")
     plt.close(fig)
     print(f"{out.relative_to(ROOT)}: {len(graph)} modules, {sum(map(len, graph.values()))} imports, "

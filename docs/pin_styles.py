@@ -20,8 +20,8 @@ STYLES = (("printed", 6.0), ("loose", 12.0), ("dowel", 6.0), ("screw", 10.0))
 
 def _hardware(d):
     """The dowel, or the screw and its nut, as solids on the hinge axis."""
-    from auxfab.joints.snap_ring.pin_styles import M3
-    from auxfab.solids import cylinder
+    from auxfab.fab.joints.snap_ring.pin_styles import M3
+    from auxfab.fab.solids import cylinder
 
     kit = d.kit
     if kit.style == "dowel":
@@ -39,9 +39,9 @@ def main() -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from auxfab.joints import load_preset
-    from auxfab.joints.snap_ring import RingDims, _HingeKits
-    from auxfab.solids import cylinder, section_polygons, subtract_all, to_affine3x4
+    from auxfab.fab.joints import load_preset
+    from auxfab.fab.joints.snap_ring import RingDims, _HingeKits
+    from auxfab.fab.solids import cylinder, section_polygons, subtract_all, to_affine3x4
 
     turn = np.array([[0, 1, 0, 0], [0, 0, 1, 0], [1, 0, 0, 0], [0, 0, 0, 1]], float)  # the plane x = 0 -> z = 0
     fig, axes = plt.subplots(1, 4, figsize=(14, 4.4))

@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _rings(solid, z):
-    from auxfab.solids import section_polygons
+    from auxfab.fab.solids import section_polygons
 
     return section_polygons(solid, z)
 
@@ -32,9 +32,9 @@ def main(height: float = 6.0) -> Path:
     import shapely
     from shapely import affinity
 
-    from auxfab.joints import load_preset
-    from auxfab.joints.snap_ring import RingDims, _HingeKits, snap_check
-    from auxfab.solids import cylinder, subtract_all, to_affine3x4
+    from auxfab.fab.joints import load_preset
+    from auxfab.fab.joints.snap_ring import RingDims, _HingeKits, snap_check
+    from auxfab.fab.solids import cylinder, subtract_all, to_affine3x4
 
     preset = load_preset("snap-ring")
     d = RingDims(preset, height)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from auxfab import fabricate, optimize, read
-from auxfab.exporters.strain import write_strain
+from auxfab.fab.exporters.strain import write_strain
 
 
 def main() -> None:

@@ -9,10 +9,10 @@ import sys
 import numpy as np
 import pytest
 
-from auxfab.examples import edge_curve
-from auxfab.geometry import resample_polyline
-from auxfab.model import Shape, Tessellation
-from auxfab.tiling import dual_tessellation
+from auxfab.core.examples import edge_curve
+from auxfab.core.geometry import resample_polyline
+from auxfab.core.model import Shape, Tessellation
+from auxfab.core.tiling import dual_tessellation
 
 
 def wavy_tile(u, v, amplitude=0.06, per_edge=25, seed=0, name="T1") -> Shape:

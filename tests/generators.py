@@ -2,7 +2,7 @@
 
 Every ``make_*`` function takes a :class:`numpy.random.Generator` (or a seed)
 and returns an input that auxfab's own validation accepts: a dihedral pair is
-built as a :class:`~auxfab.model.Tessellation` (so the two contours are simple
+built as a :class:`~auxfab.core.model.Tessellation` (so the two contours are simple
 polygons with four distinct anchors on them), a silhouette is checked by the
 reader that will read it.  A draw that the validation refuses is not handed
 out: the generator draws again (with gentler features), so a test that
@@ -30,9 +30,9 @@ from typing import Any
 import numpy as np
 from hypothesis import strategies as st
 
-from auxfab.errors import AuxfabError
-from auxfab.model import FAMILIES, ROTATIONS, Shape, Tessellation
-from auxfab.tiling import swap_edges
+from auxfab.core.errors import AuxfabError
+from auxfab.core.model import FAMILIES, ROTATIONS, Shape, Tessellation
+from auxfab.core.tiling import swap_edges
 
 __all__ = ["PairCase", "make_frame", "make_edge", "make_pair", "pair_document", "pair_from_document",
            "make_silhouette", "partner_outlines", "write_png", "write_svg", "make_joint_config",
@@ -55,7 +55,7 @@ def make_frame(rng: np.random.Generator, family: str, degenerate: bool = False) 
 
     ``degenerate``: long and thin (aspect 6-25) or nearly collinear anchors
     (a rhombus or parallelogram of 12-25 degrees), still above the
-    sliver limit of :func:`auxfab.optimization.check_frame`.
+    sliver limit of :func:`auxfab.design.optimization.check_frame`.
     """
     a = 1.0
     if family == "square":
@@ -249,14 +249,14 @@ def pair_from_document(doc: dict[str, Any]) -> Tessellation:
 
 def partner_outlines() -> dict[str, np.ndarray]:
     """The partner library's outlines (``src/auxfab/data/partners.json``), name -> ``(K, 2)``."""
-    from auxfab.tessellate.partners import library
+    from auxfab.design.tessellate.partners import library
 
     return {p.name: np.asarray(p.points, float) for p in library()}
 
 
 def make_silhouette(seed: int | np.random.Generator) -> np.ndarray:
     """A simple blob-with-limbs outline ``(K, 2)`` (a star polygon with a few long arms), CCW."""
-    from auxfab.geometry import is_simple, signed_area
+    from auxfab.core.geometry import is_simple, signed_area
 
     rng = _rng(seed)
     for _ in range(TRIES):
@@ -326,7 +326,7 @@ def write_svg(outline: np.ndarray, path: Path, rng: np.random.Generator | int = 
 
 def joint_presets() -> list[str]:
     """Names of the joint presets shipped in ``joints/*.toml``."""
-    from auxfab.joints import preset_names
+    from auxfab.fab.joints import preset_names
 
     return list(preset_names())
 

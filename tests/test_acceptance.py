@@ -2,11 +2,11 @@
 
 The inputs come from :mod:`generators`: hand-drawn-like dihedral pairs over
 the four frame families and both rotations.  For each one,
-:func:`auxfab.optimization.optimize` must either return an exact deployable
+:func:`auxfab.design.optimization.optimize` must either return an exact deployable
 pair (:func:`test_fuzz.check_optimized`: CDD 0, FDD <= 1e-9, T2 the exact
 edge swap of T1) with simple contours, or raise an
-:class:`~auxfab.errors.AuxfabError` whose claim :func:`check_claim` verifies
-on the input.  An :class:`~auxfab.errors.InternalError` (auxfab broke its own
+:class:`~auxfab.core.errors.AuxfabError` whose claim :func:`check_claim` verifies
+on the input.  An :class:`~auxfab.core.errors.InternalError` (auxfab broke its own
 invariant) or any other exception fails the test as it is.
 
 The fast lane runs a sample; the slow lane (``-m slow``) 300 pairs.  Inputs
@@ -24,11 +24,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 
-from auxfab.errors import AuxfabError
-from auxfab.geometry import is_simple
-from auxfab.metric import FAMILIES, evaluate, fdd, opposite
-from auxfab.model import Tessellation, resample
-from auxfab.optimization import optimize
+from auxfab.core.errors import AuxfabError
+from auxfab.core.geometry import is_simple
+from auxfab.core.model import Tessellation, resample
+from auxfab.design.metric import FAMILIES, evaluate, fdd, opposite
+from auxfab.design.optimization import optimize
 from generators import PairCase, make_pair, pair_document, pair_from_document, pairs
 from test_fuzz import check_optimized, check_shape_metric
 
@@ -185,7 +185,7 @@ def test_regression(path):
 
 
 def test_merged_edges_never_repeat_points_and_keep_the_curve():
-    from auxfab.merge import merge_edges
+    from auxfab.design.merge import merge_edges
 
     c = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     # an alignment that dwells: S1's edge repeats its last points (the anchor), S2's moves on
@@ -200,7 +200,7 @@ def test_merged_edges_never_repeat_points_and_keep_the_curve():
 
 
 def test_a_point_on_the_hinge_gets_a_radius_of_its_own():
-    from auxfab.deployable import _outward_radii
+    from auxfab.design.deployable import _outward_radii
 
     rho = _outward_radii(np.array([0.0, 0.0, 0.5, 1.0, 2.0]), np.zeros(4), 1e-6)
     assert np.all(np.diff(rho) > 0) and rho[-1] == 2.0  # strictly outward, the far anchor fixed
@@ -208,13 +208,13 @@ def test_a_point_on_the_hinge_gets_a_radius_of_its_own():
 
 
 def test_labelling_of_a_thin_straight_parallelogram_follows_its_frame():
-    from auxfab.merge import frame_misfit, match_anchors, relabel
+    from auxfab.design.merge import frame_misfit, match_anchors, relabel
 
     u, v = np.array([1.0, 0.0]), 4.0 * np.array([np.cos(0.3), np.sin(0.3)])
     corners = [np.zeros(2), u, u + v, v]
     edges = [np.linspace(corners[k], corners[(k + 1) % 4], 6) for k in range(4)]
-    from auxfab.model import Shape
-    from auxfab.tiling import swap_edges
+    from auxfab.core.model import Shape
+    from auxfab.core.tiling import swap_edges
 
     t1 = Shape.from_edges(edges, "S1")
     t2 = swap_edges(t1)
@@ -226,7 +226,7 @@ def test_labelling_of_a_thin_straight_parallelogram_follows_its_frame():
 def test_an_internal_error_is_reported_as_a_bug(monkeypatch, capsys):
     import auxfab.commands.metric as metric_command
     from auxfab.cli import main
-    from auxfab.errors import InternalError
+    from auxfab.core.errors import InternalError
 
     def broken(args):
         raise InternalError("auxfab built an invalid T1 after the contour step (points 50 and 51 are the same)")
@@ -239,8 +239,8 @@ def test_an_internal_error_is_reported_as_a_bug(monkeypatch, capsys):
 
 
 def test_a_refused_computed_shape_is_an_internal_error():
-    from auxfab.errors import InternalError, internal
-    from auxfab.model import Shape
+    from auxfab.core.errors import InternalError, internal
+    from auxfab.core.model import Shape
 
     pts = np.array([[0, 0], [1, 0], [1, 0], [2, 0], [2, 1], [2, 2], [1, 2], [0, 2], [0, 1]], float)
     with pytest.raises(InternalError, match="invalid T1 after the contour step") as info:
@@ -254,14 +254,14 @@ def test_a_refused_computed_shape_is_an_internal_error():
 
 def _roundness(p: np.ndarray) -> float:
     """Area over perimeter squared: the same for any pose and size of an outline."""
-    from auxfab.geometry import perimeter, signed_area
+    from auxfab.core.geometry import perimeter, signed_area
 
     return abs(signed_area(p)) / perimeter(p) ** 2
 
 
 @pytest.mark.parametrize("seed", range(4))
 def test_silhouettes_read_back_as_their_outline(seed, tmp_path):
-    from auxfab.geometry import signed_area
+    from auxfab.core.geometry import signed_area
     from auxfab.io import read_contour
     from generators import make_silhouette, partner_outlines, write_png, write_svg
 
@@ -279,7 +279,7 @@ def test_silhouettes_read_back_as_their_outline(seed, tmp_path):
 
 @pytest.mark.parametrize("seed", range(6))
 def test_joint_requests_are_valid_specs(seed):
-    from auxfab.joints import load_preset
+    from auxfab.fab.joints import load_preset
     from auxfab.pipeline import RunConfig
     from generators import make_joint_config
 

@@ -44,9 +44,9 @@ def _specs(tmp_path, seed: int, kind: str) -> list[str]:
 @pytest.mark.slow
 @pytest.mark.parametrize("seed, kind", TESSELLATE_CASES, ids=[f"{s}-{k}" for s, k in TESSELLATE_CASES])
 def test_tessellate_gives_an_exact_pair_that_reads_as_its_figures(tmp_path, seed, kind):
+    from auxfab.design.similarity import posed_iou
     from auxfab.inputs import tessellate
     from auxfab.io import read_outline
-    from auxfab.similarity import posed_iou
 
     specs = _specs(tmp_path, seed, kind)
     found = tessellate(specs)

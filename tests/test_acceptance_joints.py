@@ -54,7 +54,7 @@ def _cases():
 @pytest.mark.slow
 @pytest.mark.parametrize("seed, joint", list(_cases()))
 def test_each_joint_with_its_defaults_writes_files_at_3x3(tmp_path, seed, joint):
-    from auxfab.errors import FabricationError
+    from auxfab.core.errors import FabricationError
     from auxfab.pipeline import RunConfig, run
 
     case = make_pair(seed)
@@ -81,8 +81,8 @@ def test_each_joint_with_its_defaults_writes_files_at_3x3(tmp_path, seed, joint)
 
 def test_snap_ring_parts_longer_than_the_bed_are_built_at_the_cell_that_fits(square_tessellation):
     """A part that does not fit the bed at the requested cell: built at the cell that fits, and said so."""
-    from auxfab.fabrication import fabricate
-    from auxfab.joints.plates import footprint_on_plate
+    from auxfab.fab.fabrication import fabricate
+    from auxfab.fab.joints.plates import footprint_on_plate
 
     fab = fabricate(square_tessellation, joint="snap-ring", grid=(2, 2), cell_mm=60.0, bed_mm=(70.0, 70.0))
     choice = fab.report.cell_choice
@@ -102,7 +102,7 @@ REGRESSIONS = Path(__file__).parent / "data" / "regressions"
                                   if "joint" in json.loads(p.read_text(encoding="utf-8"))], ids=lambda p: p.stem)
 def test_joint_regression_builds_with_every_neck_model_trusted(tmp_path, path):
     """A joint run that once failed (its cause in the file) builds, and every neck's FE agrees with its beam."""
-    from auxfab.joints.neck_check import TRUST_FACTOR
+    from auxfab.fab.joints.neck_check import TRUST_FACTOR
     from auxfab.pipeline import RunConfig, run
 
     doc = json.loads(path.read_text(encoding="utf-8"))
@@ -117,8 +117,8 @@ def test_joint_regression_builds_with_every_neck_model_trusted(tmp_path, path):
 
 def test_a_cell_given_is_built_as_given_or_refused_naming_the_cell_that_holds(square_tessellation):
     """``--cell`` given: no silent move; the refusal names the cell the search built, and that cell builds."""
-    from auxfab.errors import FabricationError
-    from auxfab.fabrication import fabricate
+    from auxfab.core.errors import FabricationError
+    from auxfab.fab.fabrication import fabricate
 
     sizes = {"cell_mm": 60.0, "bed_mm": (70.0, 70.0)}
     with pytest.raises(FabricationError, match=r"the cell [\d.]+ mm holds it: use --cell ([\d.]+)") as info:
@@ -150,8 +150,8 @@ def test_the_cli_refuses_a_given_cell_that_does_not_hold_in_one_line(tmp_path):
 def test_a_default_cell_too_small_for_the_joint_is_grown_to_one_that_holds_it(square_tessellation, joint):
     """A frame side too short for the rings or the narrowest neck (a thin frame at the default cell): built at the
     least larger cell that holds the joint, said in one warning and ``cell_choice``; a cell given is refused."""
-    from auxfab.errors import FabricationError
-    from auxfab.fabrication import fabricate
+    from auxfab.core.errors import FabricationError
+    from auxfab.fab.fabrication import fabricate
 
     fab = fabricate(square_tessellation, joint=joint, grid=(2, 2), cell_mm=8.0)
     choice = fab.report.cell_choice

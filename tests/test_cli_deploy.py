@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from auxfab.core.model import Shape
 from auxfab.io import write
-from auxfab.kinematics import max_free_angle
-from auxfab.model import Shape
+from auxfab.mechanism.kinematics import max_free_angle
 from conftest import exact, run_main
 from test_kinematics import non_adjacent_design
 

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from auxfab import io
-from auxfab.metric import EXACT_TOL, choose_rotation, evaluate, is_exact, pick_rotation, shape_metric
-from auxfab.model import Shape
+from auxfab.core.model import Shape
+from auxfab.design.metric import EXACT_TOL, choose_rotation, evaluate, is_exact, pick_rotation, shape_metric
 from conftest import run_main, run_process
 
 DATA = Path(__file__).parent / "data"
@@ -147,7 +147,7 @@ def test_rotation_auto_picks_the_lower_depdis(capsys, tmp_path, example_tessella
     r = json.loads(out)["results"][0]
     assert code == 0 and r["rotation"] == "cw" and r["depdis"] == cw
     # a tie (an exact tessellation deploys both ways) keeps the file's own direction
-    from auxfab.optimization import optimize
+    from auxfab.design.optimization import optimize
 
     exact = optimize(example_tessellation, rotation="ccw", points=60)
     for own in ("ccw", "cw"):
@@ -167,7 +167,7 @@ def test_rotation_auto_picks_the_lower_depdis(capsys, tmp_path, example_tessella
 @pytest.fixture(scope="module")
 def exact_pair():
     """An exact tessellation (optimize's output: FDD within EXACT_TOL, CDD 0 both ways)."""
-    from auxfab.optimization import optimize
+    from auxfab.design.optimization import optimize
 
     return optimize(io.read("example:"), rotation="ccw", points=60)
 

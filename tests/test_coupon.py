@@ -11,10 +11,10 @@ import pytest
 import shapely
 import trimesh
 
-from auxfab.coupon import build_coupon, square_pair
-from auxfab.joints import load_preset
-from auxfab.lettering import text_outline
-from auxfab.metric import cdd_edges
+from auxfab.design.metric import cdd_edges
+from auxfab.fab.coupon import build_coupon, square_pair
+from auxfab.fab.joints import load_preset
+from auxfab.fab.lettering import text_outline
 from conftest import mesh_section, run_main
 
 VALUES = (0.3, 0.35, 0.4)

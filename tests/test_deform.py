@@ -1,11 +1,14 @@
-"""Bounding-box ARAP and boundary recovery (auxfab.deform)."""
+"""Bounding-box ARAP and boundary recovery (auxfab.design.deform)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from auxfab.deform import (
+from auxfab.core.geometry import is_simple, rotation_matrix
+from auxfab.core.model import FAMILIES, resample
+from auxfab.core.tiling import dual_tessellation
+from auxfab.design.deform import (
     ArapSolver,
     anchor_angles,
     arap_deform,
@@ -13,10 +16,7 @@ from auxfab.deform import (
     boundary_recovery,
     deform_to_template,
 )
-from auxfab.geometry import is_simple, rotation_matrix
-from auxfab.metric import nearest_frame
-from auxfab.model import FAMILIES, resample
-from auxfab.tiling import dual_tessellation
+from auxfab.design.metric import nearest_frame
 from conftest import wavy_tile
 
 

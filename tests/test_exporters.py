@@ -20,12 +20,12 @@ import shapely
 import trimesh
 from shapely.geometry import Point, Polygon
 
-from auxfab.errors import ExportError
-from auxfab.exporters import export, layout
-from auxfab.exporters.drawing import drawing
-from auxfab.parts import T_COLORS, Fabrication, Part, Plate
-from auxfab.solids import extrude
-from auxfab.tiling import placements
+from auxfab.core.errors import ExportError
+from auxfab.core.tiling import placements
+from auxfab.fab.exporters import export, layout
+from auxfab.fab.exporters.drawing import drawing
+from auxfab.fab.parts import T_COLORS, Fabrication, Part, Plate
+from auxfab.fab.solids import extrude
 
 CELL = 40.0
 HEIGHT = 6.0
@@ -222,7 +222,7 @@ def test_3mf_instances_of_a_variant_share_one_mesh_resource(tmp_path):
 
 
 def test_identical_plates_are_one_plate_file_with_its_count():
-    from auxfab.parts import plate_files
+    from auxfab.fab.parts import plate_files
 
     shared = shared_fabrication(6)
     t = np.eye(4)
@@ -453,7 +453,7 @@ def test_step_assembly_reads_back_with_the_part_volumes(fab, tmp_path):
 @pytest.fixture(scope="module")
 def snap_fab():
     """A real snap-ring fabrication: its deployed footprints stack at the ring discs."""
-    from auxfab.fabrication import fabricate
+    from auxfab.fab.fabrication import fabricate
     from conftest import exact
 
     return fabricate(exact((1.0, 0.0), (0.0, 1.0)), joint="snap-ring", grid=(2, 3))
@@ -466,8 +466,8 @@ def _dxf_cut_rings(msp):
 def test_snap_ring_dxf_cuts_each_outline_and_bore_once_without_overlap(snap_fab, tmp_path):
     import ezdxf
 
-    from auxfab.exporters.drawing import FLAT_NOTE
-    from auxfab.exporters.layout import overlapping_pairs
+    from auxfab.fab.exporters.drawing import FLAT_NOTE
+    from auxfab.fab.exporters.layout import overlapping_pairs
 
     fab = snap_fab
     lay = layout(fab)
@@ -531,7 +531,7 @@ def test_deployed_preview_draws_each_hinge_label_once_and_at_zlib_level_1(snap_f
 
     from PIL import Image
 
-    import auxfab.exporters.png as png
+    import auxfab.fab.exporters.png as png
 
     lay = layout(snap_fab)
     texts = drawing(replace(lay, flat=None), labels=True).texts

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 import shapely
 
-from auxfab.errors import FabricationError, JointError
-from auxfab.fabrication import fabricate
-from auxfab.joints import load_preset
-from auxfab.joints.plates import footprint_on_plate
-from auxfab.solids import check_solid, cylinder, planar_to_3d, to_affine3x4
-from auxfab.tiling import cell_kind, hinges, placements
-from auxfab.units import to_mm
+from auxfab.core.errors import FabricationError, JointError
+from auxfab.core.tiling import cell_kind, hinges, placements
+from auxfab.fab.fabrication import fabricate
+from auxfab.fab.joints import load_preset
+from auxfab.fab.joints.plates import footprint_on_plate
+from auxfab.fab.solids import check_solid, cylinder, planar_to_3d, to_affine3x4
+from auxfab.fab.units import to_mm
 
 FAMILIES = ["square_tessellation", "rhombus_tessellation", "parallelogram_tessellation", "wavy_cw_tessellation"]
 GRID = (3, 3)
@@ -261,7 +261,7 @@ def test_smaller_cell_starts_the_free_range_later(square_tessellation):
 @pytest.mark.slow
 @pytest.mark.parametrize("joint", ["snap-ring", "bridge-pla", "bridge-leather"])
 def test_optimized_example_fabricates(example_tessellation, joint):
-    from auxfab.optimization import optimize
+    from auxfab.design.optimization import optimize
 
     tess = optimize(example_tessellation)
     fab = fabricate(tess, joint=joint, grid=GRID)
@@ -295,7 +295,7 @@ def test_preset_variants_build_valid_parts(square_tessellation, changes, height)
 @pytest.mark.parametrize("snap", FAMILIES[:2], indirect=True)
 def test_parts_print_flat_without_supports(snap):
     """In print pose (part coordinates) no face overhangs more than 45 degrees except on the bed."""
-    from auxfab.solids import to_trimesh
+    from auxfab.fab.solids import to_trimesh
 
     tess, fab = snap
     for part in fab.parts:
@@ -313,7 +313,7 @@ def test_parts_print_flat_without_supports(snap):
 
 def test_the_3d_check_narrows_the_range(square_tessellation, monkeypatch):
     """Where the 3D check finds overlap, the reported range shrinks to the longest clean run."""
-    import auxfab.joints.snap_ring.checks as sr
+    import auxfab.fab.joints.snap_ring.checks as sr
 
     real = sr.interference_by_class
 
@@ -334,7 +334,7 @@ def test_the_3d_check_narrows_the_range(square_tessellation, monkeypatch):
 @pytest.mark.slow
 def test_issue_7_example_at_clearance_0_2_stays_watertight_in_single_precision(example_tessellation):
     # found by a clearance sweep: booleans left vertices closer than float32 resolution on four T1 parts
-    from auxfab.optimization import optimize
+    from auxfab.design.optimization import optimize
 
     # (the deeper undercut of clearance 0.2 strains the pin root to 3.2%: a tougher material than PLA)
     fab = fabricate(optimize(example_tessellation),
@@ -349,7 +349,7 @@ def test_issue_7_example_at_clearance_0_2_stays_watertight_in_single_precision(e
 
 @pytest.mark.parametrize("snap", FAMILIES[:2], indirect=True)
 def test_min_wall_is_measured_on_the_solids(snap):
-    from auxfab.walls import part_wall
+    from auxfab.fab.walls import part_wall
 
     tess, fab = snap
     p, d = fab.info["joint"], fab.info["ring"]
@@ -389,7 +389,7 @@ def test_optimized_example_necks_root_inside_their_tile_corners(example_tessella
 
     The sheet stays one body.
     """
-    from auxfab.optimization import optimize
+    from auxfab.design.optimization import optimize
 
     fab = fabricate(optimize(example_tessellation), joint=joint)
     b = fab.info["bridge"]
@@ -410,7 +410,7 @@ def _written(part, tmp_path):
     """The part as a maker gets it: written to STL by the exporter and read back (trimesh)."""
     import trimesh
 
-    from auxfab.exporters import export
+    from auxfab.fab.exporters import export
 
     path = tmp_path / f"{part.name}.stl"
     export(part, path)
@@ -593,7 +593,7 @@ def test_issue_13_parts_with_one_variant_id_are_the_same_solid(snap, tmp_path):
     # a twin (the same solid under another name, as interior parts of a larger patch are) joins its variant
     import dataclasses
 
-    from auxfab.joints.variants import part_variants
+    from auxfab.fab.joints.variants import part_variants
 
     twin = dataclasses.replace(fab.parts[0], name="twin")
     again = part_variants(list(fab.parts) + [twin])

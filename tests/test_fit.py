@@ -1,4 +1,4 @@
-"""The fit after the merge (:mod:`auxfab.fit`, issue 15): T1 moved towards the inputs by their silhouette IoU."""
+"""The fit after the merge (:mod:`auxfab.design.fit`, issue 15): T1 moved towards the inputs by their silhouette IoU."""
 
 from __future__ import annotations
 
@@ -7,14 +7,14 @@ import json
 import numpy as np
 import pytest
 
-from auxfab.errors import InvalidTessellation
-from auxfab.examples import example
-from auxfab.fit import BALANCE, fit_to_inputs
-from auxfab.kinematics import require_exact_dual
-from auxfab.metric import cdd, fdd, opposite
-from auxfab.optimization import optimize_stages
-from auxfab.similarity import posed_iou
-from auxfab.tiling import t2_contour, tiling_is_valid
+from auxfab.core.errors import InvalidTessellation
+from auxfab.core.examples import example
+from auxfab.core.tiling import t2_contour, tiling_is_valid
+from auxfab.design.fit import BALANCE, fit_to_inputs
+from auxfab.design.metric import cdd, fdd, opposite
+from auxfab.design.optimization import optimize_stages
+from auxfab.design.similarity import posed_iou
+from auxfab.mechanism.kinematics import require_exact_dual
 from test_optimization import imperfect
 
 #: Drawn S1/S2 whose shared edges disagree (bumps 30 % off): the merge cuts into both, the fit can win back.

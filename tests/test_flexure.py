@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import shapely
 
-from auxfab.errors import FabricationError
-from auxfab.flexure import neck_strain, triangulate
+from auxfab.core.errors import FabricationError
+from auxfab.fab.flexure import neck_strain, triangulate
 
 W, L = 1.0, 10.0
 NECK = shapely.box(-L / 2, -W / 2, L / 2, W / 2)

@@ -1,8 +1,8 @@
 """Fuzzing the metric and the optimizer with random polygons and anchors (issue 7).
 
-Whatever contour and anchors come in, :mod:`auxfab.metric` and
-:func:`auxfab.optimization.optimize` either give a valid result or raise an
-:class:`~auxfab.errors.AuxfabError` subclass; never another exception.
+Whatever contour and anchors come in, :mod:`auxfab.design.metric` and
+:func:`auxfab.design.optimization.optimize` either give a valid result or raise an
+:class:`~auxfab.core.errors.AuxfabError` subclass; never another exception.
 
 A valid metric is finite, non-negative, has FDD nested by family
 (square >= rectangle >= parallelogram, square >= rhombus >= parallelogram)
@@ -20,11 +20,11 @@ import pytest
 from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
-from auxfab.errors import AuxfabError
-from auxfab.metric import FAMILIES, cdd, evaluate, fdd, opposite, shape_metric
-from auxfab.model import Shape, Tessellation
-from auxfab.optimization import optimize
-from auxfab.tiling import dual_error, swap_edges
+from auxfab.core.errors import AuxfabError
+from auxfab.core.model import Shape, Tessellation
+from auxfab.core.tiling import dual_error, swap_edges
+from auxfab.design.metric import FAMILIES, cdd, evaluate, fdd, opposite, shape_metric
+from auxfab.design.optimization import optimize
 
 SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 

@@ -1,7 +1,7 @@
 """Fuzzing the readers: SVG, raster image, TXT, JSON and TOML presets (issue 11).
 
 Whatever bytes come in, a reader gives a valid result or raises an
-:class:`~auxfab.errors.AuxfabError` whose message is one line; never another
+:class:`~auxfab.core.errors.AuxfabError` whose message is one line; never another
 exception.  The inputs are generated to be *nearly* valid (a valid document
 with extreme numbers, wrong types, truncations and byte flips), so that the
 fuzz reaches past the first syntax check.
@@ -24,11 +24,11 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from auxfab import io
-from auxfab.errors import AuxfabError
+from auxfab.core.errors import AuxfabError
+from auxfab.core.model import Shape, Tessellation
+from auxfab.fab.joints import SCHEMAS, JointPreset, load_preset
 from auxfab.io.image import read_image
 from auxfab.io.svg import read_svg
-from auxfab.joints import SCHEMAS, JointPreset, load_preset
-from auxfab.model import Shape, Tessellation
 
 FULL, FAST = 2000, 40
 FEW = st.sampled_from([0, 0, 0, 0, 1, 2, 3])  # how many parts of a valid input to spoil

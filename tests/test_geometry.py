@@ -1,10 +1,10 @@
-"""Polygon helpers (auxfab.geometry): the one similarity fit."""
+"""Polygon helpers (auxfab.core.geometry): the one similarity fit."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from auxfab.geometry import rotation_matrix, similarity_transform
+from auxfab.core.geometry import rotation_matrix, similarity_transform
 
 
 def test_similarity_transform_recovers_a_similarity():

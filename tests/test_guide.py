@@ -8,10 +8,10 @@ import pytest
 import shapely
 from PIL import Image
 
-from auxfab.errors import ExportError
-from auxfab.exporters import export
-from auxfab.fabrication import fabricate
-from auxfab.guide import assembly_guide
+from auxfab.core.errors import ExportError
+from auxfab.fab.exporters import export
+from auxfab.fab.fabrication import fabricate
+from auxfab.fab.guide import assembly_guide
 
 NS = {"s": "http://www.w3.org/2000/svg"}
 

@@ -25,9 +25,9 @@ import numpy as np
 import pytest
 
 from auxfab import cli, io
-from auxfab.metric import cdd, fdd, opposite
-from auxfab.model import Shape
-from auxfab.tiling import dual_error, dual_tessellation
+from auxfab.core.model import Shape
+from auxfab.core.tiling import dual_error, dual_tessellation
+from auxfab.design.metric import cdd, fdd, opposite
 from conftest import run_main, run_process
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -301,7 +301,7 @@ def test_huge_and_tiny_coordinates_are_handled_like_unit_ones(scale, inputs, wor
 def test_issue_7_huge_coordinates_mesh_in_time():
     """Triangle read the area switch 'a1.2e+18' as 1.2: the ARAP mesh of a 1e9-scale contour never
     finished.  Meshing is now done at unit scale: the same mesh at every power-of-two scale."""
-    from auxfab.deform import bbox_mesh
+    from auxfab.design.deform import bbox_mesh
 
     p = io.read("example:", points=100).t1.points
     base = bbox_mesh(p)
@@ -327,7 +327,7 @@ def test_issue_7_far_from_origin_fdd_stays_nested():
 
 def test_issue_7_overflowing_coordinates_are_refused():
     """1e300 coordinates made the area NaN and the shape was accepted; 1e-300 looked like zero area."""
-    from auxfab.errors import InvalidShape
+    from auxfab.core.errors import InvalidShape
 
     for s in (1e300, 1e-300):
         with pytest.raises(InvalidShape, match="rescale"):

@@ -1,10 +1,12 @@
-"""The import graph of src/auxfab has no cycle (STYLE: no import cycles).
+"""The import graph of src/auxfab as ``docs/module_graph.py`` draws it, and what importing a module loads.
 
-Imports are read with ``ast``, including function-local ones (a lazy import
-only hides a cycle until the function runs) and ``importlib.import_module``
-with a literal name.  Imports under ``if TYPE_CHECKING:`` never run and are
-skipped; so are registries that build module names at run time (the CLI's
-commands, the exporters), which only point from a registry to its entries.
+The layers and the absence of cycles are import-linter's contracts
+(``.importlinter``, ``tests/test_layers.py``, TYPE_CHECKING imports
+included).  This reader draws the picture: imports are read with ``ast``,
+including function-local ones and ``importlib.import_module`` with a literal
+name; imports under ``if TYPE_CHECKING:`` never run and are skipped; so are
+registries that build module names at run time (the CLI's commands, the
+exporters, the joint kinds), which only point from a registry to its entries.
 """
 
 from __future__ import annotations
@@ -14,10 +16,6 @@ from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = "auxfab"
-
-#: Edges that close a known cycle, each to be removed by the work that owns it (none left).
-KNOWN: set[tuple[str, str]] = set()
-
 
 def _modules(root: Path) -> dict[str, Path]:
     out = {}
@@ -126,21 +124,6 @@ def test_the_reader_sees_local_relative_and_importlib_imports(tmp_path):
     assert find_cycle(import_graph(tmp_path)) == ["auxfab.a", "auxfab.sub", "auxfab.sub.b", "auxfab.c", "auxfab.a"]
 
 
-def test_the_import_graph_has_no_cycle():
-    graph = import_graph()
-    assert {"auxfab.kinematics", "auxfab.repair", "auxfab.tessellate.search"} <= set(graph)
-    for a, b in KNOWN:
-        graph[a].discard(b)
-    cycle = find_cycle(graph)
-    assert cycle is None, "import cycle: " + " -> ".join(cycle)
-
-
-def test_known_cycle_edges_still_exist():
-    graph = import_graph()
-    gone = {(a, b) for a, b in KNOWN if b not in graph.get(a, set())}
-    assert not gone, f"these imports are gone, delete them from KNOWN: {sorted(gone)}"
-
-
 def test_importing_every_module_loads_no_heavy_library():
     # heavy imports stay inside the functions that use them: `auxfab --help` stays fast, and
     # pytest's doctest collection (which imports every module) works without the optional extras
@@ -157,13 +140,3 @@ def test_importing_every_module_loads_no_heavy_library():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
     assert out.stdout.split() == []
-
-
-def test_io_only_reads_and_writes_files():
-    """io is a leaf: it runs no stage (issue 12); composing is auxfab.inputs' job."""
-    graph = import_graph()
-    stages = ("auxfab.tessellate", "auxfab.optimization", "auxfab.inputs", "auxfab.merge", "auxfab.pipeline")
-    for mod, targets in graph.items():
-        if mod == "auxfab.io" or mod.startswith("auxfab.io."):
-            bad = sorted(t for t in targets if t.startswith(stages))
-            assert not bad, f"{mod} imports {bad}"

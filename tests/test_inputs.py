@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from auxfab import inputs
-from auxfab.errors import InputFormatError
-from auxfab.model import Tessellation
-from auxfab.records import OptimizeOptions
+from auxfab.core.errors import InputFormatError
+from auxfab.core.model import Tessellation
+from auxfab.core.records import OptimizeOptions
 
 GLYPH = "glyph:♠@DejaVu Sans"
 
@@ -19,7 +19,7 @@ def spade():
 
 
 def _count_optimizes(monkeypatch) -> list[int]:
-    import auxfab.optimization as opt
+    import auxfab.design.optimization as opt
 
     calls: list[int] = []
     real = opt.optimize_stages
@@ -54,7 +54,7 @@ def test_silhouette_winner_is_optimized_once(monkeypatch):
 
 
 def test_reused_result_is_the_optimize_of_the_winner(spade):
-    from auxfab.optimization import optimize
+    from auxfab.design.optimization import optimize
 
     again = optimize(spade.tessellation, frame="auto", rotation=spade.tessellation.rotation)
     reused = inputs.optimize(spade)

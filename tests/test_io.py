@@ -14,11 +14,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from auxfab import io
-from auxfab.errors import ExportError, InputFormatError, InvalidShape
-from auxfab.geometry import is_simple, perimeter, signed_area
+from auxfab.core.errors import ExportError, InputFormatError, InvalidShape
+from auxfab.core.geometry import is_simple, perimeter, signed_area
+from auxfab.core.model import Frame, Shape, Tessellation, resample
+from auxfab.core.tiling import dual_error
 from auxfab.io import jsonfmt, read, txtfmt
-from auxfab.model import Frame, Shape, Tessellation, resample
-from auxfab.tiling import dual_error
 
 DATA = Path(__file__).parent / "data"
 
@@ -418,7 +418,7 @@ def test_issue_11_json_numbers_and_nesting(text, match):
 
 
 def test_issue_11_json_nan_and_infinity_still_name_the_point(tmp_path):
-    from auxfab.errors import InvalidShape
+    from auxfab.core.errors import InvalidShape
 
     p = tmp_path / "n.json"
     doc = {"format": "auxfab.tessellation/1", "shapes": [{"points": _ring(8).tolist(), "anchors": [0, 2, 4, 6]}]}

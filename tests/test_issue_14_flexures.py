@@ -14,10 +14,10 @@ import shapely
 from tests.conftest import run_main
 
 from auxfab import FabricationSpec, fabricate
-from auxfab.exporters import export
-from auxfab.joints import load_preset
-from auxfab.joints.bridge import label_box
-from auxfab.joints.neck_check import check_neck, euler_strain, root_shift
+from auxfab.fab.exporters import export
+from auxfab.fab.joints import load_preset
+from auxfab.fab.joints.bridge import label_box
+from auxfab.fab.joints.neck_check import check_neck, euler_strain, root_shift
 
 LAYER_NAMES = ("CUT", "HOLES", "MARK", "LABEL")
 
@@ -142,9 +142,9 @@ def _roots(fab):
     """The neck roots of the sheet, rebuilt from the report's geometry (the hinges at the fabrication angle)."""
     from tests.conftest import exact
 
-    from auxfab.joints import bridge as B
-    from auxfab.joints.patch import PatchGeometry
-    from auxfab.units import to_mm
+    from auxfab.fab.joints import bridge as B
+    from auxfab.fab.joints.patch import PatchGeometry
+    from auxfab.fab.units import to_mm
 
     b = fab.info["bridge"]
     geom = PatchGeometry(to_mm(exact((1.0, 0.0), (0.0, 1.0)), 40.0), *fab.report.grid)
@@ -203,7 +203,7 @@ def test_leather_writes_no_plate_and_records_its_thickness(leather_sheet):
 
 
 def test_issue_26_a_sheet_larger_than_its_bed_is_built_at_the_cell_that_fits(square_tessellation):
-    from auxfab.joints.plates import check_sheet_fits
+    from auxfab.fab.joints.plates import check_sheet_fits
 
     for joint, spec, bed in (("bridge-pla", FabricationSpec(cell_mm=40.0, bed_mm=(100.0, 100.0)), "print bed"),
                              ("bridge-leather", FabricationSpec(cell_mm=40.0, sheet_mm=(80.0, 60.0)), "laser bed")):
@@ -285,7 +285,7 @@ ACCEPTANCE = ["example_tessellation", "square_tessellation", "rhombus_tessellati
 @pytest.mark.parametrize("joint", ["bridge-pla", "bridge-leather"])
 def test_every_neck_of_the_acceptance_sheets_survives(fixture, joint, request):
     """The issue's acceptance: the example (optimized, 4x4) and three test tessellations (3x3), both presets."""
-    from auxfab.optimization import optimize
+    from auxfab.design.optimization import optimize
 
     tess = request.getfixturevalue(fixture)
     grid = (4, 4) if fixture == "example_tessellation" else (3, 3)

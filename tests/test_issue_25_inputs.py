@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from auxfab import io
-from auxfab.examples import example
+from auxfab.core.examples import example
 from conftest import run_main, run_process
 from test_hardening import check_refused, snapshot
 
@@ -23,7 +23,7 @@ DATA = Path(__file__).parent / "data"
 
 
 def _exact_document() -> dict:
-    from auxfab.optimization import optimize
+    from auxfab.design.optimization import optimize
 
     return json.loads(io.jsonfmt.dumps(optimize(example())))
 

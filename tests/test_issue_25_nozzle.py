@@ -20,9 +20,9 @@ import pytest
 import shapely
 import trimesh
 
-from auxfab.errors import FabricationError
-from auxfab.fabrication import fabricate
-from auxfab.joints import load_preset
+from auxfab.core.errors import FabricationError
+from auxfab.fab.fabrication import fabricate
+from auxfab.fab.joints import load_preset
 from conftest import mesh_section, run_main
 
 DUST = 1e-4  # mm²: a piece this small is the section's own rounding, not material
@@ -142,7 +142,7 @@ def test_issue_25_s10_narrow_corner_is_warned_and_its_strands_are_removed(tmp_pa
 
 def test_issue_25_opening_removes_a_whisker_and_keeps_the_rest():
     """The repair itself: a 0.08 mm whisker and a 0.02 mm island go, the tile does not move."""
-    from auxfab.joints.snap_ring import _opened, _Where
+    from auxfab.fab.joints.snap_ring import _opened, _Where
 
     tile = shapely.box(0, 0, 20, 20)
     whisker = shapely.box(20, 9.96, 23.2, 10.04)  # 0.08 mm wide, 3.2 mm long

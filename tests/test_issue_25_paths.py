@@ -21,7 +21,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from auxfab.errors import ExportError
+from auxfab.core.errors import ExportError
 from auxfab.io.ownership import (
     MARKER,
     check_marker,
@@ -251,12 +251,12 @@ def square(tmp_path) -> Path:
 @pytest.fixture
 def no_deploy_check(monkeypatch):
     """Fail the test if deploy gets as far as its collision search."""
-    import auxfab.kinematics
+    import auxfab.mechanism.kinematics
 
     def boom(*a, **k):
         raise AssertionError("deploy ran instead of refusing its --out folder up front")
 
-    monkeypatch.setattr(auxfab.kinematics, "max_free_angle", boom)
+    monkeypatch.setattr(auxfab.mechanism.kinematics, "max_free_angle", boom)
 
 
 def test_finding_2_deploy_out_into_a_user_folder_keeps_their_patch_png(square, tmp_path, capsys, no_deploy_check):

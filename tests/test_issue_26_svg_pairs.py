@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from auxfab import cli, io
-from auxfab.errors import InputFormatError
+from auxfab.core.errors import InputFormatError
+from auxfab.core.model import Shape, Tessellation
 from auxfab.io import jsonfmt, limits
-from auxfab.model import Shape, Tessellation
 
 SQUARE = '<rect x="0" y="0" width="100" height="100"/>'
 TRIANGLE = '<polygon points="150,100 250,100 200,10"/>'
@@ -182,7 +182,7 @@ def test_silhouettes_point_caps(monkeypatch):
 
 
 def test_fit_auto_follows_recorded_silhouettes():
-    from auxfab.optimization import optimize_stages
+    from auxfab.design.optimization import optimize_stages
 
     tess = io.read("example:")
     assert optimize_stages(tess).report.fit == "none"  # a drawn tessellation: no figures known

@@ -13,9 +13,9 @@ from types import MappingProxyType
 import numpy as np
 import pytest
 
-from auxfab.errors import JointError
-from auxfab.joints import SCHEMAS, Key, load_preset
-from auxfab.joints.registry import BUILTIN, JointKind, get, kind_of, names, register, unregister
+from auxfab.core.errors import JointError
+from auxfab.fab.joints import SCHEMAS, Key, load_preset
+from auxfab.fab.joints.registry import BUILTIN, JointKind, get, kind_of, names, register, unregister
 
 
 class Slab(JointKind):
@@ -35,9 +35,9 @@ class Slab(JointKind):
         return float(preset["min_angle_deg"]), float(preset["max_angle_deg"])
 
     def build(self, geom, preset, spec, *, free=None, jobs=1):
-        from auxfab.parts import Part
-        from auxfab.records import Checks, FabricationReport
-        from auxfab.solids import extrude, planar_to_3d
+        from auxfab.core.records import Checks, FabricationReport
+        from auxfab.fab.parts import Part
+        from auxfab.fab.solids import extrude, planar_to_3d
 
         lo, hi = free or self.free_range(geom, preset, spec)
         angle = round(0.5 * (lo + hi), 2) if spec.angle_deg is None else spec.angle_deg

@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 import shapely
 
-from auxfab.errors import FabricationError, JointError
-from auxfab.joints import SCHEMAS, load_preset, preset_dirs
-from auxfab.joints.bridge import allowable_strain, choose_neck, neck_strain
-from auxfab.joints.plates import footprint_on_plate, pack_plates
-from auxfab.joints.snap_ring import RingDims
-from auxfab.joints.snap_ring.pins import t1_pin
+from auxfab.core.errors import FabricationError, JointError
+from auxfab.fab.joints import SCHEMAS, load_preset, preset_dirs
+from auxfab.fab.joints.bridge import allowable_strain, choose_neck, neck_strain
+from auxfab.fab.joints.plates import footprint_on_plate, pack_plates
+from auxfab.fab.joints.snap_ring import RingDims
+from auxfab.fab.joints.snap_ring.pins import t1_pin
 
 PRESETS = ["snap-ring", "bridge-pla", "bridge-leather"]
 REPO_JOINTS = Path(__file__).resolve().parents[1] / "joints"
@@ -33,7 +33,7 @@ def test_presets_load_from_the_top_level_folder(name):
 def test_package_presets_folder_mirrors_the_top_level_one():
     dirs = [d.resolve() for d in preset_dirs()]
     assert REPO_JOINTS.resolve() in dirs
-    pkg = Path(__import__("auxfab.joints", fromlist=["x"]).__file__).parent / "presets"
+    pkg = Path(__import__("auxfab.fab.joints", fromlist=["x"]).__file__).parent / "presets"
     assert sorted(p.name for p in pkg.glob("*.toml")) == sorted(f"{n}.toml" for n in PRESETS)
 
 

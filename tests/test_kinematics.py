@@ -8,10 +8,13 @@ import numpy as np
 import pytest
 import shapely
 
-from auxfab.errors import NotDeployable
-from auxfab.examples import edge_curve
-from auxfab.geometry import resample_polyline
-from auxfab.kinematics import (
+from auxfab.core.errors import NotDeployable
+from auxfab.core.examples import edge_curve
+from auxfab.core.geometry import resample_polyline
+from auxfab.core.model import Shape
+from auxfab.core.tiling import dual_tessellation, placements
+from auxfab.design.metric import cdd
+from auxfab.mechanism.kinematics import (
     collision_kind,
     collisions,
     deployed_patch,
@@ -21,9 +24,6 @@ from auxfab.kinematics import (
     paper_inequality,
     require_exact_dual,
 )
-from auxfab.metric import cdd
-from auxfab.model import Shape
-from auxfab.tiling import dual_tessellation, placements
 from conftest import exact
 
 FAMILY_FRAMES = {
@@ -222,10 +222,10 @@ def test_require_exact_dual_rejects_drawings(example_tessellation, square_tessel
 def _numeric_auxetic_end(tess, step_deg=0.05, delta=1e-4) -> float:
     """First sampled angle (deg) where some line of the lattice shortens as it opens a little more.
 
-    Independent of :mod:`auxfab.poisson`: the deformation ``F = L(t + d) L(t)^-1`` of the lattice
-    vectors from :func:`auxfab.tiling.lattice_vectors`, applied to 360 directions.
+    Independent of :mod:`auxfab.mechanism.poisson`: the deformation ``F = L(t + d) L(t)^-1`` of the lattice
+    vectors from :func:`auxfab.core.tiling.lattice_vectors`, applied to 360 directions.
     """
-    from auxfab.tiling import lattice_vectors
+    from auxfab.core.tiling import lattice_vectors
 
     dirs = np.stack([np.cos(np.linspace(0, np.pi, 360)), np.sin(np.linspace(0, np.pi, 360))])
     for deg in np.arange(0.0, 45.0 + 1e-9, step_deg):
@@ -239,7 +239,7 @@ def _numeric_auxetic_end(tess, step_deg=0.05, delta=1e-4) -> float:
 @pytest.mark.parametrize("family", ["square", "rectangle", "rhombus", "parallelogram"])
 @pytest.mark.parametrize("rotation", ["ccw", "cw"])
 def test_auxetic_range_agrees_with_the_lattice_strain(family, rotation, request):
-    from auxfab.kinematics import auxetic_range
+    from auxfab.mechanism.kinematics import auxetic_range
 
     tess = request.getfixturevalue(f"{family}_tessellation").replace(rotation=rotation)
     r = auxetic_range(tess)
@@ -248,7 +248,7 @@ def test_auxetic_range_agrees_with_the_lattice_strain(family, rotation, request)
 
 
 def test_auxetic_range_of_rectangles_is_the_closed_form(rectangle_tessellation):
-    from auxfab.kinematics import auxetic_range
+    from auxfab.mechanism.kinematics import auxetic_range
 
     r = auxetic_range(rectangle_tessellation)
     assert r.end_deg == pytest.approx(math.degrees(math.atan(1 / 1.6)), abs=1e-4)
@@ -257,7 +257,7 @@ def test_auxetic_range_of_rectangles_is_the_closed_form(rectangle_tessellation):
 
 
 def test_auxetic_range_can_be_empty_and_short_ranges_end_at_the_search_limit(square_tessellation):
-    from auxfab.kinematics import AuxeticRange, auxetic_range
+    from auxfab.mechanism.kinematics import AuxeticRange, auxetic_range
 
     assert auxetic_range(square_tessellation, 20.0) == AuxeticRange(0.0, 20.0, 20.0)
     empty = AuxeticRange(0.0, 0.0, 45.0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import shapely
 
-from auxfab.lettering import fit_text, text_outline
+from auxfab.fab.lettering import fit_text, text_outline
 
 
 @pytest.mark.parametrize("text", ["T1-A", "T2-AB", "0.25"])

@@ -1,13 +1,15 @@
-"""Correspondence and the λ merge (auxfab.merge)."""
+"""Correspondence and the λ merge (auxfab.design.merge)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from auxfab.errors import InvalidTessellation
-from auxfab.geometry import rotation_matrix
-from auxfab.merge import (
+from auxfab.core.errors import InvalidTessellation
+from auxfab.core.geometry import rotation_matrix
+from auxfab.core.model import Shape
+from auxfab.core.tiling import swap_edge_arrays, swap_edges
+from auxfab.design.merge import (
     contour_of,
     correspond_edges,
     edge_deviation,
@@ -16,9 +18,7 @@ from auxfab.merge import (
     relabel,
     search_lambda,
 )
-from auxfab.model import Shape
-from auxfab.similarity import similarity
-from auxfab.tiling import swap_edge_arrays, swap_edges
+from auxfab.design.similarity import similarity
 from conftest import exact, wavy_tile
 
 
@@ -80,7 +80,7 @@ def test_merge_endpoints_and_limits():
 
 
 def test_search_lambda_maximizes_e_sim(example_tessellation):
-    from auxfab.optimization import optimize_stages
+    from auxfab.design.optimization import optimize_stages
 
     r = optimize_stages(example_tessellation)
     s1 = r.s1
@@ -103,7 +103,7 @@ def test_search_lambda_maximizes_e_sim(example_tessellation):
 
 
 def test_elastic_correspondence_makes_features_meet():
-    from auxfab.merge import align_edges
+    from auxfab.design.merge import align_edges
 
     x = np.linspace(0.0, 1.0, 41)
     bump = lambda c: np.column_stack([x, 0.2 * np.exp(-((x - c) / 0.06) ** 2)])  # noqa: E731
@@ -152,9 +152,9 @@ def test_edge_merge_leans_each_edge_towards_its_figure():
 
 
 def test_edge_merge_keeps_the_dual_exact_and_is_never_below_scalar(example_tessellation):
-    from auxfab.kinematics import require_exact_dual
-    from auxfab.metric import cdd, fdd, opposite
-    from auxfab.optimization import optimize_stages
+    from auxfab.design.metric import cdd, fdd, opposite
+    from auxfab.design.optimization import optimize_stages
+    from auxfab.mechanism.kinematics import require_exact_dual
 
     r = optimize_stages(example_tessellation, merge="edge")
     s1p = Shape(r.deformed[0], r.s1.anchors, "S1'")
@@ -177,7 +177,7 @@ def test_edge_merge_keeps_the_dual_exact_and_is_never_below_scalar(example_tesse
 
 
 def test_unknown_merge_is_rejected(example_tessellation):
-    from auxfab.optimization import optimize_stages
+    from auxfab.design.optimization import optimize_stages
 
     with pytest.raises(InvalidTessellation, match="merge 'blend' is unknown; use scalar or edge"):
         optimize_stages(example_tessellation, merge="blend")

@@ -15,9 +15,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import least_squares
 
-from auxfab.errors import InvalidShape
-from auxfab.geometry import rotation_matrix, signed_area
-from auxfab.metric import (
+from auxfab.core.errors import InvalidShape
+from auxfab.core.geometry import rotation_matrix, signed_area
+from auxfab.core.model import Shape, Tessellation, resample
+from auxfab.core.tiling import dual_tessellation
+from auxfab.design.metric import (
     FAMILIES,
     cdd,
     cdd_edges,
@@ -33,8 +35,6 @@ from auxfab.metric import (
     rank,
     shape_metric,
 )
-from auxfab.model import Shape, Tessellation, resample
-from auxfab.tiling import dual_tessellation
 
 # Which families contain a template of each family (the nesting of docs/geometry.md).
 CONTAINS = {

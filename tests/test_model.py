@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from auxfab.errors import AuxfabError, InvalidShape, InvalidTessellation
-from auxfab.geometry import signed_area
-from auxfab.model import Frame, Shape, Tessellation
+from auxfab.core.errors import AuxfabError, InvalidShape, InvalidTessellation
+from auxfab.core.geometry import signed_area
+from auxfab.core.model import Frame, Shape, Tessellation
 
 
 def octagon_points(n: int = 12) -> np.ndarray:

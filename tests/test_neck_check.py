@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import shapely
 
-from auxfab.joints.neck_check import check_neck, euler_strain, neck_key, neck_model
+from auxfab.fab.joints.neck_check import check_neck, euler_strain, neck_key, neck_model
 
 
 def test_euler_strain_of_a_clamped_strut():
@@ -81,7 +81,7 @@ def test_issue_26_a_model_the_beam_estimate_contradicts_is_an_internal_error():
     import json
     from pathlib import Path
 
-    from auxfab.joints.neck_check import TRUST_FACTOR, NeckModelError
+    from auxfab.fab.joints.neck_check import TRUST_FACTOR, NeckModelError
 
     d = json.loads((Path(__file__).parent / "data" / "issue26_notched_neck.json").read_text())
     sheet, a, b = (shapely.from_wkt(d[k]) for k in ("sheet", "tile_a", "tile_b"))
@@ -106,7 +106,7 @@ def test_issue_26_the_knight_plane_neck_root_has_no_notch_and_agrees_with_its_be
     import types
     from pathlib import Path
 
-    from auxfab.joints.bridge import _neck_layout, _sheet_polygon
+    from auxfab.fab.joints.bridge import _neck_layout, _sheet_polygon
 
     d = json.loads((Path(__file__).parent / "data" / "issue26_notched_neck.json").read_text())
     a, b = (shapely.from_wkt(d[k]) for k in ("tile_a", "tile_b"))

@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from auxfab.joints import load_preset
-from auxfab.joints.neighbourhood import motion, neighbourhoods, pair_classes
-from auxfab.joints.patch import PatchGeometry
-from auxfab.joints.snap_ring import RingDims, interference, interference_by_class
-from auxfab.joints.snap_ring import build_snap_ring as build
-from auxfab.records import FabricationSpec
-from auxfab.solids import bounds, surface_area, volume
-from auxfab.units import to_mm
+from auxfab.core.records import FabricationSpec
+from auxfab.fab.joints import load_preset
+from auxfab.fab.joints.neighbourhood import motion, neighbourhoods, pair_classes
+from auxfab.fab.joints.patch import PatchGeometry
+from auxfab.fab.joints.snap_ring import RingDims, interference, interference_by_class
+from auxfab.fab.joints.snap_ring import build_snap_ring as build
+from auxfab.fab.solids import bounds, surface_area, volume
+from auxfab.fab.units import to_mm
 
 FAMILIES = ["square_tessellation", "rhombus_tessellation", "wavy_cw_tessellation"]
 
@@ -112,7 +112,7 @@ def test_class_check_equals_the_all_pairs_check_where_parts_collide(square_tesse
 def test_window_checks_equal_the_whole_patch(fixture, request, monkeypatch):
     # the ring clearances and the tile bodies are checked on a 4 x 4 window (PatchGeometry.window):
     # by the lattice's periodicity that is every kind of pair; here the whole 7 x 6 patch says the same
-    from auxfab.joints.snap_ring import free_range
+    from auxfab.fab.joints.snap_ring import free_range
 
     geom = PatchGeometry(to_mm(request.getfixturevalue(fixture), 40.0), 7, 6)
     assert (geom.window().rows, geom.window().cols) == (4, 4)
@@ -129,8 +129,8 @@ def test_hinge_pieces_give_the_whole_parts_overlap(square_tessellation):
     """Intersecting only the parts' pieces about their hinges gives the whole parts' overlap volume."""
     import shapely
 
-    from auxfab.joints.snap_ring import _HingePieces, _placed, assembly_matrices
-    from auxfab.solids import footprint, to_affine3x4
+    from auxfab.fab.joints.snap_ring import _HingePieces, _placed, assembly_matrices
+    from auxfab.fab.solids import footprint, to_affine3x4
 
     geom = PatchGeometry(to_mm(square_tessellation, 40.0), 3, 3)
     parts, _ = build(geom, load_preset("snap-ring"), FabricationSpec(), check_interference=False)

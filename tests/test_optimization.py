@@ -7,21 +7,21 @@ import json
 import numpy as np
 import pytest
 
-from auxfab.errors import InvalidShape, InvalidTessellation
-from auxfab.examples import edge_curve
-from auxfab.geometry import is_simple, resample_polyline, rotation_matrix
-from auxfab.merge import relabel
-from auxfab.metric import cdd, fdd, opposite
-from auxfab.model import FAMILIES, Shape, Tessellation
-from auxfab.optimization import (
+from auxfab.core.errors import InvalidShape, InvalidTessellation
+from auxfab.core.examples import edge_curve
+from auxfab.core.geometry import is_simple, resample_polyline, rotation_matrix
+from auxfab.core.model import FAMILIES, Shape, Tessellation
+from auxfab.core.tiling import dual_error, patch_polygons, swap_edges
+from auxfab.design.merge import relabel
+from auxfab.design.metric import cdd, fdd, opposite
+from auxfab.design.optimization import (
     contour_heuristic,
     enforce_deployable,
     optimize,
     optimize_stages,
     tiling_is_valid,
 )
-from auxfab.similarity import anchored_iou
-from auxfab.tiling import dual_error, patch_polygons, swap_edges
+from auxfab.design.similarity import anchored_iou
 
 REPORT_KEYS = {"frame", "fdd_before", "fdd_after", "lambda", "lambda_edges", "merge", "fit", "e_sim", "sim",
                "cdd_before", "cdd_after", "iterations", "seconds", "iou", "rotation"}
@@ -169,7 +169,7 @@ def test_report(results, label):
     assert s["total"] >= s["frame"] + s["merge"] + s["contour"] - 1e-9
     assert isinstance(rep["iterations"], int) and rep["iterations"] >= 0
     # the tiles' IoU with the inputs, aligned with the areas equal: the tiles are edited copies of them
-    from auxfab.similarity import silhouette_iou
+    from auxfab.design.similarity import silhouette_iou
 
     assert rep["iou"][0] == pytest.approx(silhouette_iou(res.s1.points, res.tessellation.t1.points), abs=0.02)
     assert all(0.5 < x <= 1.0 for x in rep["iou"])
@@ -398,7 +398,7 @@ def test_cli_bad_input_exits_2_without_output(tmp_path, capsys):
 @pytest.mark.parametrize("label", LABELS)
 def test_shared_edges_separate_when_deploying(results, label):
     """CDD = 0 made segment-exact: tiles sharing an edge never overlap at small angles."""
-    kinematics = pytest.importorskip("auxfab.kinematics")
+    kinematics = pytest.importorskip("auxfab.mechanism.kinematics")
     out = results[label][2].tessellation
     for deg in (0.25, 2.0):
         kinds = {c.kind for c in kinematics.collisions(out, 4, 4, np.deg2rad(deg))}
@@ -406,7 +406,7 @@ def test_shared_edges_separate_when_deploying(results, label):
 
 
 def test_target_angle_runs_the_collision_repair():
-    pytest.importorskip("auxfab.kinematics")
+    pytest.importorskip("auxfab.mechanism.kinematics")
     from auxfab.io import read
 
     out = optimize(read("example:"), points=60, target_angle=15.0)
@@ -431,7 +431,7 @@ def test_enforcement_falls_back_toward_the_chord_when_rays_cannot_fix_an_edge():
 
 @pytest.mark.parametrize("seed", range(20))
 def test_outward_radii_property(seed):
-    from auxfab.deployable import _outward_radii
+    from auxfab.design.deployable import _outward_radii
 
     rng = np.random.default_rng(seed)
     m = int(rng.integers(3, 40))
@@ -456,8 +456,8 @@ def test_cli_output_keeps_the_repair_report_and_input_cdd(tmp_path):
     import json
 
     from auxfab.cli import main
+    from auxfab.design.metric import evaluate
     from auxfab.io import read
-    from auxfab.metric import evaluate
 
     out = tmp_path / "o.json"
     assert main(["optimize", "example:", "--target-angle", "20", "-o", str(out)]) == 0
@@ -470,7 +470,7 @@ def test_cli_output_keeps_the_repair_report_and_input_cdd(tmp_path):
 
 
 def test_prefer_auxetic_picks_the_family_that_stays_auxetic_longest():
-    from auxfab.optimization import _auxetic_end, _choose_template
+    from auxfab.design.optimization import _auxetic_end, _choose_template
 
     frames = np.array([[[0.0, 0.0], [1.6, 0.0], [1.6, 1.0], [0.0, 1.0]]] * 2)
     # rectangle and rhombus both within the tolerance of the parallelogram's FDD; square not

@@ -1,4 +1,4 @@
-"""auxfab.parallel: the job count, the map over worker processes, and builds that are the same for any number."""
+"""auxfab.core.parallel: the job count, the map over worker processes, and builds that are the same for any number."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import pickle
 import numpy as np
 import pytest
 
-from auxfab.errors import FabricationError
-from auxfab.parallel import cpus, map_jobs, resolve_jobs
+from auxfab.core.errors import FabricationError
+from auxfab.core.parallel import cpus, map_jobs, resolve_jobs
 
 
 def _square(x: int) -> tuple[int, int]:
@@ -43,7 +43,7 @@ def test_resolve_jobs_refuses_what_is_not_a_count(bad):
 
 
 def test_resolve_jobs_auto_is_the_cpus_this_process_may_use_where_a_pool_pays(monkeypatch):
-    import auxfab.parallel as parallel
+    import auxfab.core.parallel as parallel
 
     for n, want in ((1, 1), (2, 1), (3, 1), (4, 4), (16, 16)):
         monkeypatch.setattr(parallel, "cpus", lambda n=n: n)
@@ -52,7 +52,7 @@ def test_resolve_jobs_auto_is_the_cpus_this_process_may_use_where_a_pool_pays(mo
 
 
 def test_a_tessellation_pickles_with_its_metadata():
-    from auxfab.examples import example
+    from auxfab.core.examples import example
 
     tess = example()
     back = pickle.loads(pickle.dumps(tess))
@@ -62,9 +62,9 @@ def test_a_tessellation_pickles_with_its_metadata():
 
 @pytest.mark.slow
 def test_parts_built_in_two_processes_are_the_serial_parts():
-    from auxfab.fabrication import fabricate
+    from auxfab.fab.fabrication import fabricate
+    from auxfab.fab.solids import bounds, surface_area, volume
     from auxfab.pipeline import RunConfig, prepare
-    from auxfab.solids import bounds, surface_area, volume
 
     tess = prepare(RunConfig(progress=False)).tessellation
     serial = fabricate(tess, grid=(4, 4), auxetic=True, jobs=1)

@@ -7,9 +7,9 @@ import pytest
 import shapely
 import trimesh
 
-from auxfab.exporters import export
-from auxfab.fabrication import fabricate
-from auxfab.lettering import text_outline
+from auxfab.fab.exporters import export
+from auxfab.fab.fabrication import fabricate
+from auxfab.fab.lettering import text_outline
 from conftest import mesh_section
 
 H = 6.0

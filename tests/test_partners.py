@@ -1,4 +1,4 @@
-"""The partner library (auxfab.tessellate.partners) and ``auxfab library``."""
+"""The partner library (auxfab.design.tessellate.partners) and ``auxfab library``."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import shapely
 
-from auxfab.errors import InputFormatError
-from auxfab.geometry import is_simple, signed_area
-from auxfab.tessellate.partners import find_partner, library, rank_partners
+from auxfab.core.errors import InputFormatError
+from auxfab.core.geometry import is_simple, signed_area
+from auxfab.design.tessellate.partners import find_partner, library, rank_partners
 from conftest import run_main
 
 
@@ -54,7 +54,7 @@ def test_library_command_lists_the_figures(capsys):
 
 @pytest.mark.slow
 def test_a_bat_with_default_options_gets_a_partner_figure(tmp_path, capsys):
-    from auxfab.kinematics import require_exact_dual
+    from auxfab.mechanism.kinematics import require_exact_dual
 
     out = tmp_path / "bat.json"
     code, text, err = run_main(capsys, "tessellate", "tests/data/bat.svg", "-o", out)
@@ -64,8 +64,8 @@ def test_a_bat_with_default_options_gets_a_partner_figure(tmp_path, capsys):
     info = doc["report"]["tessellate"]
     assert info["partner"] in {p.label for p in library()}
     assert len(info["iou"]) == 2 and min(info["iou"]) > 0.6
+    from auxfab.design.optimization import optimize
     from auxfab.io import read
-    from auxfab.optimization import optimize
 
     require_exact_dual(optimize(read(out)))
     code, text, _ = run_main(capsys, "tessellate", "tests/data/bat.svg", "--partner", "none", "-o", out)

@@ -9,12 +9,12 @@ import pytest
 import shapely
 import trimesh
 
-from auxfab.errors import JointError
-from auxfab.exporters import export
-from auxfab.fabrication import fabricate
-from auxfab.joints import load_preset
-from auxfab.joints.snap_ring.pin_styles import DOWEL_LENGTHS_MM, M3, M3_LENGTHS_MM
-from auxfab.solids import bounds, check_solid
+from auxfab.core.errors import JointError
+from auxfab.fab.exporters import export
+from auxfab.fab.fabrication import fabricate
+from auxfab.fab.joints import load_preset
+from auxfab.fab.joints.snap_ring.pin_styles import DOWEL_LENGTHS_MM, M3, M3_LENGTHS_MM
+from auxfab.fab.solids import bounds, check_solid
 from conftest import mesh_section, prusa_slice
 
 STYLES = [("dowel", 4.0), ("dowel", 6.0), ("screw", 10.0), ("loose", 12.0)]
@@ -151,7 +151,7 @@ def test_prusaslicer_slices_each_style(built, key, tmp_path):
 
 def test_loose_pins_snap_into_both_sockets_and_print_flat(built):
     """The loose pin: insertion figures, a pin per hinge in its sockets, halves that bend in the layers' plane."""
-    from auxfab.solids import volume
+    from auxfab.fab.solids import volume
 
     fab, meshes, _ = built["loose", 12.0]
     ins = fab.info["checks"]["insertion"]

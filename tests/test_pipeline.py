@@ -126,7 +126,7 @@ def test_run_example_snap_ring(tmp_path):
 
 def test_the_files_drawn_from_one_shared_layout_are_those_of_exporting_the_fabrication(tmp_path):
     """The pipeline lays the panel and each plate out once for all their files: the same bytes as exporting each."""
-    from auxfab.exporters import export
+    from auxfab.fab.exporters import export
     from auxfab.pipeline import RunConfig, run
 
     result = run(RunConfig(inputs=("example:",), joint="snap-ring", grid=(2, 2), output=str(tmp_path / "run"),
@@ -143,7 +143,7 @@ def test_run_bridge_leather_cuts_with_the_preset_kerf(rhombus_tessellation, tmp_
     import ezdxf
     import shapely
 
-    from auxfab.exporters.layout import placed_outline
+    from auxfab.fab.exporters.layout import placed_outline
     from auxfab.pipeline import RunConfig, run
 
     src = _tess_file(rhombus_tessellation, tmp_path, "rhombus")
@@ -240,8 +240,8 @@ def test_bad_presets_exit_2_and_write_nothing(changes, words, tmp_path, capsys):
 
 
 def test_a_failing_export_leaves_no_output(tmp_path, monkeypatch):
-    import auxfab.exporters as ex
-    from auxfab.errors import ExportError
+    import auxfab.fab.exporters as ex
+    from auxfab.core.errors import ExportError
     from auxfab.pipeline import RunConfig, run
 
     real = ex.export
@@ -343,9 +343,9 @@ def test_default_output_names_glyphs_and_pairs_readably():
 @pytest.mark.slow
 def test_manifest_e_sim_and_iou_are_measured_against_the_input_silhouettes(tmp_path, monkeypatch):
     from auxfab import inputs
+    from auxfab.design.similarity import posed_iou, silhouette_iou
     from auxfab.io import read_outline
     from auxfab.pipeline import RunConfig, run
-    from auxfab.similarity import posed_iou, silhouette_iou
 
     # the run and this test share one search of the inputs (a second would give the same, as its budget counts
     # work, not seconds: tests/test_determinism.py; sharing saves its time)

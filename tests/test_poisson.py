@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from auxfab.poisson import (
+from auxfab.mechanism.poisson import (
     area_ratio,
     closed_form,
     nu_parallelogram,

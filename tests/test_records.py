@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 
 from auxfab.cli import SPEC_FLAGS, main
-from auxfab.errors import FabricationError
-from auxfab.fabrication import fabricate
-from auxfab.records import (
+from auxfab.core.errors import FabricationError
+from auxfab.core.records import (
     SPEC_FIELDS,
     Checks,
     DeploySummary,
@@ -19,6 +18,7 @@ from auxfab.records import (
     OptimizeReport,
     RepairReport,
 )
+from auxfab.fab.fabrication import fabricate
 
 
 @pytest.mark.parametrize("changes, field, words", [
@@ -88,7 +88,7 @@ def test_a_cut_sheet_reports_its_own_thickness(rhombus_tessellation):
 def test_checks_are_measured_on_the_solids(joint, square_tessellation):
     import trimesh
 
-    from auxfab.solids import is_valid, mesh_arrays
+    from auxfab.fab.solids import is_valid, mesh_arrays
 
     fab = fabricate(square_tessellation, joint=joint, grid=(2, 2))
     checks = fab.report.checks
@@ -101,7 +101,7 @@ def test_checks_are_measured_on_the_solids(joint, square_tessellation):
         assert checks.max_interference_mm3 is not None and checks.peak_bridge_strain is None
         assert checks.extra["interference_samples"] > 0
     else:
-        from auxfab.walls import part_wall
+        from auxfab.fab.walls import part_wall
 
         b = fab.report.details["bridge"]
         assert checks.peak_bridge_strain == b["peak_strain"] and checks.max_interference_mm3 is None
@@ -144,7 +144,7 @@ def test_run_kerf_zero_switches_the_leather_kerf_off(rhombus_tessellation, tmp_p
     import ezdxf
     import shapely
 
-    from auxfab.exporters.layout import placed_outline
+    from auxfab.fab.exporters.layout import placed_outline
     from auxfab.io import write
 
     src = tmp_path / "rhombus.json"

@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from auxfab.errors import NotDeployable
-from auxfab.geometry import is_simple
-from auxfab.kinematics import max_free_angle
-from auxfab.metric import cdd
-from auxfab.records import RepairReport
-from auxfab.repair import repair
-from auxfab.tiling import dual_error
+from auxfab.core.errors import NotDeployable
+from auxfab.core.geometry import is_simple
+from auxfab.core.records import RepairReport
+from auxfab.core.tiling import dual_error
+from auxfab.design.metric import cdd
+from auxfab.design.repair import repair
+from auxfab.mechanism.kinematics import max_free_angle
 from test_kinematics import _naive_collides, hooked_design, non_adjacent_design, opposite_design
 
 

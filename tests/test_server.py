@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from auxfab.design.metric import evaluate
 from auxfab.io import jsonfmt
-from auxfab.metric import evaluate
 from auxfab.server import editor, limits
 from auxfab.server.jobs import JobManager
 

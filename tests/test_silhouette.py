@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from auxfab.errors import InputFormatError
-from auxfab.geometry import is_simple, signed_area
+from auxfab.core.errors import InputFormatError
+from auxfab.core.geometry import is_simple, signed_area
 from auxfab.io import read_contour
 from auxfab.io.glyph import parse_glyph_spec
 

@@ -1,12 +1,12 @@
-"""Similarity measures: TAR, IoU, Insec (auxfab.similarity)."""
+"""Similarity measures: TAR, IoU, Insec (auxfab.design.similarity)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from auxfab.geometry import rotation_matrix
-from auxfab.similarity import anchored_iou, closed_resample, insec, iou, tar_descriptor, tar_similarity
+from auxfab.core.geometry import rotation_matrix
+from auxfab.design.similarity import anchored_iou, closed_resample, insec, iou, tar_descriptor, tar_similarity
 from conftest import exact
 
 
@@ -58,7 +58,7 @@ def test_iou_as_placed_and_the_empty_convention():
 
 
 def test_tar_matches_elastically_from_every_starting_point(example_tessellation):
-    from auxfab.similarity import Reference, _tar_distance, elastic_path
+    from auxfab.design.similarity import Reference, _tar_distance, elastic_path
 
     a = example_tessellation.t1
     # the same outline from another start and with its points bunched at one end: still the same shape

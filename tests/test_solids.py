@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import shapely
 
-from auxfab.errors import FabricationError
-from auxfab.solids import check_solid, cylinder, extrude, mesh_arrays, to_trimesh
-from auxfab.units import to_mm
+from auxfab.core.errors import FabricationError
+from auxfab.fab.solids import check_solid, cylinder, extrude, mesh_arrays, to_trimesh
+from auxfab.fab.units import to_mm
 
 FAMILIES = ["square_tessellation", "rhombus_tessellation", "parallelogram_tessellation"]
 
@@ -97,11 +97,11 @@ def test_only_the_adapter_imports_manifold3d():
                      else [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else [])
             if any(n.split(".")[0] == "manifold3d" for n in names):
                 offenders.append(f"{path.relative_to(root)}:{node.lineno}")
-    assert offenders and all(o.startswith("solids.py:") for o in offenders), offenders
+    assert offenders and all(o.startswith("fab/solids.py:") for o in offenders), offenders
 
 
 def test_extrusion_contract_volume_genus_status_bounds():
-    from auxfab.solids import bounds, component_count, is_valid, volume
+    from auxfab.fab.solids import bounds, component_count, is_valid, volume
 
     ring = shapely.Point(0, 0).buffer(10, quad_segs=32).difference(shapely.Point(0, 0).buffer(6, quad_segs=32))
     solid = extrude(ring, 4.0, z0=-1.0)
@@ -112,7 +112,7 @@ def test_extrusion_contract_volume_genus_status_bounds():
 
 
 def test_revolve_contract_matches_pappus():
-    from auxfab.solids import bounds, is_valid, revolve_profile, volume
+    from auxfab.fab.solids import bounds, is_valid, revolve_profile, volume
 
     # a rectangle r in [2, 3], z in [0, 5]: volume pi (3^2 - 2^2) 5 for a fine polygon
     prof = np.array([[2.0, 0.0], [3.0, 0.0], [3.0, 5.0], [2.0, 5.0]])
@@ -126,7 +126,7 @@ def test_revolve_contract_matches_pappus():
 
 
 def test_booleans_contract_add_subtract_intersect_compose():
-    from auxfab.solids import box, component_count, compose, is_valid, subtract_all, union_all, volume
+    from auxfab.fab.solids import box, component_count, compose, is_valid, subtract_all, union_all, volume
 
     a, b = box((0, 0, 0), (2, 2, 2)), box((1, 1, 1), (3, 3, 3))
     assert volume(union_all([a, b])) == pytest.approx(15.0, rel=1e-12)
@@ -144,8 +144,8 @@ def test_booleans_contract_add_subtract_intersect_compose():
 
 def test_vertical_wall_sees_a_floor_that_horizontal_sections_cannot():
     """A 1.2 mm floor under an annular relief: thin only in a vertical section through the axis."""
-    from auxfab.solids import box, cylinder, subtract_all
-    from auxfab.walls import part_wall, vertical_wall
+    from auxfab.fab.solids import box, cylinder, subtract_all
+    from auxfab.fab.walls import part_wall, vertical_wall
 
     block = box((-5, -5, 0), (5, 5, 4))
     relief = subtract_all(cylinder(3.0, 1.2, 5.0, segments=96), [cylinder(1.5, 0.0, 6.0, segments=96)])
@@ -159,8 +159,8 @@ def test_vertical_wall_sees_a_floor_that_horizontal_sections_cannot():
 def test_part_wall_equals_measuring_every_section():
     # part_wall skips a section whose erosion by half the thinnest width so far keeps its topology; on a
     # solid whose sections thin out and thicken again that gives the minimum over every section
-    from auxfab.solids import box, mesh_arrays, section, subtract_all, union_all
-    from auxfab.walls import part_wall, section_wall
+    from auxfab.fab.solids import box, mesh_arrays, section, subtract_all, union_all
+    from auxfab.fab.walls import part_wall, section_wall
 
     plate = box((0, 0, 0), (30, 20, 2))
     tubes = [subtract_all(cylinder(ro, z0, z0 + 1.5, center=c, segments=96), [cylinder(ri, z0 - 1, z0 + 3, center=c,
@@ -178,8 +178,8 @@ def test_part_wall_equals_measuring_every_section():
 
 def test_a_wall_memo_shared_by_a_builds_parts_answers_as_measuring_each_alone():
     """The snap-ring parts share their hinge kits' section pieces: one memo measures each once, same walls."""
-    from auxfab.fabrication import fabricate
-    from auxfab.walls import WallMemo, part_wall, vertical_wall
+    from auxfab.fab.fabrication import fabricate
+    from auxfab.fab.walls import WallMemo, part_wall, vertical_wall
     from conftest import exact
 
     fab = fabricate(exact((1.0, 0.0), (0.5, 0.8)), joint="snap-ring", grid=(2, 3))

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from auxfab.cli import main
-from auxfab.errors import SweepError
+from auxfab.core.errors import SweepError
 from auxfab.sweep import MAX_POINTS, MAX_VALUES, SweepPoint, grid, parse_vary, point_id, run_point, sweep
 
 VARY = [("clearance_mm", [0.3, 0.4, 0.5]), ("ring_height_mm", [2.5, 3.0])]
@@ -119,8 +119,8 @@ def test_bad_values_are_refused_before_any_point_runs(tmp_path, varies, words):
 
 
 def test_values_invalid_only_together_are_left_to_their_points():
-    from auxfab.errors import JointError
-    from auxfab.joints import load_preset
+    from auxfab.core.errors import JointError
+    from auxfab.fab.joints import load_preset
     from auxfab.sweep.grid import check_values as _check_values
 
     # clearance 0.6 runs with lip 0.7; only the (0.6, 0.5) point will fail, as its own row

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from auxfab.cli import main
-from auxfab.errors import AuxfabError
+from auxfab.core.errors import AuxfabError
+from auxfab.core.tiling import dual_error, patch_polygons
+from auxfab.design.metric import cdd, fdd, opposite
+from auxfab.design.tessellate import Outline, best_fit_iou
+from auxfab.design.tessellate.batch import _apply
 from auxfab.inputs import tessellate
 from auxfab.io import read_outline
-from auxfab.metric import cdd, fdd, opposite
-from auxfab.tessellate import Outline, best_fit_iou
-from auxfab.tessellate.batch import _apply
-from auxfab.tiling import dual_error, patch_polygons
 
 GLYPHS = [f"glyph:{c}@DejaVu Sans" for c in "♞✈☂♥♣❄✿★"]
 
@@ -40,7 +40,7 @@ def drawings(tmp_path_factory):
 
 
 def _finish(tess):
-    from auxfab.optimization import optimize
+    from auxfab.design.optimization import optimize
 
     return optimize(tess, frame="auto", rotation=tess.rotation)
 
@@ -156,10 +156,10 @@ def test_bad_inputs_exit_2(tmp_path, capsys, spec, match):
 
 
 def test_thin_shape_raises_a_clear_error():
-    from auxfab.tessellate import Outline, tessellate_one
+    from auxfab.design.tessellate import Outline, tessellate_one
 
     sliver = np.array([[0, 0], [100, 0], [100, 1], [0, 1]], float)
-    from auxfab.geometry import resample_polyline
+    from auxfab.core.geometry import resample_polyline
 
     o = Outline("sliver", resample_polyline(np.vstack([sliver, sliver[:1]]), 81)[:-1])
     with pytest.raises(AuxfabError, match="too thin"):
@@ -174,8 +174,8 @@ def test_thin_shape_raises_a_clear_error():
 ])
 def test_issue_11_no_candidate_message_names_only_accepted_options(frame, rotation, hint, monkeypatch, tmp_path):
     """'try --rotation auto' was given to run and optimize, whose --rotation takes only ccw and cw."""
-    from auxfab.errors import OptimizationError
-    from auxfab.tessellate import search as tmod
+    from auxfab.core.errors import OptimizationError
+    from auxfab.design.tessellate import search as tmod
 
     t = np.linspace(0, 2 * np.pi, 40, endpoint=False)
     disc = tmp_path / "disc.json"

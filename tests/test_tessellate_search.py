@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from auxfab.errors import InvalidShape
+from auxfab.core.errors import InvalidShape
+from auxfab.design.similarity import posed_iou, silhouette_iou
+from auxfab.design.tessellate import Outline
+from auxfab.design.tessellate import candidates as ca
+from auxfab.design.tessellate import search as se
 from auxfab.io import read_outline
-from auxfab.similarity import posed_iou, silhouette_iou
-from auxfab.tessellate import Outline
-from auxfab.tessellate import candidates as ca
-from auxfab.tessellate import search as se
 from conftest import exact
 
 KNIGHT = "glyph:♞@DejaVu Sans"
@@ -73,7 +73,7 @@ def test_single_shape_t1_is_built_by_arap_where_the_cheap_warp_crosses(monkeypat
 
 
 def test_pair_candidates_whose_cheap_blend_crosses_still_reach_the_full_pipeline(monkeypatch):
-    from auxfab.metric import cdd, opposite
+    from auxfab.design.metric import cdd, opposite
 
     a, b = (Outline(*read_outline(f"glyph:{c}@DejaVu Sans")) for c in "♥★")
     monkeypatch.setattr(ca, "_merged", lambda *args: None)  # every cheap blend "crosses"

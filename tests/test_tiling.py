@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import shapely
 
-from auxfab.errors import InvalidTessellation
-from auxfab.geometry import rotation_matrix
-from auxfab.model import Shape
-from auxfab.tiling import (
+from auxfab.core.errors import InvalidTessellation
+from auxfab.core.geometry import rotation_matrix
+from auxfab.core.model import Shape
+from auxfab.core.tiling import (
     cell_kind,
     dual_error,
     hinge_corner,
@@ -213,8 +213,8 @@ def test_placement_matrices_equal_the_walk_cell_by_cell(rotation, rows, cols):
     # the vectorized transforms (lattice periodicity) are the placements' own, on both kinds of rotation
     from dataclasses import replace
 
-    from auxfab.examples import example
-    from auxfab.tiling import placement_matrices
+    from auxfab.core.examples import example
+    from auxfab.core.tiling import placement_matrices
 
     tess = replace(example(), rotation=rotation)
     for theta in (0.0, 0.31, -0.2):

@@ -4,11 +4,11 @@ The stages, exported lazily (importing :mod:`auxfab` loads none of them, so
 ``auxfab --help`` stays fast):
 
 - :func:`read` a tessellation, shape or silhouette (:func:`auxfab.io.read`);
-- :func:`optimize` it into an exact, deployable pair (:func:`auxfab.optimization.optimize`);
-- :func:`deploy`: the free angle, Poisson's ratio (:func:`auxfab.kinematics.deploy`);
+- :func:`optimize` it into an exact, deployable pair (:func:`auxfab.design.optimization.optimize`);
+- :func:`deploy`: the free angle, Poisson's ratio (:func:`auxfab.mechanism.kinematics.deploy`);
 - :func:`fabricate` the parts in mm for a joint and a :class:`FabricationSpec`
-  (:func:`auxfab.fabrication.fabricate`);
-- :func:`export` them to STL, 3MF, DXF, SVG, PNG or STEP by suffix (:func:`auxfab.exporters.export`).
+  (:func:`auxfab.fab.fabrication.fabricate`);
+- :func:`export` them to STL, 3MF, DXF, SVG, PNG or STEP by suffix (:func:`auxfab.fab.exporters.export`).
 
 >>> import auxfab
 >>> tess = auxfab.optimize(auxfab.read("example:"))
@@ -18,7 +18,7 @@ The stages, exported lazily (importing :mod:`auxfab` loads none of them, so
 True
 """
 
-from .errors import (
+from .core.errors import (
     AuxfabError,
     ExportError,
     FabricationError,
@@ -30,18 +30,18 @@ from .errors import (
     OptimizationError,
     SweepError,
 )
-from .model import FAMILIES, Frame, Shape, Tessellation
+from .core.model import FAMILIES, Frame, Shape, Tessellation
 
 __version__ = "0.1.0"
 
 #: public name -> (module, attribute), imported on first use
 _LAZY = {
     "read": ("auxfab.io", "read"),
-    "optimize": ("auxfab.optimization", "optimize"),
-    "deploy": ("auxfab.kinematics", "deploy"),
-    "fabricate": ("auxfab.fabrication", "fabricate"),
-    "export": ("auxfab.exporters", "export"),
-    "FabricationSpec": ("auxfab.records", "FabricationSpec"),
+    "optimize": ("auxfab.design.optimization", "optimize"),
+    "deploy": ("auxfab.mechanism.kinematics", "deploy"),
+    "fabricate": ("auxfab.fab.fabrication", "fabricate"),
+    "export": ("auxfab.fab.exporters", "export"),
+    "FabricationSpec": ("auxfab.core.records", "FabricationSpec"),
 }
 
 

@@ -14,11 +14,11 @@ import importlib
 import sys
 from collections.abc import Iterator, Sequence
 
-from .errors import AuxfabError, InternalError
+from .core.errors import AuxfabError, InternalError
 
 __all__ = ["main", "COMMANDS", "ArgumentError", "error_text"]
 
-#: The flag of ``auxfab run`` for each :class:`~auxfab.records.FabricationSpec` field: an error that names
+#: The flag of ``auxfab run`` for each :class:`~auxfab.core.records.FabricationSpec` field: an error that names
 #: such a field (``AuxfabError.fields``) is printed with the flag instead.
 SPEC_FLAGS = {"cell_mm": "--cell", "height_mm": "--height", "angle_deg": "--angle", "kerf_mm": "--kerf",
               "bed_mm": "--bed", "sheet_mm": "--sheet"}

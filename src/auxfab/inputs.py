@@ -1,5 +1,5 @@
 """The inputs of a command, from specs to the tessellation it works on: the one place that
-composes reading (:mod:`auxfab.io`), tessellating (:mod:`auxfab.tessellate`) and optimizing
+composes reading (:mod:`auxfab.io`), tessellating (:mod:`auxfab.design.tessellate`) and optimizing
 (:mod:`auxfab.optimize`).
 
 What the inputs resolve to (:func:`resolve`):
@@ -38,13 +38,13 @@ import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
-from .errors import InputFormatError
-from .model import Shape, Tessellation
-from .records import OptimizeOptions
+from .core.errors import InputFormatError
+from .core.model import Shape, Tessellation
+from .core.records import OptimizeOptions
 
 if TYPE_CHECKING:  # optimize and tessellate are imported where they run (heavy, and not every command needs them)
-    from .optimization import OptimizationResult
-    from .tessellate import Tessellated
+    from .design.optimization import OptimizationResult
+    from .design.tessellate import Tessellated
 
 __all__ = ["Resolved", "read", "tessellate", "resolve", "load", "optimized", "optimize"]
 
@@ -92,7 +92,7 @@ def tessellate(specs: Specs, *, points: int | None = None, frame: str = "auto", 
         SVG, PNG/JPG, ``glyph:CHAR@FONT``, or a one-shape JSON/TXT file; or
         one SVG of two figures (S1 and S2 in document order).
     points, frame, rotation, candidates, optimize, partner, merge
-        Options of :func:`auxfab.tessellate.from_outlines` (``partner``:
+        Options of :func:`auxfab.design.tessellate.from_outlines` (``partner``:
         ``auto`` pairs a single shape with figures of the partner library;
         ``merge``: ``scalar``, the paper's single λ, or ``edge``, a λ per edge).
     pick : tuple of int, optional
@@ -112,8 +112,8 @@ def tessellate(specs: Specs, *, points: int | None = None, frame: str = "auto", 
         than two figures, a shape too thin for any anchor frame, or no
         candidate survives.
     """
+    from .design.tessellate import check_options, from_outlines
     from .io import check_pick, read_outlines
-    from .tessellate import check_options, from_outlines
 
     names = _spec_list(specs)
     check_options(len(names), points, frame, rotation or "ccw", merge)
@@ -186,17 +186,17 @@ def optimized(source: Resolved, options: OptimizeOptions = OptimizeOptions()) ->
     (its frame, point count and merge, the winner's rotation, no anchor shift and no
     target angle), its
     result is returned with the input's metadata (``"tessellate"``) carried,
-    as :func:`auxfab.optimization.optimize` carries it.
+    as :func:`auxfab.design.optimization.optimize` carries it.
 
     Parameters
     ----------
     source : Resolved
         From :func:`resolve`.
     options : OptimizeOptions
-        Of :func:`auxfab.optimization.optimize_stages` (the search fitted
+        Of :func:`auxfab.design.optimization.optimize_stages` (the search fitted
         its winner as ``fit="auto"`` does).
     """
-    from .optimization import optimize_stages
+    from .design.optimization import optimize_stages
 
     tess = source.tessellation
     found, o = source.tessellated, options

@@ -39,18 +39,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .errors import FabricationError
+from .core.errors import FabricationError
+from .core.provenance import library_versions
+from .core.records import DeploySummary, FabricationReport, OptimizeReport
+from .fab.joints.registry import get as joint_kind
+from .fab.parts import part_files, plate_files
 from .io.jsonfmt import json_safe as _json_safe
 from .io.outfolder import OutputFolder
-from .joints.registry import get as joint_kind
-from .parts import part_files, plate_files
-from .provenance import library_versions
-from .records import DeploySummary, FabricationReport, OptimizeReport
 from .run_config import DEFAULT_JOINT, PREPARE_FIELDS, RunConfig, default_output, joint_label
 from .run_files import RUN_NAMES
 
 if TYPE_CHECKING:
-    from .parts import Fabrication
+    from .fab.parts import Fabrication
 
 __all__ = ["RunConfig", "RunResult", "Prepared", "PREPARE_FIELDS", "DEFAULT_JOINT", "prepare", "run",
            "default_output", "joint_label", "write_coupon"]
@@ -73,7 +73,7 @@ class RunResult:
         The optimized (and repaired) tessellation that was fabricated.
     fabrication : Fabrication
         The parts and plates; ``fabrication.report`` is the
-        :class:`~auxfab.records.FabricationReport`.
+        :class:`~auxfab.core.records.FabricationReport`.
     written : mapping
         Written files by kind (``"stl"``, ``"3mf"`` ...), relative to ``output``.
     timings : mapping
@@ -148,8 +148,8 @@ class RunResult:
 
     def metrics(self) -> dict[str, Any]:
         """The metric columns of a sweep row (:data:`auxfab.sweep.METRIC_COLUMNS` but ``wall_s``)."""
-        from .parts import geometry_hash
-        from .solids import volume
+        from .fab.parts import geometry_hash
+        from .fab.solids import volume
 
         fab = self.report
         parts = self.fabrication.parts
@@ -262,8 +262,8 @@ def _prepare(config: RunConfig, progress: _Progress) -> Prepared:
 
 def _deploy_check(tess, config: RunConfig, progress: _Progress) -> tuple[Any, DeploySummary]:
     """Repair the optimized patch when it collides before the target angle; the deploy summary."""
-    from . import kinematics
-    from .repair import repair
+    from .design.repair import repair
+    from .mechanism import kinematics
 
     rows, cols = config.grid
     # the patch is periodic: a 4 x 4 window holds every kind of tile pair, so it collides when the patch does
@@ -334,7 +334,7 @@ def _protected(config: RunConfig) -> list[str]:
 
 def _preset(config: RunConfig) -> Any:
     """The run's joint preset with its overrides (a bad preset or key is refused here)."""
-    from .joints import load_preset
+    from .fab.joints import load_preset
 
     preset = load_preset(config.joint)
     return preset.replace(**dict(config.joint_overrides)) if config.joint_overrides else preset
@@ -342,7 +342,7 @@ def _preset(config: RunConfig) -> Any:
 
 def _fabricate(tess: Any, preset: Any, config: RunConfig, progress: _Progress) -> Fabrication:
     """The fabricate stage; its warnings go to stderr, one line each."""
-    from .fabrication import fabricate
+    from .fab.fabrication import fabricate
 
     with progress.stage("fabricate", f"fabricate ({config.joint}, {config.grid[0]}x{config.grid[1]})"):
         fab = fabricate(tess, joint=preset, grid=config.grid, spec=config.spec, auxetic=True, jobs=config.jobs,
@@ -368,7 +368,7 @@ def _export(fab: Fabrication, folder: Path, config: RunConfig, progress: _Progre
 
 
 def write_coupon(coupon, output: str | os.PathLike | None = None) -> tuple[Path, list[str]]:
-    """Write a test coupon (:mod:`auxfab.coupon`): ``coupon.stl``, ``.3mf``, ``.png`` and ``manifest.json``.
+    """Write a test coupon (:mod:`auxfab.fab.coupon`): ``coupon.stl``, ``.3mf``, ``.png`` and ``manifest.json``.
 
     The folder (default ``outputs/coupon-<joint>/``) follows the rules of
     :func:`run`: nothing is written unless every file is, and only auxfab's
@@ -380,7 +380,7 @@ def write_coupon(coupon, output: str | os.PathLike | None = None) -> tuple[Path,
     files : list of str
         The written files, relative to the folder.
     """
-    from .exporters import export
+    from .fab.exporters import export
     from .run_files import COUPON_FILES
 
     folder = OutputFolder(Path(output) if output else Path("outputs") / f"coupon-{joint_label(coupon.joint)}",

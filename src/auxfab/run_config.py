@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .parallel import resolve_jobs
-from .records import FabricationSpec, OptimizeOptions
+from .core.parallel import resolve_jobs
+from .core.records import FabricationSpec, OptimizeOptions
 
 __all__ = ["RunConfig", "DEFAULT_JOINT", "PREPARE_FIELDS", "default_output", "joint_label"]
 
@@ -33,14 +33,14 @@ class RunConfig:
     grid : (int, int)
         Patch rows and columns.
     cell_mm, height_mm, angle_deg, kerf_mm, bed_mm
-        The fields of the run's :class:`~auxfab.records.FabricationSpec`
+        The fields of the run's :class:`~auxfab.core.records.FabricationSpec`
         (:attr:`spec`), validated there: cell size and unit thickness (mm),
         the assembly / fabrication angle per tile (None: the middle of the
         joint's range), the laser kerf (None: the preset's; 0: none) and the
         print bed.
     cell_search : bool
         Whether the run may build at another cell when ``cell_mm`` does not
-        hold (:func:`auxfab.fabrication.fabricate`); ``auxfab run`` passes
+        hold (:func:`auxfab.fab.fabrication.fabricate`); ``auxfab run`` passes
         False when ``--cell`` is given, so the cell asked for is built or
         refused with the cell that holds.
     step : bool
@@ -48,12 +48,12 @@ class RunConfig:
     output : str or None
         Output folder; None: ``outputs/<input>-<joint>/``.
     frame, rotation, points, prefer, merge, fit
-        Passed to :func:`auxfab.optimization.optimize_stages`
+        Passed to :func:`auxfab.design.optimization.optimize_stages`
         (``prefer="auxetic"``: the frame family whose lattice stays auxetic
         longest; ``fit="none"``: the paper's pipeline, no fit of a pair of
         figures to its inputs).
     repair_target_deg : float
-        Free angle the deploy check asks :func:`auxfab.kinematics.repair`
+        Free angle the deploy check asks :func:`auxfab.mechanism.kinematics.repair`
         for when the optimized patch collides earlier.
     max_angle_deg : float
         End of the range the deploy summary examines.
@@ -67,7 +67,7 @@ class RunConfig:
         the output folder first (a sweep does it once for all its points).
     jobs : int or "auto"
         Processes that build the distinct snap-ring parts
-        (:mod:`auxfab.parallel`); the files are the same for any number.
+        (:mod:`auxfab.core.parallel`); the files are the same for any number.
         ``auxfab run`` passes ``"auto"``; a sweep's points build with one.
     """
 
@@ -100,18 +100,18 @@ class RunConfig:
 
     @property
     def optimize_options(self) -> OptimizeOptions:
-        """The optimize stage's options as an :class:`~auxfab.records.OptimizeOptions`."""
+        """The optimize stage's options as an :class:`~auxfab.core.records.OptimizeOptions`."""
         return OptimizeOptions(self.frame, self.rotation, self.points, self.prefer, self.merge, self.fit)
 
     @property
     def spec(self) -> FabricationSpec:
-        """The sizes as a :class:`~auxfab.records.FabricationSpec` (validated when built)."""
+        """The sizes as a :class:`~auxfab.core.records.FabricationSpec` (validated when built)."""
         w, h = self.bed_mm
         return FabricationSpec(self.cell_mm, self.height_mm, self.angle_deg, self.kerf_mm, (w, h), self.sheet_mm)
 
     def validate(self) -> None:
-        """Raise an :class:`~auxfab.errors.AuxfabError` for a parameter out of range."""
-        from .errors import InvalidTessellation
+        """Raise an :class:`~auxfab.core.errors.AuxfabError` for a parameter out of range."""
+        from .core.errors import InvalidTessellation
 
         if not 1 <= len(self.inputs) <= 2:
             raise InvalidTessellation(f"give one tessellation or one or two shapes, not {len(self.inputs)} inputs")
@@ -120,8 +120,8 @@ class RunConfig:
             raise InvalidTessellation(f"grid {r}x{c} is out of range; rows and columns run from 1 to 200")
         if self.labels not in (None, "engrave", "off"):
             raise InvalidTessellation(f"labels {self.labels!r} is invalid; use engrave or off")
-        from .fit import check_fit
-        from .merge import check_merge
+        from .design.fit import check_fit
+        from .design.merge import check_merge
 
         check_merge(self.merge)  # refused here, before the input is read
         check_fit(self.fit)

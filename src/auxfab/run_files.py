@@ -17,11 +17,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .joints.registry import get as joint_kind
-from .parts import part_files, plate_files
+from .fab.joints.registry import get as joint_kind
+from .fab.parts import part_files, plate_files
 
 if TYPE_CHECKING:
-    from .parts import Fabrication
+    from .fab.parts import Fabrication
 
 __all__ = ["RunFile", "RUN_FILES", "RUN_NAMES", "COUPON_FILES", "Staging", "write_run_files"]
 
@@ -57,7 +57,7 @@ class Staging:
 
 
 def _export(obj: Any, folder: Path, name: str, **options: Any) -> str:
-    from .exporters import export
+    from .fab.exporters import export
 
     export(obj, folder / name, **options)
     return name
@@ -80,14 +80,14 @@ def _deployed(name: str, drawing: bool = False) -> Callable[[Staging, Path], lis
 
 def _guide(suffix: str) -> Callable[[Staging, Path], list[str]]:
     def write(s: Staging, folder: Path) -> list[str]:
-        from .guide import assembly_guide
+        from .fab.guide import assembly_guide
 
         return [_export(assembly_guide(s.fab), folder, f"assembly.{suffix}")]
     return write
 
 
 def _strain(s: Staging, folder: Path) -> list[str]:
-    from .exporters.strain import write_strain
+    from .fab.exporters.strain import write_strain
 
     write_strain(s.fab.report.strain_field, folder / "strain.png")
     return ["strain.png"]
@@ -150,7 +150,7 @@ RUN_NAMES = re.compile("|".join([r"manifest\.json", r"parts", *(re.escape(n) for
 
 def staging(fab: Fabrication, *, labels: str | None, step: bool) -> Staging:
     """The layouts of ``fab`` (each once for all its files) and the run's choices for its writers."""
-    from .exporters import layout
+    from .fab.exporters import layout
 
     plates = plate_files(fab)
     # each layout once for all its files: the deployed one looks for overlapping footprints (0.08 s at 12 x 12)

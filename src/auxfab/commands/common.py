@@ -76,9 +76,9 @@ def finite_float(text: str) -> float:
 
 
 def grid_size(text: str) -> tuple[int, int]:
-    """``type=`` for a patch size ``RxC`` (see :func:`auxfab.tiling.parse_grid`)."""
-    from ..errors import AuxfabError
-    from ..tiling import parse_grid
+    """``type=`` for a patch size ``RxC`` (see :func:`auxfab.core.tiling.parse_grid`)."""
+    from ..core.errors import AuxfabError
+    from ..core.tiling import parse_grid
 
     try:
         return parse_grid(text)
@@ -160,7 +160,7 @@ def check_not_an_input(args: argparse.Namespace, *outputs: tuple[str, str | None
     A file the user names may be replaced, as ``cp`` and compilers do, but not the
     file the command is reading: a typo would lose the input.
     """
-    from ..errors import ExportError
+    from ..core.errors import ExportError
     from ..io.ownership import replaces_input
 
     for flag, target in outputs:

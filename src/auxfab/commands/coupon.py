@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..records import FabricationSpec
+from ..core.records import FabricationSpec
 from .common import finite_float, output_path
 
 NAME = "coupon"
@@ -29,8 +29,8 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..coupon import build_coupon
-    from ..joints import load_preset
+    from ..fab.coupon import build_coupon
+    from ..fab.joints import load_preset
     from ..pipeline import write_coupon
     from ..sweep.grid import parse_vary
 

@@ -33,10 +33,10 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from ..errors import NotDeployable
+    from ..core.errors import NotDeployable
     from ..inputs import load
     from ..io.ownership import check_folder
-    from ..kinematics import deploy_summary, max_free_angle, require_exact_dual
+    from ..mechanism.kinematics import deploy_summary, max_free_angle, require_exact_dual
 
     rows, cols = args.grid
     if not 0.0 < args.max_angle <= 90.0:
@@ -85,7 +85,7 @@ def _draw_patch(ax, tess, rows, cols, theta, limit, show_overlaps=True):
     import numpy as np
     from matplotlib.collections import PolyCollection
 
-    from ..kinematics import collisions, deployed_patch
+    from ..mechanism.kinematics import collisions, deployed_patch
 
     patch = deployed_patch(tess, rows, cols, theta)
     pair = {tuple(c) for c in limit["cells"]} if limit else set()
@@ -170,7 +170,7 @@ def _poisson_png(tess, top: float) -> bytes:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from ..poisson import closed_form, poisson_ratio
+    from ..mechanism.poisson import closed_form, poisson_ratio
 
     deg = np.linspace(0.5, max(math.degrees(top), 1.0), 90)
     cf_xy, cf_yx = (np.array(c, float) for c in closed_form(tess, np.radians(deg)))
@@ -208,7 +208,7 @@ def _deploy_gif(tess, doc: dict, top: float, rows: int, cols: int) -> bytes:
     import numpy as np
     from PIL import Image
 
-    from ..kinematics import deployed_patch
+    from ..mechanism.kinematics import deployed_patch
 
     far = deployed_patch(tess, rows, cols, top)
     allpts = np.vstack(list(far.polygons) + list(deployed_patch(tess, rows, cols, 0.0).polygons))

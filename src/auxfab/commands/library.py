@@ -16,7 +16,7 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from ..tessellate.partners import LICENCE, library
+    from ..design.tessellate.partners import LICENCE, library
 
     shapes = [p for p in library() if args.kind is None or p.kind == args.kind]
     if args.json:

@@ -19,8 +19,8 @@ def add_parser(p: argparse.ArgumentParser) -> None:
 
 
 def _entry(spec, obj, args):
-    from ..metric import evaluate, metric_by_rotation, pick_rotation, shape_metric
-    from ..model import Shape
+    from ..core.model import Shape
+    from ..design.metric import evaluate, metric_by_rotation, pick_rotation, shape_metric
 
     if isinstance(obj, Shape):
         rots = ("ccw", "cw") if args.rotation == "auto" else (args.rotation or "ccw",)

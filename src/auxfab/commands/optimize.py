@@ -73,15 +73,15 @@ def summary_line(label: str, report: dict) -> str:
 
 
 def plot_stages(result, path) -> None:
-    """Draw the stages of an :class:`~auxfab.optimization.OptimizationResult` side by side (PNG, Agg)."""
+    """Draw the stages of an :class:`~auxfab.design.optimization.OptimizationResult` side by side (PNG, Agg)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 
+    from ..core.tiling import patch_polygons, t2_contour
     from ..io import atomic_path
-    from ..tiling import patch_polygons, t2_contour
 
     corners = np.asarray(result.corners)
     tess = result.tessellation
@@ -126,10 +126,10 @@ def plot_stages(result, path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..errors import ExportError
+    from ..core.errors import ExportError
+    from ..core.records import OptimizeOptions
     from ..inputs import optimized, resolve
     from ..io import write
-    from ..records import OptimizeOptions
 
     for target, suffixes in ((args.output, (".json",)), (args.plot, (".png",))):
         if target is not None and not str(target).lower().endswith(suffixes):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..records import FabricationSpec
+from ..core.records import FabricationSpec
 from .common import (
     add_frame_options,
     add_merge_fit_options,

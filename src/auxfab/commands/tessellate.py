@@ -47,7 +47,7 @@ def _check_output_folder(output: str) -> None:
     import os
     from pathlib import Path
 
-    from ..errors import ExportError
+    from ..core.errors import ExportError
 
     folder = Path(os.path.abspath(output)).parent
     while not folder.exists() and folder != folder.parent:
@@ -60,7 +60,7 @@ def _check_output_folder(output: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..errors import InputFormatError
+    from ..core.errors import InputFormatError
     from ..inputs import tessellate
     from ..io import write
 

@@ -1,11 +1,11 @@
 """Readers and writers of files, looked up by suffix in static tables.
 
 ``read("x.json")``, ``read("x.txt")``, ``read("x.svg")``, ``read("example:")``,
-``read("glyph:♞")``: a :class:`~auxfab.model.Tessellation` or a
-:class:`~auxfab.model.Shape` (a silhouette gets provisional anchors; an SVG
+``read("glyph:♞")``: a :class:`~auxfab.core.model.Tessellation` or a
+:class:`~auxfab.core.model.Shape` (a silhouette gets provisional anchors; an SVG
 of two figures is a tessellation, with the anchors marked on them).
 :func:`read_outlines` gives the outlines of one input (an SVG may hold a
-pair) as arrays, which is what :mod:`auxfab.tessellate` takes.  Composing reading
+pair) as arrays, which is what :mod:`auxfab.design.tessellate` takes.  Composing reading
 with tessellating and optimizing is :mod:`auxfab.inputs`' job, not this
 package's.
 
@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ExportError, InputFormatError, InvalidShape, InvalidTessellation
-from ..model import Shape, Tessellation, resample
+from ..core.errors import ExportError, InputFormatError, InvalidShape, InvalidTessellation
+from ..core.model import Shape, Tessellation, resample
 from . import jsonfmt, limits, txtfmt
 from .atomic import atomic_path, atomic_write_text, ensure_dir
 from .contour import anchored_shape, provisional_shape
@@ -155,7 +155,7 @@ CONTOUR_READERS: dict[str, Callable[[Path], np.ndarray]] = {
     **{suffix: read_image for suffix in IMAGE_SUFFIXES},
 }
 
-#: Suffixes of silhouette drawings (no anchors): they go through ``auxfab.tessellate``.
+#: Suffixes of silhouette drawings (no anchors): they go through ``auxfab.design.tessellate``.
 SILHOUETTE_SUFFIXES = tuple(CONTOUR_READERS)
 
 #: suffix -> reader of a tessellation or shape file; any other suffix is read as text.
@@ -207,7 +207,7 @@ def read(spec: str | os.PathLike, points: int | None = None,
 
 def _read_one(spec: str) -> Tessellation | Shape:
     if spec.startswith("example:"):
-        from ..examples import example
+        from ..core.examples import example
 
         return example(spec.split(":", 1)[1])
     if spec.startswith("glyph:"):

@@ -9,7 +9,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from ..errors import ExportError
+from ..core.errors import ExportError
 
 #: File name of the marker in every folder auxfab fills (see :mod:`auxfab.io.ownership`).
 MARKER = ".auxfab.json"

@@ -3,7 +3,7 @@
 Each reader (:mod:`.svg`, :mod:`.image`, :mod:`.glyph`) turns a drawing into
 **one closed simple contour**: the largest outer outline, holes ignored,
 counter-clockwise, with ``y`` pointing up (SVG and image coordinates are
-flipped).  Silhouettes carry no anchors; :mod:`auxfab.tessellate` chooses
+flipped).  Silhouettes carry no anchors; :mod:`auxfab.design.tessellate` chooses
 them, and :func:`provisional_shape` puts anchors at quarter arc lengths when
 a silhouette is read as a plain shape.
 """
@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputFormatError
-from ..geometry import resample_polyline, signed_area
-from ..model import Shape
+from ..core.errors import InputFormatError
+from ..core.geometry import resample_polyline, signed_area
+from ..core.model import Shape
 
 __all__ = ["clean_contour", "largest_contour", "provisional_shape", "anchored_shape"]
 
@@ -86,9 +86,9 @@ def largest_contour(contours: list[np.ndarray], source: str, what: str) -> np.nd
 
 
 def provisional_shape(contour: np.ndarray, name: str = "S", n: int = 200) -> Shape:
-    """A :class:`~auxfab.model.Shape` of ``n`` points with anchors at quarter arc lengths.
+    """A :class:`~auxfab.core.model.Shape` of ``n`` points with anchors at quarter arc lengths.
 
-    Used when a silhouette is read as a plain shape; :mod:`auxfab.tessellate`
+    Used when a silhouette is read as a plain shape; :mod:`auxfab.design.tessellate`
     chooses real anchors.
     """
     closed = np.vstack([contour, contour[:1]])
@@ -99,7 +99,7 @@ def provisional_shape(contour: np.ndarray, name: str = "S", n: int = 200) -> Sha
 
 
 def anchored_shape(contour: np.ndarray, markers: np.ndarray, name: str = "S", spacing: int = 200) -> Shape:
-    """A :class:`~auxfab.model.Shape` of ``contour`` with its anchors where the ``markers`` sit.
+    """A :class:`~auxfab.core.model.Shape` of ``contour`` with its anchors where the ``markers`` sit.
 
     ``P0`` is the first marker (in document order); ``P1..P3`` follow it
     counter-clockwise along the outline.  Each marker is moved onto the

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import InputFormatError
+from ..core.errors import InputFormatError
 from . import limits
 
 __all__ = ["existing_file", "read_text_file"]

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputFormatError
+from ..core.errors import InputFormatError
 from . import limits
 from .contour import largest_contour
 

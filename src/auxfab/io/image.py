@@ -12,7 +12,7 @@ import warnings
 
 import numpy as np
 
-from ..errors import InputFormatError
+from ..core.errors import InputFormatError
 from . import limits
 from .contour import largest_contour
 

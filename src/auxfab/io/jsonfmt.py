@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputFormatError
-from ..model import Frame, Shape, Tessellation
+from ..core.errors import InputFormatError
+from ..core.model import Frame, Shape, Tessellation
 from . import limits
 
 __all__ = ["FORMAT", "loads", "dumps", "to_document", "from_document", "json_safe"]
@@ -105,8 +105,8 @@ def _silhouettes(doc: Any, source: str) -> tuple[np.ndarray, np.ndarray]:
     coordinate range, enclosing area without crossing itself; one of more
     than :data:`limits.MAX_POINTS` points is resampled down to that many.
     """
-    from ..geometry import is_simple, resample_polyline, signed_area
-    from ..model import MAX_COORDINATE
+    from ..core.geometry import is_simple, resample_polyline, signed_area
+    from ..core.model import MAX_COORDINATE
 
     fix = "fix it, or delete 'silhouettes' (optimize then fits only with --fit inputs)"
     if not isinstance(doc, list) or len(doc) != 2:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 import stat
 
-from ..errors import InputFormatError
+from ..core.errors import InputFormatError
 
 __all__ = ["MAX_INPUT_BYTES", "MAX_READ_POINTS", "MAX_POINTS", "MAX_IMAGE_PIXELS", "WORK_PIXELS",
            "MAX_SVG_ELEMENTS", "MAX_USE_DEPTH", "MAX_SVG_NESTING", "MAX_SVG_SEGMENTS", "MAX_FLATTEN_POINTS",

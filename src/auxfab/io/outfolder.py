@@ -30,7 +30,7 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import ExportError
+from ..core.errors import ExportError
 
 __all__ = ["OutputFolder", "install"]
 

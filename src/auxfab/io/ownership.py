@@ -43,7 +43,7 @@ from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
-from ..errors import ExportError
+from ..core.errors import ExportError
 from .atomic import FORMAT, MARKER, mark_temporary
 
 __all__ = ["MARKER", "FORMAT", "STALE_SECONDS", "unsafe_reason", "resolve_inside", "is_inside", "file_record",

@@ -22,7 +22,7 @@ from xml.etree import ElementTree
 
 import numpy as np
 
-from ..errors import InputFormatError
+from ..core.errors import InputFormatError
 from . import limits
 
 __all__ = ["read_svg", "read_svg_figures", "SvgFigure", "pick_figures", "describe_figures", "MARKER_FRACTION",
@@ -162,7 +162,7 @@ def _svg_budget(data: bytes, source: str) -> None:
 
 
 def _overflow(source: str, tag: str, detail: str = "") -> InputFormatError:
-    from ..model import MAX_COORDINATE
+    from ..core.model import MAX_COORDINATE
 
     what = "the drawing's geometry" if tag == "svg" else f"the <{tag}> element's geometry"
     return InputFormatError(f"{source}: {what} overflows{detail} (coordinates beyond "
@@ -323,7 +323,7 @@ def _figure_outlines(big: list[tuple[int, np.ndarray]], source: str) -> list[tup
     import shapely
     from shapely.strtree import STRtree
 
-    from ..geometry import signed_area
+    from ..core.geometry import signed_area
     from .contour import clean_contour
 
     areas = np.array([abs(signed_area(p)) if len(p) >= 3 else 0.0 for _, p in big])
@@ -428,7 +428,7 @@ def _parsed(path: str | os.PathLike, tolerance: float | None) -> tuple[list, lis
 
     import svgelements as se
 
-    from ..model import MAX_COORDINATE
+    from ..core.model import MAX_COORDINATE
 
     source = str(path)
     data = limits.read_bytes(path, source)

@@ -7,7 +7,7 @@ comments are ignored.
 
 A single contour may come without anchors: ``N`` then ``N`` lines ``x y``
 (no anchor line), or only the ``x y`` lines.  It is read as a silhouette:
-provisional anchors at quarter arc lengths, which :mod:`auxfab.tessellate`
+provisional anchors at quarter arc lengths, which :mod:`auxfab.design.tessellate`
 replaces with the ones it chooses.
 """
 
@@ -17,9 +17,9 @@ import math
 
 import numpy as np
 
-from ..errors import InputFormatError, InvalidShape
-from ..geometry import resample_polyline
-from ..model import MAX_COORDINATE, Shape, Tessellation
+from ..core.errors import InputFormatError, InvalidShape
+from ..core.geometry import resample_polyline
+from ..core.model import MAX_COORDINATE, Shape, Tessellation
 from . import limits
 
 __all__ = ["loads", "dumps", "quarter_anchors"]

@@ -40,7 +40,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..errors import AuxfabError
+from ..core.errors import AuxfabError
 from . import editor, limits
 from .guard import server_config
 from .handling import (
@@ -89,8 +89,8 @@ def _readable(paths: list[Path], shown: list[str]):
 
     Messages name the client's file names, never the server's folders.
     """
+    from ..core.model import Tessellation
     from ..io import is_silhouette, jsonfmt, read, read_outline, read_outlines
-    from ..model import Tessellation
 
     try:
         if len(paths) == 1 and not is_silhouette(str(paths[0])):
@@ -137,7 +137,7 @@ async def _index(request):
 async def _example(request):
     from starlette.responses import JSONResponse
 
-    from ..examples import example as built_in
+    from ..core.examples import example as built_in
 
     return await run_cpu(request, lambda: JSONResponse(editor.view(built_in())))
 

@@ -1,7 +1,7 @@
 """What the editor's endpoints compute: JSON documents in, JSON documents out.
 
 Every function here is pure: it takes a parsed request document (plain
-JSON values) or a :class:`~auxfab.model.Tessellation` and returns plain JSON
+JSON values) or a :class:`~auxfab.core.model.Tessellation` and returns plain JSON
 values, so the endpoints in :mod:`.app` stay thin and the tests can call
 these directly.  A tessellation travels as the ``auxfab.tessellation/1``
 document of :mod:`auxfab.io.jsonfmt`, read back with its validation (and
@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import AuxfabError, InputFormatError
-from ..model import Tessellation
+from ..core.errors import AuxfabError, InputFormatError
+from ..core.model import Tessellation
 from . import limits
 
 __all__ = ["RequestError", "read_tessellation", "read_grid", "view", "metric_view", "auxetic_range",
@@ -102,7 +102,7 @@ def metric_view(tess: Tessellation) -> dict[str, Any]:
         ``cdd_edges`` (4 values), ``depdis``, ``anchor_points`` (4 x 2) and
         ``template`` (4 x 2: the family's nearest frame).
     """
-    from ..metric import evaluate, nearest_frame
+    from ..design.metric import evaluate, nearest_frame
 
     m = evaluate(tess)
     shapes = []
@@ -124,16 +124,16 @@ def view(tess: Tessellation) -> dict[str, Any]:
 def auxetic_range(tess: Tessellation, free_angle_deg: float) -> list[float] | None:
     """The per-tile angles ``[lo, hi]`` (degrees) within the free range where the patch is auxetic.
 
-    Auxetic as :func:`auxfab.kinematics.auxetic_range` defines it (the
+    Auxetic as :func:`auxfab.mechanism.kinematics.auxetic_range` defines it (the
     lattice widens in every direction), clipped to ``[0, free_angle_deg]``;
     None when no angle of the free range is.
 
-    >>> from auxfab.examples import example
-    >>> from auxfab.optimization import optimize
+    >>> from auxfab.core.examples import example
+    >>> from auxfab.design.optimization import optimize
     >>> auxetic_range(optimize(example()), 10.0)
     [0.0, 10.0]
     """
-    from ..kinematics import auxetic_range as lattice_range
+    from ..mechanism.kinematics import auxetic_range as lattice_range
 
     rng = lattice_range(tess, max(float(free_angle_deg), 1e-6))
     hi = min(rng.end_deg, float(free_angle_deg))
@@ -148,7 +148,7 @@ def deploy_view(tess: Tessellation, grid: tuple[int, int] = (4, 4), max_angle_de
     Returns
     -------
     dict
-        :func:`auxfab.kinematics.deploy_summary`'s document plus
+        :func:`auxfab.mechanism.kinematics.deploy_summary`'s document plus
         ``free_range_deg`` ``[0, max free angle]``, ``auxetic_range_deg``
         (:func:`auxetic_range`) and, when a collision limits the motion,
         ``limit["tiles"]``: the two tiles' indices in the patch (row-major).
@@ -158,7 +158,7 @@ def deploy_view(tess: Tessellation, grid: tuple[int, int] = (4, 4), max_angle_de
     NotDeployable
         T1/T2 are not an exact dual pair (optimize first).
     """
-    from ..kinematics import deploy_summary, max_free_angle, require_exact_dual
+    from ..mechanism.kinematics import deploy_summary, max_free_angle, require_exact_dual
 
     require_exact_dual(tess)
     rows, cols = grid
@@ -174,7 +174,7 @@ def deploy_view(tess: Tessellation, grid: tuple[int, int] = (4, 4), max_angle_de
 
 def pose_view(tess: Tessellation, grid: tuple[int, int], angle_deg: float) -> dict[str, Any]:
     """The patch deployed at ``angle_deg`` per tile: ``polygons`` (one ``(K, 2)`` list per tile) and ``kinds``."""
-    from ..kinematics import deployed_patch, require_exact_dual
+    from ..mechanism.kinematics import deployed_patch, require_exact_dual
 
     number = isinstance(angle_deg, (int, float)) and not isinstance(angle_deg, bool)
     if not (number and math.isfinite(angle_deg) and 0.0 <= angle_deg <= 180.0):
@@ -187,7 +187,8 @@ def pose_view(tess: Tessellation, grid: tuple[int, int], angle_deg: float) -> di
 
 
 def stages_view(result: Any) -> list[dict[str, Any]]:
-    """The stages of an :class:`~auxfab.optimization.OptimizationResult`, as ``auxfab optimize --plot`` draws them.
+    """The stages of an :class:`~auxfab.design.optimization.OptimizationResult`, as ``auxfab optimize --plot``
+    draws them.
 
     Returns
     -------
@@ -196,7 +197,7 @@ def stages_view(result: Any) -> list[dict[str, Any]]:
         (lists of 4 corners) per panel: the input, after ARAP and boundary
         recovery, the merge, the final T1/T2.
     """
-    from ..tiling import t2_contour
+    from ..core.tiling import t2_contour
 
     corners = np.asarray(result.corners)
     tess = result.tessellation
@@ -221,7 +222,7 @@ def run_options(form: Mapping[str, Any]) -> dict[str, Any]:
 
     The options go through ``auxfab run``'s own argument parser (``--joint``,
     ``--grid``, ``--cell``, ``--height``, ``--angle``, ``--kerf``), the preset
-    through :func:`auxfab.joints.load_preset`, each preset key through
+    through :func:`auxfab.fab.joints.load_preset`, each preset key through
     ``auxfab sweep``'s ``--vary KEY=VALUE`` parser and
     :meth:`JointPreset.replace`, and the sizes through
     :meth:`auxfab.pipeline.RunConfig.validate`.  Only the shipped presets
@@ -245,7 +246,7 @@ def run_options(form: Mapping[str, Any]) -> dict[str, Any]:
         The first invalid value; its text is what the CLI prints after ``auxfab: error:``.
     """
     from ..cli import build_parser
-    from ..joints import load_preset, preset_names
+    from ..fab.joints import load_preset, preset_names
     from ..pipeline import RunConfig
     from ..sweep.grid import parse_vary
 
@@ -288,7 +289,7 @@ def run_options(form: Mapping[str, Any]) -> dict[str, Any]:
 
 def preset_forms(names: Sequence[str] | None = None) -> list[dict[str, Any]]:
     """The shipped presets with their keys (value, description, kind) for the page's joint form."""
-    from ..joints import SCHEMAS, load_preset, preset_names
+    from ..fab.joints import SCHEMAS, load_preset, preset_names
 
     out = []
     for name in names or preset_names():

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import AuxfabError
+from ..core.errors import AuxfabError
 from . import limits
 
 __all__ = ["Busy", "JobCancelled", "Job", "JobManager", "KINDS"]
@@ -108,7 +108,7 @@ class _StageLines:
 
 
 def _optimize(folder: str, payload: dict) -> dict:
-    from ..optimization import optimize_stages
+    from ..design.optimization import optimize_stages
     from .editor import read_tessellation, stages_view, view
 
     tess = read_tessellation(payload["tessellation"])

@@ -41,7 +41,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..errors import SweepError
+from ..core.errors import SweepError
 from .cache import FOLDER as CACHE
 from .cache import input_hash, prune
 from .executors import connect, dask_executor, interrupts_recorded, local_executor, run_point
@@ -102,9 +102,9 @@ def sweep(inputs: Sequence[str], joint: str, varies: Sequence[tuple[str, list]],
     raises ``KeyboardInterrupt`` after the workers stopped; the points they
     were running are not recorded, so a rerun runs them.
     """
+    from ..fab.joints import load_preset
     from ..io.atomic import ensure_dir
     from ..io.ownership import clean_stale
-    from ..joints import load_preset
 
     points_params = grid(varies, yes=yes)
     keys = [k for k, _ in varies]

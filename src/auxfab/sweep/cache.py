@@ -48,7 +48,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ..errors import AuxfabError
+from ..core.errors import AuxfabError
 
 if TYPE_CHECKING:
     from ..pipeline import Prepared, RunConfig
@@ -57,7 +57,7 @@ __all__ = ["FORMAT", "FOLDER", "input_hash", "stage_key", "entry_name", "read_en
            "prune"]
 
 #: ``format`` of a cache entry; part of the key, so entries of another layout are never read.  2: optimize fits
-#: ``tessellate``'s pairs of figures to their inputs (:mod:`auxfab.fit`), so an entry of 1 holds another
+#: ``tessellate``'s pairs of figures to their inputs (:mod:`auxfab.design.fit`), so an entry of 1 holds another
 #: tessellation for the same input and options (and a sweep prunes it).  3: the key's options hold ``merge`` and
 #: ``fit``, which :class:`~auxfab.pipeline.RunConfig` now has, so no key reaches an entry of 2 any more.
 FORMAT = "auxfab.sweep-cache/3"
@@ -94,9 +94,9 @@ def stage_key(input_sha: str, config: RunConfig) -> str:
     >>> a == stage_key("0" * 64, RunConfig(points=80))
     False
     """
+    from ..core.provenance import library_versions
     from ..io.jsonfmt import json_safe
     from ..pipeline import PREPARE_FIELDS
-    from ..provenance import library_versions
 
     options = {f: getattr(config, f) for f in PREPARE_FIELDS if f != "inputs"}  # the input counts by content
     return _sha({"format": FORMAT, "input": input_sha, "options": json_safe(options),
@@ -116,9 +116,9 @@ def write_entry(out: Path, key: str, value: Prepared) -> None:
     ExportError
         A file auxfab did not write (or that changed since) is at the entry's name.
     """
+    from ..core.provenance import library_versions
     from ..io.jsonfmt import json_safe, to_document
     from ..io.ownership import write_files
-    from ..provenance import library_versions
 
     tess = value.tessellation
     doc = {"format": FORMAT, "key": key, "versions": library_versions(), "tessellation": to_document(tess),
@@ -155,10 +155,10 @@ def _as_written(data: bytes, records: list) -> bool:
 
 
 def _from_document(doc: Any, key: str, source: str) -> Prepared | None:
+    from ..core.model import Tessellation
+    from ..core.records import DeploySummary, OptimizeReport
     from ..io.jsonfmt import from_document
-    from ..model import Tessellation
     from ..pipeline import Prepared
-    from ..records import DeploySummary, OptimizeReport
 
     if not isinstance(doc, dict) or doc.get("format") != FORMAT or doc.get("key") != key:
         return None
@@ -214,8 +214,8 @@ def prune(out: Path) -> list[str]:
     ...     prune(Path(d))
     []
     """
+    from ..core.provenance import library_versions
     from ..io.ownership import is_inside, locked, read_marker, remove_files
-    from ..provenance import library_versions
 
     folder = out / FOLDER
     if not folder.is_dir() or folder.is_symlink():

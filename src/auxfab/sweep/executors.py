@@ -15,7 +15,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..errors import AuxfabError, SweepError
+from ..core.errors import AuxfabError, SweepError
 from .grid import RUN_KEYS, SweepPoint
 from .results import METRIC_COLUMNS
 
@@ -65,7 +65,7 @@ def run_point(point: SweepPoint, jobs: int | str = 1) -> dict[str, Any]:
     """Run one point and return its row; a failure becomes the row's status.
 
     ``jobs`` builds the point's parts in that many processes
-    (:mod:`auxfab.parallel`): the serial executor's points use the CPUs the
+    (:mod:`auxfab.core.parallel`): the serial executor's points use the CPUs the
     sweep's workers would, pools and Dask run one job per point.
 
     Writes ``<out_dir>/<id>/`` through the pipeline and ``row.json`` last (recorded in the folder's marker);

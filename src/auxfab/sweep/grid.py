@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..errors import AuxfabError, SweepError
+from ..core.errors import AuxfabError, SweepError
 
 __all__ = ["RUN_KEYS", "MAX_POINTS", "MAX_VALUES", "MAX_TOTAL", "SweepPoint", "parse_vary", "grid", "point_id",
            "check_keys", "check_values"]
@@ -177,7 +177,7 @@ def check_values(joint: str, varies: Sequence[tuple[str, list]], inputs: tuple[s
     fabricating: such a point fails on its own too.  ``preset`` is ``joint``
     already loaded (default: load it).
     """
-    from ..joints import load_preset
+    from ..fab.joints import load_preset
     from ..pipeline import RunConfig
 
     if preset is None:

@@ -17,7 +17,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..parts import geometry_hash
+from ..fab.parts import geometry_hash
 from .grid import SweepPoint
 
 __all__ = ["METRIC_COLUMNS", "geometry_hash", "write_results", "plot_results", "read_row", "done_row", "files_intact",
@@ -85,8 +85,8 @@ def write_results(out_dir: str | os.PathLike, rows: Sequence[Mapping[str, Any]],
     ``results.json`` says ``"complete": false`` while rows are missing, so a
     reader of a file written during the run knows that points are pending.
     """
+    from ..core.provenance import library_versions
     from ..io.ownership import write_files
-    from ..provenance import library_versions
 
     total = len(rows) if total is None else int(total)
     columns = ["point", *keys, "status", *METRIC_COLUMNS, "cache", "folder"]
