@@ -53,7 +53,7 @@ class RunConfig:
         longest; ``fit="none"``: the paper's pipeline, no fit of a pair of
         figures to its inputs).
     repair_target_deg : float
-        Free angle the deploy check asks :func:`auxfab.mechanism.kinematics.repair`
+        Free angle the deploy check asks :func:`auxfab.design.repair.repair`
         for when the optimized patch collides earlier.
     max_angle_deg : float
         End of the range the deploy summary examines.
@@ -129,7 +129,7 @@ class RunConfig:
         resolve_jobs(self.jobs)
 
 
-#: The :class:`RunConfig` fields that :func:`prepare` reads, and so all that its result depends on (with
+#: The :class:`RunConfig` fields that :func:`auxfab.pipeline.prepare` reads, and so all that its result depends on (with
 #: the input's content): a sweep's cache key (:mod:`auxfab.sweep.cache`).  Joint keys and sizes are not
 #: among them: optimize, repair and the deploy check do not see the joint.
 PREPARE_FIELDS = ("inputs", "pick", "grid", "frame", "rotation", "points", "prefer", "merge", "fit",

@@ -131,7 +131,7 @@ def point_id(params: Mapping[str, Any]) -> str:
 class SweepPoint:
     """One run of a sweep: everything a worker needs (picklable).
 
-    ``config`` is the sweep's identity (:func:`sweep_identity`): a point is
+    ``config`` is the sweep's identity (:func:`auxfab.sweep.sweep_identity`): a point is
     done only when its ``row.json`` has the same ``point`` and ``config``.
     ``input_sha`` is the input's geometry hash (:func:`~auxfab.sweep.cache.input_hash`,
     empty: the point reads the input to get it) and ``cache`` whether the

@@ -99,7 +99,7 @@ def _corner_angles(outline: Outline, anchors_s: np.ndarray, eps: float = 0.006) 
 def _corner_excess(outline: Outline, anchors_s: np.ndarray, margin_deg: float = 24.0) -> np.ndarray:
     """How much opposite corners of a single tile must be opened for its dual (radians, B,).
 
-    See :func:`open_corners`; the cost grows with the wedge to cut.
+    See :func:`.shapes.open_corners`; the cost grows with the wedge to cut.
     """
     ang = _corner_angles(outline, anchors_s)
     lim = 2 * np.pi - np.deg2rad(margin_deg)

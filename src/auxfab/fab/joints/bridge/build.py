@@ -56,7 +56,7 @@ def build_bridge(geom: PatchGeometry, preset: JointPreset,
         A single part ``"sheet"`` (kind -1), one connected body with holes.
     report : FabricationReport
         ``details["bridge"]`` holds ``w``, ``L``, the angles, the FE peak
-        strain and ``necks`` (one :class:`NeckCheck` record per hinge);
+        strain and ``necks`` (one :class:`~auxfab.fab.joints.neck_check.NeckCheck` record per hinge);
         ``strain_field`` the worst neck's field.
 
     Raises

@@ -269,7 +269,7 @@ MESH_PER_WIDTH = 4.0
 
 def _fe_checks(geom: PatchGeometry, tiles: list, necks: _Necks, hp: np.ndarray, sheet: Any, w: float,
                length: float, rotations: tuple[float, float], allowable: float) -> tuple[list, Any]:
-    """The FE check of every hinge's neck, each distinct neck (:func:`neck_key`) solved once."""
+    """The FE check of every hinge's neck, each distinct neck (:func:`..neck_check.neck_key`) solved once."""
     from ....core.records import NeckField
     from ..neck_check import check_neck, neck_key, neck_model
 

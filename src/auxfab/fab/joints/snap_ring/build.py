@@ -61,10 +61,10 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, spec: FabricationS
                     jobs: int = 1) -> tuple[tuple[Part, ...], FabricationReport]:
     """Snap-ring parts of a patch, laid out deployed.
 
-    The steps, each a function below: the free range of the rings
-    (:func:`free_range`), one solid per tile (:func:`.tiles._tile_part`), the 3D
+    The steps, each a function of the package: the free range of the rings
+    (:func:`.checks.free_range`), one solid per tile (:func:`.tiles._tile_part`), the 3D
     interference check that may narrow the range (:func:`.checks._narrow_range`), and
-    the wall report measured on the solids (:func:`_wall_warnings`).
+    the walls measured on the solids (:func:`.checks._require_walls`).
 
     Parameters
     ----------
