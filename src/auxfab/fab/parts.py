@@ -86,7 +86,7 @@ class Fabrication:
     Attributes
     ----------
     kind : str
-        ``"snap-ring"`` or ``"bridge"``.
+        The joint kind's name (:mod:`auxfab.fab.joints.registry`; ``"snap-ring"`` and ``"bridge"`` ship).
     parts : tuple of Part
         For snap rings, one part per tile; for bridges, the single sheet.
     plates : tuple of Plate

@@ -1,7 +1,7 @@
 """Joint presets: TOML files in the top-level ``joints/`` folder, validated.
 
-A preset names a joint ``kind`` (``"snap-ring"`` or ``"bridge"``: a
-:mod:`.registry` entry, which holds the kind's schema) and its parameters.
+A preset names a joint ``kind`` (a :mod:`.registry` entry, which holds the
+kind's schema; ``"snap-ring"`` and ``"bridge"`` ship) and its parameters.
 :func:`load_preset` takes a preset name (``"snap-ring"``, ``"bridge-pla"``,
 ``"bridge-leather"``) or a path to a ``.toml`` file and returns a frozen
 :class:`JointPreset`; an unknown key, a wrong type or a value out of range
@@ -85,7 +85,7 @@ class JointPreset:
     name : str
         Preset name (file stem).
     kind : str
-        ``"snap-ring"`` or ``"bridge"``.
+        The joint kind's name (:func:`.registry.names`; ``"snap-ring"`` and ``"bridge"`` ship).
     params : mapping
         Every key of the kind's schema, defaults filled in.
     source : str
