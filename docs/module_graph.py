@@ -18,6 +18,15 @@ ROOT = Path(__file__).resolve().parents[1]
 COLOURS = {"core": "#eaf2f8", "io": "#e8f8f5", "mechanism": "#fef9e7", "design": "#f5eef8", "fab": "#fdedec",
            "app": "#f2f3f4"}
 NAMES = {"core": "blue", "io": "green", "mechanism": "yellow", "design": "violet", "fab": "red", "app": "grey"}
+LAYERS = list(COLOURS)
+#: Boxes in a row beyond which the row's names are staggered.
+CROWDED = 8
+
+
+def layer_of(module: str) -> str:
+    """The layer of ``auxfab.<layer>...``; the application for the rest (and the package itself)."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 and parts[1] in COLOURS else "app"
 
 
 def layers(graph: dict[str, set[str]]) -> dict[str, int]:
@@ -47,12 +56,14 @@ def main(out: Path = ROOT / "docs" / "module-graph.png") -> None:
     graph = import_graph()
     depth = layers(graph)
     rows: dict[int, list[str]] = {}
-    for mod in sorted(graph):
+    for mod in sorted(graph, key=lambda m: (LAYERS.index(layer_of(m)), m)):  # a row's boxes grouped by layer
         rows.setdefault(depth[mod], []).append(mod)
     pos = {}
     for level, mods in rows.items():
         for i, mod in enumerate(mods):
-            pos[mod] = ((i + 0.5) / len(mods), level)
+            # a crowded row alternates its boxes a little up and down, so neighbouring names do not overlap
+            lift = (0.22 if i % 2 else -0.22) if len(mods) > CROWDED else 0.0
+            pos[mod] = ((i + 0.5) / len(mods), level + lift)
     fig, ax = plt.subplots(figsize=(18, 1.3 * (max(rows) + 1) + 1))
     for mod, targets in graph.items():
         for t in targets:
@@ -61,9 +72,8 @@ def main(out: Path = ROOT / "docs" / "module-graph.png") -> None:
                         arrowprops={"arrowstyle": "->", "lw": 0.5, "alpha": 0.3, "color": "#34495e"})
     for mod, (x, y) in pos.items():
         name = mod.removeprefix("auxfab.") if mod != "auxfab" else "auxfab"
-        layer = name.split(".")[0] if name.split(".")[0] in COLOURS else "app"
         ax.text(x, y, name, ha="center", va="center", fontsize=7,
-                bbox={"boxstyle": "round,pad=0.25", "fc": COLOURS[layer], "ec": "#7f8c8d", "lw": 0.6})
+                bbox={"boxstyle": "round,pad=0.25", "fc": COLOURS[layer_of(mod)], "ec": "#7f8c8d", "lw": 0.6})
     ax.set_xlim(-0.02, 1.02)
     ax.set_ylim(-0.6, max(rows) + 0.6)
     ax.axis("off")
