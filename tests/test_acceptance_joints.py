@@ -98,10 +98,12 @@ def test_snap_ring_parts_longer_than_the_bed_are_built_at_the_cell_that_fits(squ
 REGRESSIONS = Path(__file__).parent / "data" / "regressions"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", [p for p in sorted(REGRESSIONS.glob("*.json"))
                                   if "joint" in json.loads(p.read_text(encoding="utf-8"))], ids=lambda p: p.stem)
 def test_joint_regression_builds_with_every_neck_model_trusted(tmp_path, path):
-    """A joint run that once failed (its cause in the file) builds, and every neck's FE agrees with its beam."""
+    """A joint run that once failed (its cause in the file) builds, and every neck's FE figure is trusted: within
+    ``TRUST_FACTOR`` of its beam estimate, or the same on a mesh twice as fine (``remeshed``, ``CONVERGED``)."""
     from auxfab.fab.joints.neck_check import TRUST_FACTOR
     from auxfab.pipeline import RunConfig, run
 
@@ -111,8 +113,11 @@ def test_joint_regression_builds_with_every_neck_model_trusted(tmp_path, path):
     run(RunConfig(inputs=(str(src),), joint=doc["joint"], grid=tuple(doc["grid"]), output=str(tmp_path / "out"),
                   progress=False))
     manifest = _check_written(tmp_path / "out")
-    trust = [float(t) for t in re.findall(r'"fe_over_beam": ([0-9.eE+-]+)', json.dumps(manifest))]
-    assert trust and max(trust) <= min(2.0, TRUST_FACTOR), (doc["cause"], max(trust))
+    necks = manifest["necks"]
+    assert necks, doc["cause"]
+    for neck in necks:
+        assert neck["fe_over_beam"] <= TRUST_FACTOR or neck["remeshed"], (doc["cause"], neck)
+        assert neck["peak_strain"] <= neck["allowable_strain"] + 1e-9, (doc["cause"], neck)
 
 
 def test_a_cell_given_is_built_as_given_or_refused_naming_the_cell_that_holds(square_tessellation):

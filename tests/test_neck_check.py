@@ -71,29 +71,61 @@ def test_congruent_necks_share_a_key():
     assert neck_key(shapely.affinity.rotate(region, 90, origin=(0, 0)), (0.0, 0.0)) != neck_key(region, (0.0, 0.0))
 
 
-def test_issue_26_a_model_the_beam_estimate_contradicts_is_an_internal_error():
-    """A neck of the knight/plane leather sheet: its FE peak sits on a notch at the root, 12x the beam estimate.
+def test_issue_26_a_notch_the_beam_contradicts_is_measured_when_two_meshes_agree():
+    """A neck of the knight/plane leather sheet, frozen before the root fillet filled its notch: the FE peak sits on
+    the notch, 12x the beam estimate.
 
-    The sheet is frozen as the builder made it before the root fillet filled the notch (the next test): before
-    issue 26 the builder lengthened that neck to the cell's limit and refused the input; now a finer mesh is tried
-    and, as the notch's peak does not converge, an internal error says the model is wrong.
+    The beam formula knows no notch; the finer mesh gives the same peak (within ``CONVERGED``), so the figure is
+    the sheet's and is reported (the builder then lengthens the neck or refuses, on a true number), not an internal
+    error.  The next test shows the builder's fillet leaves no such notch.
     """
     import json
     from pathlib import Path
 
-    from auxfab.fab.joints.neck_check import TRUST_FACTOR, NeckModelError
+    from auxfab.fab.joints.neck_check import CONVERGED, TRUST_FACTOR
 
     d = json.loads((Path(__file__).parent / "data" / "issue26_notched_neck.json").read_text())
     sheet, a, b = (shapely.from_wkt(d[k]) for k in ("sheet", "tile_a", "tile_b"))
-    with pytest.raises(NeckModelError, match="internal error.*times its beam estimate"):
-        check_neck(sheet, 2, d["hinge"], a, b, width=d["width"], length=d["length"], rotations=tuple(d["rotations"]),
-                   allowable=d["allowable"], straight=d["straight"], direction=d["direction"], roots=d["roots"],
-                   mesh_per_width=4.0)
+    checks = [check_neck(sheet, 2, d["hinge"], a, b, width=d["width"], length=d["length"],
+                         rotations=tuple(d["rotations"]), allowable=d["allowable"], straight=d["straight"],
+                         direction=d["direction"], roots=d["roots"], mesh_per_width=m)[0] for m in (4.0, 8.0)]
+    for chk in checks:
+        assert chk.remeshed and chk.trust > TRUST_FACTOR and chk.peak_strain > d["allowable"] and not chk.ok
+    assert abs(checks[1].peak_strain - checks[0].peak_strain) <= CONVERGED * checks[1].peak_strain
     sheet, a, b, w, length = _two_tiles()
     sound = check_neck(sheet, 0, (0.0, 0.0), a, b, width=w, length=length, rotations=(-0.3, 0.3),
                        allowable=0.05, straight=True)[0]
     assert 0.5 < sound.trust <= TRUST_FACTOR and sound.across >= 3 and not sound.remeshed
     assert sound.to_dict()["fe_over_beam"] == sound.trust
+
+
+def test_a_peak_that_disagrees_with_the_beam_and_moves_with_the_mesh_is_an_internal_error(monkeypatch):
+    """A broken model (here: a solver whose peak doubles with the mesh) is auxfab's bug, not the user's input."""
+    import dataclasses
+
+    import auxfab.fab.joints.neck_check as nc
+
+    real = nc.neck_strains
+
+    def growing(region, *, max_area, **kw):  # the peak grows as the mesh refines: no converged figure
+        return [dataclasses.replace(f, peak=f.peak * 10.0 / max_area ** 0.5, strain=f.strain * 10.0 / max_area ** 0.5)
+                for f in real(region, max_area=max_area, **kw)]
+
+    monkeypatch.setattr(nc, "neck_strains", growing)
+    sheet, a, b, w, length = _two_tiles()
+    with pytest.raises(nc.NeckModelError, match="internal error.*times its beam estimate.*moving with the mesh"):
+        check_neck(sheet, 0, (0.0, 0.0), a, b, width=w, length=length, rotations=(-0.3, 0.3), allowable=0.05,
+                   straight=True)
+
+
+def test_the_peak_is_taken_away_from_the_models_cut_rims():
+    """Within a neck width of the clamped or turned arc the field is the cut's: the peak is taken past it."""
+    sheet, a, b, w, length = _two_tiles()
+    region, clamp, turn = neck_model(sheet, (0.0, 0.0), a, b, width=w, length=length)
+    chk, field = check_neck(sheet, 0, (0.0, 0.0), a, b, width=w, length=length, rotations=(-0.3, 0.3),
+                            allowable=0.05, straight=True)
+    rims = shapely.union_all([clamp, turn])
+    assert rims.distance(shapely.Point(*field.at)) > w and chk.peak_strain == field.peak
 
 
 def test_issue_26_the_knight_plane_neck_root_has_no_notch_and_agrees_with_its_beam():

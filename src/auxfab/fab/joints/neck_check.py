@@ -12,13 +12,22 @@ two tiles turn by ``2 (theta - theta_f)`` relative to each other.
 Necks of the same shape (by periodicity, those at the same frame corner) are
 solved once: a neck is keyed by its model region moved to its hinge.
 
+The peak is taken away from the model's own rims: within a neck width of the
+clamped or turned arc the field is the cut's, not the sheet's (a thin strip of
+tile clamped at the rim concentrates strain there that no real sheet has).
+
 Trust: every FE peak is compared with its beam estimate (:func:`beam_estimate`,
 ``w D / (2 L)``, plus the forced shortening ``D^2 / 12`` of a straight neck).
-Sound models measure 1.1 to 1.9 times it (the root fillets' concentration); a
-model that gives more than :data:`TRUST_FACTOR` times it, or whose mesh has
-fewer than :data:`MIN_ACROSS` triangle edges across the neck, is solved again
-on a mesh twice as fine, and if it still disagrees :class:`NeckModelError`
-(an internal error, not a refusal of the user's input) is raised.
+Sound models of slender necks measure 1.1 to 1.9 times it (the root fillets'
+concentration).  A model that gives more than :data:`TRUST_FACTOR` times it,
+or whose mesh has fewer than :data:`MIN_ACROSS` triangle edges across the
+neck, is solved again on a mesh twice as fine.  Where the beam formula does
+not hold (a stubby neck with ``L`` near ``2 w``, a tile corner as thin as the
+neck that bends with it, a bent neck's elbow near its tile) the two meshes
+agree to :data:`CONVERGED` and the FE figure stands: it is the sheet's strain.
+A peak that still disagrees with the beam estimate and moves with the mesh (a
+singular corner, a broken model) raises :class:`NeckModelError` (an internal
+error, not a refusal of the user's input).
 
 Buckling: a straight neck that the range shortens is a column clamped in both
 tile corners; Euler's critical strain for a clamped-clamped strut of width
@@ -38,7 +47,7 @@ import numpy as np
 from ..flexure import NeckStrain, neck_strains
 
 __all__ = ["NeckCheck", "NeckModelError", "neck_model", "check_neck", "euler_strain", "root_shift", "neck_key",
-           "beam_estimate", "TRUST_FACTOR", "MIN_ACROSS"]
+           "beam_estimate", "away_from", "TRUST_FACTOR", "MIN_ACROSS", "CONVERGED"]
 
 #: Largest FE peak over beam estimate trusted.  Sound necks measure 1.1-1.9 (fillet concentration, bent necks'
 #: corner); a broken model (a point clamp, material of a third tile in the model) measures tens to hundreds.
@@ -46,6 +55,10 @@ TRUST_FACTOR = 3.0
 
 #: Fewest triangle edges across the neck's middle that resolve its bending (linear strain over the width).
 MIN_ACROSS = 3.0
+
+#: Largest relative change of the peak from a mesh to one twice as fine that counts as converged (a filleted root
+#: moves by a few per cent; a sharp re-entrant corner's singular peak by 15-40 %).
+CONVERGED = 0.1
 
 
 class NeckModelError(RuntimeError):
@@ -219,7 +232,8 @@ def check_neck(sheet: Any, hinge_index: int, hinge: Any, tile_a: Any, tile_b: An
     Raises
     ------
     NeckModelError
-        The FE peak is over :data:`TRUST_FACTOR` times the beam estimate on the finer mesh too.
+        The FE peak is over :data:`TRUST_FACTOR` times the beam estimate on
+        the finer mesh too and moved more than :data:`CONVERGED` between them.
     """
     import shapely
 
@@ -234,22 +248,26 @@ def check_neck(sheet: Any, hinge_index: int, hinge: Any, tile_a: Any, tile_b: An
         c = np.asarray(middle.centroid.coords[0]) - np.asarray(hinge, float)
         offset = float(abs(c[0] * direction[1] - c[1] * direction[0]) / np.hypot(*direction))
     beam = beam_estimate(width, length, max(abs(r) for r in rotations), straight=straight, offset=offset)
+    rims, coarse = shapely.union_all([clamp, turn]), None
     for per_width in (mesh_per_width, 2.0 * mesh_per_width):
         remeshed = per_width > mesh_per_width
-        fields = neck_strains(region, clamp=clamp, turn=turn, hinge=hinge, loads=loads,
-                              max_area=0.5 * (width / per_width) ** 2)
+        fields = [away_from(f, rims, width) for f in neck_strains(
+            region, clamp=clamp, turn=turn, hinge=hinge, loads=loads, max_area=0.5 * (width / per_width) ** 2)]
         worst = max(fields, key=lambda f: f.peak)
         min_angle, edge = worst.mesh_quality(middle)
         trust = worst.peak / beam if beam > 0 else 1.0
-        if trust <= TRUST_FACTOR and width / edge >= MIN_ACROSS:
+        resolved = width / edge >= MIN_ACROSS
+        converged = coarse is not None and abs(worst.peak - coarse) <= CONVERGED * worst.peak
+        if resolved and (trust <= TRUST_FACTOR or converged):
             break
+        coarse = worst.peak if resolved else None
     else:
         raise NeckModelError(
             f"internal error: the finite-element model of the neck at hinge {hinge_index} gives "
             f"{100 * worst.peak:.2f}% strain, {trust:.1f} times its beam estimate {100 * beam:.2f}% (trusted up to "
-            f"{TRUST_FACTOR:g}), on a mesh of {worst.nodes} nodes with {width / edge:.1f} triangles across the "
-            f"{width:g} mm neck and a smallest angle of {min_angle:.1f} degrees; the model is wrong, not the design: "
-            "please report it with the input")
+            f"{TRUST_FACTOR:g}), moving with the mesh (to {worst.nodes} nodes with {width / edge:.1f} triangles "
+            f"across the {width:g} mm neck, smallest angle {min_angle:.1f} degrees); the model is wrong, not the "
+            "design: please report it with the input")
     peak = worst.peak
     compression = max(0.0, *(-f.axial(middle, direction) for f in fields)) if straight else 0.0
     if straight:
@@ -261,6 +279,27 @@ def check_neck(sheet: Any, hinge_index: int, hinge: Any, tile_a: Any, tile_b: An
                       float(compression), crit, buckle, worst.nodes, float(beam), float(trust), float(min_angle),
                       float(width / edge), remeshed)
     return check, worst
+
+
+def away_from(field: NeckStrain, rims: Any, band: float) -> NeckStrain:
+    """``field`` with its peak (value and place) taken more than ``band`` from ``rims``, the model's cut arcs.
+
+    >>> import shapely
+    >>> f = NeckStrain(0.5, np.zeros(2), 0.0, 3, np.array([[0.0, 0.0], [5.0, 0.0]]), np.array([0.5, 0.2]),
+    ...                np.zeros((2, 3)), 0.5)
+    >>> g = away_from(f, shapely.LineString([(0, -1), (0, 1)]), 1.0)
+    >>> float(g.peak), g.at.tolist()
+    (0.2, [5.0, 0.0])
+    """
+    import dataclasses
+
+    import shapely
+
+    keep = shapely.distance(rims, shapely.points(field.points)) > band
+    if keep.all() or not keep.any():  # nothing near the rims, or nothing else (a model too small to judge)
+        return field
+    k = np.flatnonzero(keep)[int(np.argmax(field.strain[keep]))]
+    return dataclasses.replace(field, peak=float(field.strain[k]), at=field.points[k])
 
 
 def _long_axis(poly: Any) -> np.ndarray:
