@@ -55,7 +55,7 @@ def classify(tess) -> tuple[str, str]:
     return "exact", ""
 
 
-def run_joints(tess, folder: Path) -> collections.Counter:
+def run_joints(tess, folder: Path, seed: int = 0) -> collections.Counter:
     """Outcomes of ``auxfab.pipeline.run`` of ``tess`` with every joint preset at 3 x 3."""
     from auxfab.pipeline import RunConfig, run
 
@@ -68,10 +68,10 @@ def run_joints(tess, folder: Path) -> collections.Counter:
             counts[f"{joint}: built"] += 1
         except AuxfabError as exc:
             counts[f"{joint}: refused"] += 1
-            print(f"  {joint} refused: {exc}", file=sys.stderr)
+            print(f"  {seed} {joint} refused: {exc}", file=sys.stderr, flush=True)
         except Exception as exc:
             counts[f"{joint}: internal"] += 1
-            print(f"  {joint} INTERNAL: {type(exc).__name__}: {exc}", file=sys.stderr)
+            print(f"  {seed} {joint} INTERNAL: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
     return counts
 
 
@@ -80,22 +80,27 @@ def main(argv=None) -> int:
     ap.add_argument("seed", type=int)
     ap.add_argument("n", type=int)
     ap.add_argument("--joints", action="store_true", help="also fabricate each exact pair with every joint (3x3)")
+    ap.add_argument("--part", default="1/1", metavar="K/M",
+                    help="run only the pairs i with i %% M == K - 1 (to share N pairs among M processes)")
     args = ap.parse_args(argv)
     counts: collections.Counter = collections.Counter()
     joints: collections.Counter = collections.Counter()
     t0 = time.perf_counter()
-    for i in range(args.n):
+    k, m = (int(x) for x in args.part.split("/"))
+    for i in range(k - 1, args.n, m):
         seed = args.seed * 100_000 + i
         case = make_pair(seed)
         outcome, detail = classify(case.tessellation)
         counts[outcome] += 1
         if outcome != "exact":
             print(f"{outcome}: {case.label()}: {detail}", file=sys.stderr)
+        print(f"{seed}: {outcome}", file=sys.stderr, flush=True)
         if args.joints and outcome == "exact":
             with tempfile.TemporaryDirectory() as tmp:
-                joints += run_joints(case.tessellation, Path(tmp))
+                joints += run_joints(case.tessellation, Path(tmp), seed)
     seconds = time.perf_counter() - t0
-    print(f"pairs {args.n} (seeds {args.seed * 100_000}..{args.seed * 100_000 + args.n - 1}) in {seconds:.0f} s: "
+    part = "" if m == 1 else f", part {k}/{m}: {len(range(k - 1, args.n, m))} of them"
+    print(f"pairs {args.n} (seeds {args.seed * 100_000}..{args.seed * 100_000 + args.n - 1}{part}) in {seconds:.0f} s: "
           f"exact {counts['exact']}, true input errors {counts['input error']}, internal {counts['internal']}")
     if args.joints:
         print("joints (3x3): " + ", ".join(f"{k} {v}" for k, v in sorted(joints.items())))
