@@ -86,7 +86,7 @@ def test_coupon_tiles_are_straight_squares():
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--joint", "bridge-pla"], "coupons test snap-ring hinges"),
+    (["--joint", "bridge-pla"], "coupons test the hinges of snap-ring"),
     (["--vary", "colour=1,2"], "not a key of joint preset"),
     (["--vary", "clearance_mm=0.2"], "coupon value 0.2: joint preset 'snap-ring': inserting the pin strains"),
     (["--vary", "clearance_mm=3"], "clearance_mm"),

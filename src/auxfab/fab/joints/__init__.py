@@ -286,5 +286,8 @@ def load_preset(name_or_path: str | Path) -> JointPreset:
         raise JointError(f"joint preset {str(path)!r}: {msg}") from None
     kind = data.get("kind")
     if kind is None:
-        raise JointError(f"joint preset {str(path)!r} has no 'kind' key; set kind = \"snap-ring\" or \"bridge\"")
+        from .registry import names
+
+        kinds = " or ".join(f'"{n}"' for n in names())  # the registry's, a kind registered at run time included
+        raise JointError(f"joint preset {str(path)!r} has no 'kind' key; set kind = {kinds}")
     return JointPreset(path.stem, kind, {k: v for k, v in data.items() if k != "kind"}, str(path))

@@ -135,11 +135,13 @@ class JointKind(ABC):
         JointError
             The kind has no coupon.
         """
-        raise JointError(f"joint preset {preset.name!r} is a {preset.kind} joint; coupons test snap-ring hinges")
+        raise JointError(f"joint preset {preset.name!r} is a {preset.kind} joint, which has no test coupon; "
+                         f"coupons test the hinges of {_with_coupons()}")
 
     def keepout_mm(self, preset: JointPreset, spec: FabricationSpec) -> float:
         """The radius about each hinge (mm) that a coupon's label keeps clear of, and that sizes its tiles."""
-        raise JointError(f"joint preset {preset.name!r} is a {preset.kind} joint; coupons test snap-ring hinges")
+        raise JointError(f"joint preset {preset.name!r} is a {preset.kind} joint, which has no test coupon; "
+                         f"coupons test the hinges of {_with_coupons()}")
 
 
 #: The kinds auxfab ships: name -> the module whose ``KIND`` is that kind (imported on first use).
@@ -174,6 +176,11 @@ def register(kind: K) -> K:
 def unregister(name: str) -> None:
     """Forget the kind ``name`` (a test's throwaway kind); a shipped kind is loaded again on its next use."""
     _KINDS.pop(name, None)
+
+
+def _with_coupons() -> str:
+    """The kinds that build a test coupon (they override :meth:`JointKind.coupon_preset`), for messages."""
+    return ", ".join(n for n in names() if type(get(n)).coupon_preset is not JointKind.coupon_preset)
 
 
 def names() -> tuple[str, ...]:
