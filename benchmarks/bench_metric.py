@@ -109,7 +109,7 @@ def measure_cli(path: Path) -> dict:
 
 
 def zigzag_pair(n: int):
-    """A dual pair whose T1 bottom edge is a Z that walks back towards its hinge (tests/test_metric.py).
+    """A dual pair whose T1 bottom edge is a Z that walks back towards its hinge (tests/design/test_metric.py).
 
     About a third of that edge is obstructed by the rest, from either end: many
     obstructed pairs, and the same curve at every ``n``.

@@ -1,7 +1,7 @@
 """Time of ``auxfab.design.optimization.optimize`` per tessellation at N = 100, 200, 400 points.
 
 Runs the built-in example (both rotation directions) and the imperfect
-tessellations of ``tests/test_optimization.py`` (irregular frames, mismatched
+tessellations of ``tests/design/test_optimization.py`` (irregular frames, mismatched
 edges, hooks, every family), ``--repeat`` times each, and prints the median
 time per N, the per-stage medians, and the IoU, λ and iteration figures.
 The target is a median of at most 0.5 s at N = 100 (the paper reports
@@ -24,6 +24,7 @@ import numpy as np
 def _inputs():
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
     import test_optimization  # the generated imperfect tessellations
+
     from auxfab.io import read
 
     ex = read("example:")

@@ -9,7 +9,7 @@ that no two are alike) and prints the p50/p95 latency and the failures.  With
 prints the server process's peak resident size, sampled every 10 ms, against
 the ceiling of ``auxfab.server.limits``; the jobs it started are cancelled.
 It exits 1 when a metric request failed or the peak is over the ceiling; it
-asserts no time (tests/test_server_load.py runs it)::
+asserts no time (tests/server/test_server_load.py runs it)::
 
     python benchmarks/bench_serve.py --requests 50 --uploads 10
 """

@@ -13,7 +13,7 @@ from auxfab.core.model import Shape
 from auxfab.io import write
 from auxfab.mechanism.kinematics import max_free_angle
 from conftest import exact, run_main
-from test_kinematics import non_adjacent_design
+from designs import non_adjacent_design
 
 
 def _deploy(capsys, *argv):

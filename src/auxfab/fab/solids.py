@@ -1,6 +1,6 @@
 """Real-size solids: the one adapter between auxfab and manifold3d.
 
-No other module imports manifold3d (``tests/test_solids.py`` checks it), so a
+No other module imports manifold3d (``tests/fab/test_solids.py`` checks it), so a
 new manifold3d release is a change to this file alone.  Every function here is
 pure: it takes polygons (shapely or ``(N, 2)`` arrays, in mm) or solids and
 returns new :class:`manifold3d.Manifold` / ``CrossSection`` values or plain

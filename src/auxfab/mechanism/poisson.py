@@ -31,7 +31,7 @@ The paper's Eq. 12 uses ``l1, l2, l3, A`` without defining them, so it
 cannot be checked; :func:`nu_parallelogram` replaces it.
 
 Angle convention of the paper's Eqs. 9-11 (verified numerically in
-``tests/test_poisson.py``): their ``theta`` is the angle between
+``tests/mechanism/test_poisson.py``): their ``theta`` is the angle between
 neighbouring units, ``2 theta`` here, and their right-hand side equals our
 ``nu_yx`` (Grima's ``nu_21``), with
 

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from test_optimization import imperfect
 
 from auxfab.core.errors import InvalidTessellation
 from auxfab.core.examples import example
@@ -15,7 +16,6 @@ from auxfab.design.metric import cdd, fdd, opposite
 from auxfab.design.optimization import optimize_stages
 from auxfab.design.similarity import posed_iou
 from auxfab.mechanism.kinematics import require_exact_dual
-from test_optimization import imperfect
 
 #: Drawn S1/S2 whose shared edges disagree (bumps 30 % off): the merge cuts into both, the fit can win back.
 MISMATCHED = {

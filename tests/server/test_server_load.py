@@ -8,7 +8,7 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_serve.py"
+BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_serve.py"
 
 
 def _bench():

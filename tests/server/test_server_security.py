@@ -31,7 +31,7 @@ from auxfab.server import editor, limits
 from auxfab.server.jobs import JobManager
 
 CHROMIUM = "/usr/bin/chromium"
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 
 
 class Live:

@@ -171,7 +171,7 @@ def test_the_documented_python_example_runs(capsys):
     import re
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "docs" / "python.md").read_text(encoding="utf-8")
+    text = (Path(__file__).resolve().parents[2] / "docs" / "python.md").read_text(encoding="utf-8")
     code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
     exec(compile(code, "docs/python.md", "exec"), {})  # its asserts check the thickness, the kerf and the checks
     printed = capsys.readouterr().out.strip()

@@ -14,7 +14,7 @@ from auxfab.core.tiling import dual_error
 from auxfab.design.metric import cdd
 from auxfab.design.repair import repair
 from auxfab.mechanism.kinematics import max_free_angle
-from test_kinematics import _naive_collides, hooked_design, non_adjacent_design, opposite_design
+from designs import hooked_design, naive_collides, non_adjacent_design, opposite_design
 
 
 @pytest.mark.parametrize("make", [non_adjacent_design, opposite_design, hooked_design])
@@ -27,7 +27,7 @@ def test_repair_reaches_the_target_and_keeps_the_pair_exact(make):
     assert rep.free_angle_before_deg == pytest.approx(before, abs=1e-3)
     after = max_free_angle(out, 4, 4, 30.0)
     assert after.free and rep.free_angle_after_deg >= 30.0
-    assert not any(_naive_collides(out, 4, 4, math.radians(d)) for d in (5.0, 15.0, 25.0, 30.0))
+    assert not any(naive_collides(out, 4, 4, math.radians(d)) for d in (5.0, 15.0, 25.0, 30.0))
     assert dual_error(out.t1, out.t2) <= 1e-9
     assert cdd(out.t1, out.rotation) == 0.0 and cdd(out.t2, "cw") == 0.0
     assert is_simple(out.t1.points) and is_simple(out.t2.points)

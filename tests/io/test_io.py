@@ -20,7 +20,7 @@ from auxfab.core.model import Frame, Shape, Tessellation, resample
 from auxfab.core.tiling import dual_error
 from auxfab.io import jsonfmt, read, txtfmt
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 
 
 def _load_make_golden():

@@ -84,7 +84,7 @@ def test_issue_26_a_notch_the_beam_contradicts_is_measured_when_two_meshes_agree
 
     from auxfab.fab.joints.neck_check import CONVERGED, TRUST_FACTOR
 
-    d = json.loads((Path(__file__).parent / "data" / "issue26_notched_neck.json").read_text())
+    d = json.loads((Path(__file__).parents[2] / "data" / "issue26_notched_neck.json").read_text())
     sheet, a, b = (shapely.from_wkt(d[k]) for k in ("sheet", "tile_a", "tile_b"))
     checks = [check_neck(sheet, 2, d["hinge"], a, b, width=d["width"], length=d["length"],
                          rotations=tuple(d["rotations"]), allowable=d["allowable"], straight=d["straight"],
@@ -140,7 +140,7 @@ def test_issue_26_the_knight_plane_neck_root_has_no_notch_and_agrees_with_its_be
 
     from auxfab.fab.joints.bridge import _neck_layout, _sheet_polygon
 
-    d = json.loads((Path(__file__).parent / "data" / "issue26_notched_neck.json").read_text())
+    d = json.loads((Path(__file__).parents[2] / "data" / "issue26_notched_neck.json").read_text())
     a, b = (shapely.from_wkt(d[k]) for k in ("tile_a", "tile_b"))
     geom = types.SimpleNamespace(hinge_list=[types.SimpleNamespace(t1=0, t2=1)])  # the one hinge of the two tiles
     hp = np.array([d["hinge"]])

@@ -19,7 +19,7 @@ from auxfab.io import jsonfmt
 from auxfab.server import editor, limits
 from auxfab.server.jobs import JobManager
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +37,7 @@ def client(manager):
     from auxfab.server import create_app
 
     app = create_app(manager=manager)
-    # the editor's own page: its origin and its token (tests/test_server_security.py sends the others)
+    # the editor's own page: its origin and its token (tests/server/test_server_security.py sends the others)
     with TestClient(app, headers={"origin": "http://testserver", "x-auxfab-token": app.state.token}) as c:
         yield c
 

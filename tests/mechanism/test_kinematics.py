@@ -9,10 +9,7 @@ import pytest
 import shapely
 
 from auxfab.core.errors import NotDeployable
-from auxfab.core.examples import edge_curve
-from auxfab.core.geometry import resample_polyline
 from auxfab.core.model import Shape
-from auxfab.core.tiling import dual_tessellation, placements
 from auxfab.design.metric import cdd
 from auxfab.mechanism.kinematics import (
     collision_kind,
@@ -25,6 +22,7 @@ from auxfab.mechanism.kinematics import (
     require_exact_dual,
 )
 from conftest import exact
+from designs import hooked_design, naive_collides, non_adjacent_design, opposite_design
 
 FAMILY_FRAMES = {
     "square": ((1.0, 0.0), (0.0, 1.0)),
@@ -33,41 +31,6 @@ FAMILY_FRAMES = {
     "rhombus": ((1.0, 0.0), (math.cos(1.2), math.sin(1.2))),
     "parallelogram": ((1.5, 0.1), (0.35, 1.0)),
 }
-
-
-def designed(bumps: dict, u=(1.0, 0.0), v=(0.0, 1.0), per_edge: int = 25, rotation: str = "ccw"):
-    """An exact dual pair whose T1 edge ``k`` carries Gaussian ``bumps[k]`` (see ``edge_curve``)."""
-    u, v = np.asarray(u, float), np.asarray(v, float)
-    c = np.array([[0.0, 0.0], u, u + v, v])
-    edges = [resample_polyline(edge_curve(c[k], c[(k + 1) % 4], bumps.get(k, [])), per_edge + 1) for k in range(4)]
-    return dual_tessellation(Shape.from_edges(edges, "T1"), rotation=rotation)
-
-
-def non_adjacent_design(**kw):
-    """Bumps near corner P2 on T1's edge 1 and near P0 on edge 3, both toward +x.
-
-    In the patch, tile (0, 0)'s edge 1 and tile (1, 0)'s edge 1 (a copy of T1's
-    edge 3) both reach into the hole at their common hinge: a collision of
-    hinged neighbours through edges other than their shared one.
-    """
-    return designed({1: [(-0.25, 0.9, 0.05)], 3: [(0.25, 0.9, 0.05)]}, **kw)
-
-
-def opposite_design(**kw):
-    """Outward bumps near the far ends of T1's edges 1 and 3: they meet across a hole."""
-    return designed({1: [(-0.35, 0.9, 0.05)], 3: [(-0.35, 0.9, 0.05)]}, **kw)
-
-
-def _naive_collides(tess, rows, cols, theta, rel=1e-6):
-    """Every pair of tiles, no spatial index: an independent collision test."""
-    pls = placements(tess, rows, cols, theta)
-    polys = [shapely.Polygon(p.apply(tess.shapes[p.kind].points)) for p in pls]
-    limit = rel * min(tess.t1.area, tess.t2.area)
-    for i in range(len(polys)):
-        for j in range(i + 1, len(polys)):
-            if polys[i].intersection(polys[j]).area > limit:
-                return True
-    return False
 
 
 # -- the deployed patch -------------------------------------------------------
@@ -111,7 +74,7 @@ def test_straight_squares_and_rectangles_never_collide_up_to_45(frame, rotation)
     res = max_free_angle(tess, 4, 4, 45.0)
     assert res.free and res.limit is None
     assert res.angle_deg == pytest.approx(45.0)
-    assert not _naive_collides(tess, 4, 4, math.radians(45.0))
+    assert not naive_collides(tess, 4, 4, math.radians(45.0))
 
 
 def test_gently_wavy_tiles_with_zero_cdd_deploy_freely(square_tessellation, parallelogram_tessellation):
@@ -130,8 +93,8 @@ def test_non_adjacent_collision_reports_the_pair_and_kind():
     assert set(lim.cells) == {(0, 0), (1, 0)}
     assert lim.edges == (1, 1)
     # just past the limit the overlap exists, just below nothing overlaps
-    assert _naive_collides(tess, 4, 4, lim.theta)
-    assert not _naive_collides(tess, 4, 4, res.angle)
+    assert naive_collides(tess, 4, 4, lim.theta)
+    assert not naive_collides(tess, 4, 4, res.angle)
 
 
 def test_opposite_collision_reports_the_pair_and_kind():
@@ -147,7 +110,7 @@ def test_free_angle_matches_an_independent_dense_sweep(make):
     res = max_free_angle(tess, 3, 3, 45.0)
     dense = None
     for deg in np.arange(0.0, 45.0, 0.05):
-        if _naive_collides(tess, 3, 3, math.radians(deg)):
+        if naive_collides(tess, 3, 3, math.radians(deg)):
             dense = deg - 0.05
             break
     assert dense is not None
@@ -161,14 +124,6 @@ def test_collision_kinds_follow_figure_9():
     assert collision_kind((2, 2), (3, 2), 1, 1) == "non-adjacent"
     assert collision_kind((2, 2), (3, 3), 1, 3) == "opposite"
     assert collision_kind((2, 2), (2, 4), 1, 3) == "distant"
-
-
-def hooked_design():
-    """A hook on T1's edge 1 that turns back toward its hinge P1 (CDD > 0)."""
-    c = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
-    hook = np.array([(1, 0), (1, 0.5), (1.15, 0.6), (1.3, 0.45), (1.35, 0.6), (1.1, 0.75), (1, 0.8), (1, 1)], float)
-    edges = [resample_polyline(hook if k == 1 else c[[k, (k + 1) % 4]], 40) for k in range(4)]
-    return dual_tessellation(Shape.from_edges(edges, "T1"))
 
 
 def test_adjacent_collision_from_an_obstructing_edge():
@@ -190,7 +145,7 @@ def test_inequality_agrees_with_the_exact_check_on_opposite_edges():
     # the tiles reach past each other along the hole's diagonal right where they collide
     assert abs(pre - exact_angle) <= 1.0
     assert paper_inequality(tess, 4, 4, math.radians(pre))
-    assert _naive_collides(tess, 4, 4, math.radians(pre))
+    assert naive_collides(tess, 4, 4, math.radians(pre))
 
 
 def test_inequality_is_silent_on_straight_tiles_and_misses_off_diagonal_collisions():

@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 CHROMIUM = "/usr/bin/chromium"
-SCREENSHOT = Path(__file__).resolve().parents[1] / "docs" / "editor.png"
+SCREENSHOT = Path(__file__).resolve().parents[2] / "docs" / "editor.png"
 
 pytestmark = pytest.mark.slow
 
@@ -180,7 +180,7 @@ def test_uploads_from_the_page(page):
     pg.set_input_files("#upload", files=[{"name": "xxe.svg", "mimeType": "image/svg+xml", "buffer": hostile}])
     pg.wait_for_function("() => document.querySelector('#status').textContent.includes('xxe.svg')")
     assert "not a readable SVG" in pg.text_content("#status")
-    golden = (Path(__file__).parent / "data" / "golden_tessellation.txt").read_bytes()
+    golden = (Path(__file__).parents[1] / "data" / "golden_tessellation.txt").read_bytes()
     pg.set_input_files("#upload", files=[{"name": "golden.txt", "mimeType": "text/plain", "buffer": golden}])
     pg.wait_for_function("() => document.querySelector('#status').textContent === 'golden.txt loaded'")
     assert pg.evaluate("window.auxfab.doc.shapes[0].points.length") == 24

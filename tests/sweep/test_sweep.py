@@ -328,7 +328,7 @@ def test_issue_11_a_resume_with_another_configuration_is_refused(tmp_path, capsy
 
     out = tmp_path / "s"
     preset = tmp_path / "mine.toml"
-    preset.write_text((Path(__file__).parents[1] / "joints" / "snap-ring.toml").read_text())
+    preset.write_text((Path(__file__).parents[2] / "joints" / "snap-ring.toml").read_text())
     args = ["sweep", "--joint", str(preset), "--vary", "clearance_mm=0.3", "--grid", "1x2", "-o", str(out)]
     assert main(args) == 0
     capsys.readouterr()

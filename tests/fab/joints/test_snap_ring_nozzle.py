@@ -28,7 +28,7 @@ from conftest import mesh_section, run_main
 DUST = 1e-4  # mm²: a piece this small is the section's own rounding, not material
 
 # s10: a generated rhombus-like pair (tests/generators.make_pair(10) on branch issue26-generator), optimized
-S10 = Path(__file__).parent / "data" / "issue25_s10.json"
+S10 = Path(__file__).parents[2] / "data" / "issue25_s10.json"
 
 
 def _polygons(g) -> list:

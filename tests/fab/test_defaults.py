@@ -13,7 +13,7 @@ import pytest
 
 from auxfab.pipeline import RunConfig, run
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 
 
 @pytest.mark.slow

@@ -18,7 +18,7 @@ from auxfab.io.ownership import read_marker, write_files
 from auxfab.pipeline import PREPARE_FIELDS, RunConfig, prepare
 from auxfab.sweep import RUN_KEYS, SweepPoint, run_point, sweep
 from auxfab.sweep.cache import FOLDER, FORMAT, entry_name, input_hash, read_entry, stage_key, write_entry
-from test_kinematics import non_adjacent_design
+from designs import non_adjacent_design
 
 #: RunConfig fields that optimize, repair and the deploy check never see: a new field must be put here or
 #: in PREPARE_FIELDS (and so in the cache key), which is what this list makes someone decide.

@@ -46,7 +46,7 @@ def test_svg_path_arcs_and_beziers_are_flattened(tmp_path):
 
 def test_svg_largest_closed_shape_wins_over_a_speck_and_open_ones_are_ignored(tmp_path):
     """A closed shape of under FIGURE_FRACTION of the largest's area is a detail, not a second figure
-    (a 50 x 50 square beside the 150 x 150 one is a figure: tests/test_issue_26_svg_pairs.py)."""
+    (a 50 x 50 square beside the 150 x 150 one is a figure: tests/io/test_svg_pairs.py)."""
     p = _svg(tmp_path, '<polyline points="0,0 290,0 290,290"/>'
                        '<polygon points="10,10 40,10 40,40 10,40"/>'
                        '<polygon points="100,100 250,100 250,250 100,250"/>')

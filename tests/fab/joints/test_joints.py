@@ -19,7 +19,7 @@ from auxfab.fab.joints.snap_ring import RingDims
 from auxfab.fab.joints.snap_ring.pins import t1_pin
 
 PRESETS = ["snap-ring", "bridge-pla", "bridge-leather"]
-REPO_JOINTS = Path(__file__).resolve().parents[1] / "joints"
+REPO_JOINTS = Path(__file__).resolve().parents[3] / "joints"
 
 
 @pytest.mark.parametrize("name", PRESETS)
