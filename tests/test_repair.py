@@ -12,7 +12,7 @@ from auxfab.core.geometry import is_simple
 from auxfab.core.records import RepairReport
 from auxfab.core.tiling import dual_error
 from auxfab.design.metric import cdd
-from auxfab.design.repair import repair
+from auxfab.design.repair import RepairOptions, repair
 from auxfab.mechanism.kinematics import max_free_angle
 from test_kinematics import _naive_collides, hooked_design, non_adjacent_design, opposite_design
 
@@ -56,7 +56,7 @@ def test_repair_leaves_a_free_tessellation_alone(square_tessellation):
 
 def test_repair_never_loses_ground_when_stopped_early():
     tess = non_adjacent_design()
-    out, rep = repair(tess, 30.0, max_iter=1)
+    out, rep = repair(tess, 30.0, RepairOptions(max_iter=1))
     assert rep.iterations == 1
     assert rep.status in ("max-iterations", "reached")
     assert rep.free_angle_after_deg >= rep.free_angle_before_deg

@@ -262,7 +262,7 @@ def _prepare(config: RunConfig, progress: _Progress) -> Prepared:
 
 def _deploy_check(tess, config: RunConfig, progress: _Progress) -> tuple[Any, DeploySummary]:
     """Repair the optimized patch when it collides before the target angle; the deploy summary."""
-    from .design.repair import repair
+    from .design.repair import RepairOptions, repair
     from .mechanism import kinematics
 
     rows, cols = config.grid
@@ -274,7 +274,7 @@ def _deploy_check(tess, config: RunConfig, progress: _Progress) -> tuple[Any, De
     repair_report = None
     if free.angle_deg < target:
         with progress.stage("repair", f"repair (free up to {free.angle_deg:.2f} deg, target {target:g} deg)"):
-            tess, repair_report = repair(tess, target, rows=wr, cols=wc)
+            tess, repair_report = repair(tess, target, RepairOptions(rows=wr, cols=wc))
         free = kinematics.max_free_angle(tess, wr, wc, config.max_angle_deg)
     summary = kinematics.deploy_summary(tess, rows, cols, config.max_angle_deg, free=free)
     return tess, DeploySummary.from_dict(summary, repair_report)

@@ -22,7 +22,7 @@ from ..core.tiling import dual_error, swap_edges
 from ..mechanism.kinematics import REL_AREA, DeployedPolygons, FreeAngle, max_free_angle, require_exact_dual
 from .similarity import iou
 
-__all__ = ["repair"]
+__all__ = ["repair", "RepairOptions"]
 
 
 # -- moving edge points ---------------------------------------------------------
@@ -165,8 +165,34 @@ def _apply_moves(tess: Tessellation, moves, width_frac: float, scale: float) -> 
 
 # -- the stage ------------------------------------------------------------------
 
-def repair(tess: Tessellation, target_angle_deg: float = 30.0, *, rows: int = 4, cols: int = 4,
-           max_iter: int = 40, width: float = 0.08, margin: float = 2e-3, rel_area: float = REL_AREA,
+@dataclass(frozen=True)
+class RepairOptions:
+    """The tuning of :func:`repair`.
+
+    Attributes
+    ----------
+    rows, cols : int
+        Patch checked.
+    max_iter : int
+        Rounds before giving up.
+    width : float
+        Neighbourhood size, as a fraction of the edge's point count.
+    margin : float
+        Extra clearance of each push, as a fraction of the frame size.
+    rel_area : float
+        An overlap counts when its area exceeds this fraction of a tile's area
+        (:data:`auxfab.mechanism.kinematics.REL_AREA`).
+    """
+
+    rows: int = 4
+    cols: int = 4
+    max_iter: int = 40
+    width: float = 0.08
+    margin: float = 2e-3
+    rel_area: float = REL_AREA
+
+
+def repair(tess: Tessellation, target_angle_deg: float = 30.0, options: RepairOptions = RepairOptions(), *,
            reference: tuple[Shape, Shape] | None = None) -> tuple[Tessellation, RepairReport]:
     """Move colliding edge points until the patch deploys freely up to ``target_angle_deg``.
 
@@ -187,14 +213,8 @@ def repair(tess: Tessellation, target_angle_deg: float = 30.0, *, rows: int = 4,
         An exact dual pair (see :func:`require_exact_dual`).
     target_angle_deg : float
         Per-tile angle up to which the patch must deploy freely.
-    rows, cols : int
-        Patch checked.
-    max_iter : int
-        Rounds before giving up.
-    width : float
-        Neighbourhood size, as a fraction of the edge's point count.
-    margin : float
-        Extra clearance of each push, as a fraction of the frame size.
+    options : RepairOptions
+        The patch checked, the rounds, the neighbourhood and the push.
     reference : (Shape, Shape), optional
         Shapes (in T1/T2 coordinates) whose IoU with T1/T2 is reported before
         and after, e.g. the inputs S1/S2 of the optimizer.
@@ -213,12 +233,13 @@ def repair(tess: Tessellation, target_angle_deg: float = 30.0, *, rows: int = 4,
     if not 0.0 < target_angle_deg <= 90.0:
         raise NotDeployable(f"target angle {target_angle_deg:g} is out of range; use (0, 90] degrees per tile")
     # search a little past the target so the result keeps a margin
-    cfg = _Settings(rows, cols, min(target_angle_deg + 0.5, 90.0), rel_area, width, margin)
-    start = max_free_angle(tess, rows, cols, cfg.search_deg, rel_area=rel_area)
+    o = options
+    cfg = _Settings(o.rows, o.cols, min(target_angle_deg + 0.5, 90.0), o.rel_area, o.width, o.margin)
+    start = max_free_angle(tess, o.rows, o.cols, cfg.search_deg, rel_area=o.rel_area)
     cur, res, it, step = tess, start, 0, 1.0
     status = "already-free" if start.angle_deg >= target_angle_deg else None
     while status is None:
-        if it >= max_iter:
+        if it >= o.max_iter:
             status = "max-iterations"
             break
         it += 1
