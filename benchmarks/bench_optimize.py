@@ -38,12 +38,13 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
 
+    from auxfab.core.records import OptimizeOptions
     from auxfab.design.metric import cdd, opposite
     from auxfab.design.optimization import optimize_stages
     from auxfab.design.similarity import anchored_iou
 
     cases = list(_inputs())
-    optimize_stages(cases[0][1], points=60)  # imports and caches out of the timings
+    optimize_stages(cases[0][1], OptimizeOptions(points=60))  # imports and caches out of the timings
     print(f"{len(cases)} tessellations, {args.repeat} runs each")
     print(f"{'N':>5} {'median s':>9} {'worst s':>8} {'frame':>7} {'merge':>7} {'contour':>8} "
           f"{'IoU med':>8} {'IoU min':>8} {'lambda':>12} {'iter':>9} {'CDD after':>10}")
@@ -53,7 +54,7 @@ def main(argv=None) -> int:
             runs = []
             for _ in range(args.repeat):
                 t0 = time.perf_counter()
-                res = optimize_stages(tess, frame=frame, points=n)
+                res = optimize_stages(tess, OptimizeOptions(frame=frame, points=n))
                 runs.append(time.perf_counter() - t0)
             times.append(statistics.median(runs))
             rep = res.report.to_dict()

@@ -24,6 +24,7 @@ import statistics
 import sys
 import time
 
+from auxfab.core.records import SearchOptions
 from auxfab.design.metric import cdd, opposite
 from auxfab.design.similarity import posed_iou
 from auxfab.design.tessellate import silhouette_iou
@@ -51,7 +52,7 @@ SINGLES = [(label, [spec]) for label, spec in [
 
 def case(label: str, specs: list[str], partner: str = "auto", merge: str = "scalar") -> list[float]:
     t0, c0 = time.perf_counter(), time.process_time()
-    found = tessellate(specs, partner=partner, merge=merge)
+    found = tessellate(specs, SearchOptions(partner=partner, merge=merge))
     seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     out = found.optimized.tessellation
     require_exact_dual(out)  # tiling exact: T2 is T1's edge swap on a parallelogram frame

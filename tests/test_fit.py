@@ -9,6 +9,7 @@ import pytest
 
 from auxfab.core.errors import InvalidTessellation
 from auxfab.core.examples import example
+from auxfab.core.records import OptimizeOptions
 from auxfab.core.tiling import t2_contour, tiling_is_valid
 from auxfab.design.fit import BALANCE, fit_to_inputs
 from auxfab.design.metric import cdd, fdd, opposite
@@ -55,8 +56,8 @@ def test_inputs_that_tile_already_are_left_as_they_are():
 @pytest.mark.parametrize("label", sorted(MISMATCHED))
 def test_optimize_with_the_fit_is_exact_and_reads_closer_to_both_inputs(label):
     tess = MISMATCHED[label]
-    plain = optimize_stages(tess, points=80, fit="none")
-    fitted = optimize_stages(tess, points=80, fit="inputs")
+    plain = optimize_stages(tess, OptimizeOptions(points=80, fit="none"))
+    fitted = optimize_stages(tess, OptimizeOptions(points=80, fit="inputs"))
     out, rep = fitted.tessellation, fitted.tessellation.metadata["report"]
     assert rep["fit"] == "inputs" and plain.tessellation.metadata["report"]["fit"] == "none"
     assert out.t1.n == 160  # the fit works on twice the merge's points
@@ -84,7 +85,7 @@ def test_auto_fits_the_pairs_tessellate_built_and_nothing_else():
     single = drawn.replace(metadata={"source": ["fish"], "labelled": True})  # S2 is only S1's swap
     assert optimize_stages(single).tessellation.metadata["report"]["fit"] == "none"
     with pytest.raises(InvalidTessellation, match="fit 'silhouettes' is unknown"):
-        optimize_stages(drawn, fit="silhouettes")
+        optimize_stages(drawn, OptimizeOptions(fit="silhouettes"))
 
 
 def test_cli_optimize_takes_fit(tmp_path, capsys):

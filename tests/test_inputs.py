@@ -8,7 +8,7 @@ import pytest
 from auxfab import inputs
 from auxfab.core.errors import InputFormatError
 from auxfab.core.model import Tessellation
-from auxfab.core.records import OptimizeOptions
+from auxfab.core.records import OptimizeOptions, SearchOptions
 
 GLYPH = "glyph:♠@DejaVu Sans"
 
@@ -72,7 +72,7 @@ def test_other_options_optimize_the_winner_again(spade, monkeypatch):
 
 
 def test_tessellate_records_inputs_and_read_time():
-    found = inputs.tessellate([GLYPH], candidates=1, optimize=False)
+    found = inputs.tessellate([GLYPH], SearchOptions(candidates=1, optimize=False))
     info = found.tessellation.metadata["tessellate"]
     assert found.optimized is None and info["inputs"] == [GLYPH] and info["names"][0] == "U+2660"
     assert info["names"][1:] == [info["partner"]]  # the single shape's partner figure from the library
@@ -88,7 +88,7 @@ def test_counts_and_options_are_checked_before_reading(tmp_path):
     with pytest.raises(InputFormatError, match="not 3"):
         inputs.tessellate([missing] * 3)
     with pytest.raises(Exception, match="rotation 'sideways' is unknown"):
-        inputs.tessellate([missing], rotation="sideways")
+        inputs.tessellate([missing], SearchOptions(rotation="sideways"))
     with pytest.raises(InputFormatError, match="no such file"):
         inputs.tessellate([missing])
 

@@ -11,6 +11,7 @@ import pytest
 from auxfab import cli, io
 from auxfab.core.errors import InputFormatError
 from auxfab.core.model import Shape, Tessellation
+from auxfab.core.records import OptimizeOptions
 from auxfab.io import jsonfmt, limits
 
 SQUARE = '<rect x="0" y="0" width="100" height="100"/>'
@@ -187,7 +188,7 @@ def test_fit_auto_follows_recorded_silhouettes():
     tess = io.read("example:")
     assert optimize_stages(tess).report.fit == "none"  # a drawn tessellation: no figures known
     assert optimize_stages(_with_silhouettes(tess)).report.fit == "inputs"
-    assert optimize_stages(_with_silhouettes(tess), fit="none").report.fit == "none"
+    assert optimize_stages(_with_silhouettes(tess), OptimizeOptions(fit="none")).report.fit == "none"
 
 
 def test_the_sweep_cache_tells_a_file_with_silhouettes_from_one_without():

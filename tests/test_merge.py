@@ -8,6 +8,7 @@ import pytest
 from auxfab.core.errors import InvalidTessellation
 from auxfab.core.geometry import rotation_matrix
 from auxfab.core.model import Shape
+from auxfab.core.records import OptimizeOptions
 from auxfab.core.tiling import swap_edge_arrays, swap_edges
 from auxfab.design.merge import (
     contour_of,
@@ -156,7 +157,7 @@ def test_edge_merge_keeps_the_dual_exact_and_is_never_below_scalar(example_tesse
     from auxfab.design.optimization import optimize_stages
     from auxfab.mechanism.kinematics import require_exact_dual
 
-    r = optimize_stages(example_tessellation, merge="edge")
+    r = optimize_stages(example_tessellation, OptimizeOptions(merge="edge"))
     s1p = Shape(r.deformed[0], r.s1.anchors, "S1'")
     s2p = Shape(r.deformed[1], r.s2.anchors, "S2'")
     scalar = search_lambda((r.s1, r.s2), (s1p, s2p), r.corners, r.s1.n, merge="scalar")
@@ -180,4 +181,4 @@ def test_unknown_merge_is_rejected(example_tessellation):
     from auxfab.design.optimization import optimize_stages
 
     with pytest.raises(InvalidTessellation, match="merge 'blend' is unknown; use scalar or edge"):
-        optimize_stages(example_tessellation, merge="blend")
+        optimize_stages(example_tessellation, OptimizeOptions(merge="blend"))

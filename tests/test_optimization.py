@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ from auxfab.core.errors import InvalidShape, InvalidTessellation
 from auxfab.core.examples import edge_curve
 from auxfab.core.geometry import is_simple, resample_polyline, rotation_matrix
 from auxfab.core.model import FAMILIES, Shape, Tessellation
+from auxfab.core.records import OptimizeOptions
 from auxfab.core.tiling import dual_error, patch_polygons, swap_edges
 from auxfab.design.merge import relabel
 from auxfab.design.metric import cdd, fdd, opposite
@@ -28,26 +30,39 @@ REPORT_KEYS = {"frame", "fdd_before", "fdd_after", "lambda", "lambda_edges", "me
 POINTS = 80
 
 
-def imperfect(seed, u, v, *, hooks=None, jitter=0.04, mismatch=0.1, s2_shift=0, rotation="ccw",
-              per_edge=30) -> Tessellation:
+@dataclass(frozen=True)
+class Drawing:
+    """How an :func:`imperfect` pair is drawn: hooks per edge, frame jitter, edge mismatch, S2's anchor shift."""
+
+    hooks: dict | None = None
+    jitter: float = 0.04
+    mismatch: float = 0.1
+    s2_shift: int = 0
+    rotation: str = "ccw"
+    per_edge: int = 30
+
+
+def imperfect(seed, u, v, **drawing) -> Tessellation:
     """A hand-drawn-like S1/S2: irregular frames, mismatched shared edges, hooks, S2 posed anywhere.
 
     S2's edge ``k`` follows S1's edge ``k + 2`` reversed (the swap), with its
     own frame jitter and perturbed bumps; S2 is then rotated, scaled, moved
     and its anchors relabelled by ``s2_shift``.  Draws that cross themselves
     are redrawn (deterministically, from the same seeded generator).
+    ``drawing``: the fields of :class:`Drawing`.
     """
     rng = np.random.default_rng(seed)
+    d = Drawing(**drawing)
     for _ in range(50):
         try:
-            return _draw(rng, u, v, hooks, jitter, mismatch, s2_shift, rotation, per_edge)
+            return _draw(rng, u, v, d)
         except InvalidShape:
             continue
     raise AssertionError("could not draw a simple imperfect tessellation")
 
 
-def _draw(rng, u, v, hooks, jitter, mismatch, s2_shift, rotation, per_edge):
-    hooks = hooks or {}
+def _draw(rng, u, v, d: Drawing):
+    hooks, jitter, mismatch = d.hooks or {}, d.jitter, d.mismatch
     u, v = np.asarray(u, float), np.asarray(v, float)
     base = np.array([[0.0, 0.0], u, u + v, v])
     size = max(np.hypot(*u), np.hypot(*v))
@@ -67,7 +82,7 @@ def _draw(rng, u, v, hooks, jitter, mismatch, s2_shift, rotation, per_edge):
         specs2.append((b2, hook * (1 + mismatch * rng.normal())))
 
     def shape(corners, specs, name):
-        edges = [resample_polyline(edge_curve(corners[k], corners[(k + 1) % 4], *specs[k]), per_edge + 1)
+        edges = [resample_polyline(edge_curve(corners[k], corners[(k + 1) % 4], *specs[k]), d.per_edge + 1)
                  for k in range(4)]
         return Shape.from_edges(edges, name)
 
@@ -75,7 +90,7 @@ def _draw(rng, u, v, hooks, jitter, mismatch, s2_shift, rotation, per_edge):
     s2 = shape(c2, specs2, "S2")
     s2 = s2.transformed(rotation_matrix(rng.uniform(-np.pi, np.pi)) * rng.uniform(0.6, 1.5),
                         rng.uniform(-5, 5, 2) * size)
-    return Tessellation(s1, relabel(s2, s2_shift), rotation=rotation)
+    return Tessellation(s1, relabel(s2, d.s2_shift), rotation=d.rotation)
 
 
 _rh = np.deg2rad(65.0)
@@ -100,9 +115,10 @@ def results():
     out = {}
     ex = read("example:")
     for rot in ("ccw", "cw"):
-        out[f"example-{rot}"] = (ex.replace(rotation=rot), "auto", optimize_stages(ex, rotation=rot, points=POINTS))
+        options = OptimizeOptions(rotation=rot, points=POINTS)
+        out[f"example-{rot}"] = (ex.replace(rotation=rot), "auto", optimize_stages(ex, options))
     for label, tess, frame in CASES:
-        out[label] = (tess, frame, optimize_stages(tess, frame=frame, points=POINTS))
+        out[label] = (tess, frame, optimize_stages(tess, OptimizeOptions(frame=frame, points=POINTS)))
     return out
 
 

@@ -9,6 +9,7 @@ import pytest
 
 from auxfab.cli import main
 from auxfab.core.errors import AuxfabError
+from auxfab.core.records import SearchOptions
 from auxfab.core.tiling import dual_error, patch_polygons
 from auxfab.design.metric import cdd, fdd, opposite
 from auxfab.design.tessellate import Outline, best_fit_iou
@@ -82,7 +83,7 @@ def results(drawings):
     pairs = [[everything[i], everything[i + 1]] for i in range(0, len(everything), 2)]
     out = {}
     for specs in singles + pairs:
-        tess = tessellate(specs, candidates=2).tessellation
+        tess = tessellate(specs, SearchOptions(candidates=2)).tessellation
         out[tuple(specs)] = (tess, _finish(tess))
     return out
 
@@ -128,7 +129,7 @@ def test_single_shape_json_input(tmp_path):
 
     src = tmp_path / "one.json"
     write(provisional_shape(read_contour("glyph:♠@DejaVu Sans"), "spade"), src)
-    tess = tessellate([str(src)], candidates=1).tessellation
+    tess = tessellate([str(src)], SearchOptions(candidates=1)).tessellation
     _check_exact(_finish(tess))
 
 
@@ -184,5 +185,5 @@ def test_issue_11_no_candidate_message_names_only_accepted_options(frame, rotati
     monkeypatch.setattr(tmod, "tessellate_one", lambda *a, **k: [])  # no anchor placement survives
     with pytest.raises(OptimizationError) as info:
         # without a partner figure: a library partner would pair the disc (the default, --partner auto)
-        tessellate([str(disc)], frame=frame, rotation=rotation, partner="none")
+        tessellate([str(disc)], SearchOptions(frame=frame, rotation=rotation, partner="none"))
     assert str(info.value).endswith(hint) and "auto" not in str(info.value)

@@ -23,7 +23,7 @@ so the winner's optimize result is known when the search ends.
 :func:`optimized` hands it back instead of computing it again when the
 options asked for are the ones the search used (``auxfab run``'s defaults);
 with other options it optimizes the winner with them.  Either way the result
-is ``optimize_stages(winner, **options)``.
+is ``optimize_stages(winner, options)``.
 
 >>> tess = optimize(resolve("example:"))
 >>> tess.frame.family in ("square", "rectangle", "rhombus", "parallelogram")
@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING
 
 from .core.errors import InputFormatError
 from .core.model import Shape, Tessellation
-from .core.records import OptimizeOptions
+from .core.records import OptimizeOptions, SearchOptions
 
 if TYPE_CHECKING:  # optimize and tessellate are imported where they run (heavy, and not every command needs them)
     from .design.optimization import OptimizationResult
@@ -81,9 +81,8 @@ def read(spec: str | os.PathLike, points: int | None = None,
     return read_file(spec, points, pick)
 
 
-def tessellate(specs: Specs, *, points: int | None = None, frame: str = "auto", rotation: str | None = "ccw",
-               candidates: int = 24, optimize: bool = True, partner: str = "auto",
-               merge: str = "scalar", pick: tuple[int, ...] | None = None) -> Tessellated:
+def tessellate(specs: Specs, options: SearchOptions = SearchOptions(), *,
+               pick: tuple[int, ...] | None = None) -> Tessellated:
     """Read one or two shapes or silhouettes and run the anchor search on them.
 
     Parameters
@@ -91,8 +90,8 @@ def tessellate(specs: Specs, *, points: int | None = None, frame: str = "auto", 
     specs : one or two str
         SVG, PNG/JPG, ``glyph:CHAR@FONT``, or a one-shape JSON/TXT file; or
         one SVG of two figures (S1 and S2 in document order).
-    points, frame, rotation, candidates, optimize, partner, merge
-        Options of :func:`auxfab.design.tessellate.from_outlines` (``partner``:
+    options : SearchOptions
+        Of :func:`auxfab.design.tessellate.from_outlines` (``partner``:
         ``auto`` pairs a single shape with figures of the partner library;
         ``merge``: ``scalar``, the paper's single λ, or ``edge``, a λ per edge).
     pick : tuple of int, optional
@@ -116,7 +115,7 @@ def tessellate(specs: Specs, *, points: int | None = None, frame: str = "auto", 
     from .io import check_pick, read_outlines
 
     names = _spec_list(specs)
-    check_options(len(names), points, frame, rotation or "ccw", merge)
+    check_options(len(names), options.points, options.frame, options.rotation or "ccw", options.merge)
     check_pick(names, pick)
     t0 = time.perf_counter()
     outlines = [o for s in names for o in read_outlines(s, pick)]
@@ -124,8 +123,7 @@ def tessellate(specs: Specs, *, points: int | None = None, frame: str = "auto", 
         raise InputFormatError(f"{' and '.join(names)} hold {len(outlines)} figures; auxfab tessellates one or two: "
                                "give one drawing of a pair, or two drawings of one figure each (or --pick)")
     t_read = time.perf_counter() - t0
-    found = from_outlines(outlines, points=points, frame=frame, rotation=rotation, candidates=candidates,
-                          optimize=optimize, partner=partner, merge=merge)
+    found = from_outlines(outlines, options)
     info = found.tessellation.metadata["tessellate"]
     seconds = info["seconds"]
     info = {"inputs": names, **info,
@@ -170,7 +168,7 @@ def resolve(specs: Specs, points: int | None = None, pick: tuple[int, ...] | Non
         obj = read(names[0], points, pick)
         if isinstance(obj, Tessellation):
             return Resolved(obj)
-    found = tessellate(names, points=points, pick=pick)
+    found = tessellate(names, SearchOptions(points=points), pick=pick)
     return Resolved(found.tessellation, found)
 
 
@@ -208,7 +206,7 @@ def optimized(source: Resolved, options: OptimizeOptions = OptimizeOptions()) ->
         out = result.tessellation
         meta = {**tess.metadata, "report": out.metadata["report"]}
         return dataclasses.replace(result, tessellation=out.replace(metadata=meta))
-    return optimize_stages(tess, **{f.name: getattr(o, f.name) for f in dataclasses.fields(o)})
+    return optimize_stages(tess, o)
 
 
 def optimize(source: Resolved, options: OptimizeOptions = OptimizeOptions()) -> Tessellation:

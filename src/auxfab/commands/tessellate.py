@@ -61,6 +61,7 @@ def _check_output_folder(output: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..core.errors import InputFormatError
+    from ..core.records import SearchOptions
     from ..inputs import tessellate
     from ..io import write
 
@@ -68,9 +69,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputFormatError(f"give one or two shapes to tessellate, not {len(args.inputs)}")
     check_not_an_input(args, ("-o", args.output))
     _check_output_folder(args.output)  # before the search, which takes seconds
-    tess = tessellate(args.inputs, points=args.points, frame=args.frame, rotation=args.rotation,
-                      candidates=args.candidates, partner=args.partner, merge=args.merge,
-                      pick=args.pick).tessellation
+    options = SearchOptions(points=args.points, frame=args.frame, rotation=args.rotation,
+                            candidates=args.candidates, partner=args.partner, merge=args.merge)
+    tess = tessellate(args.inputs, options, pick=args.pick).tessellation
     info = dict(tess.metadata["tessellate"])
     # the file holds what was chosen, not how long it took: the same inputs write the same bytes
     write(tess, args.output, report={"tessellate": {k: v for k, v in info.items() if k != "seconds"}})

@@ -25,7 +25,7 @@ from typing import Any
 from .errors import FabricationError
 
 __all__ = ["FabricationSpec", "SPEC_FIELDS", "Checks", "FabricationReport", "RangeChoice", "CellChoice",
-           "NeckField", "OptimizeOptions",
+           "NeckField", "OptimizeOptions", "SearchOptions",
            "OptimizeReport", "RepairReport", "DeploySummary"]
 
 #: The fields of :class:`FabricationSpec`, in order (the CLI maps each to its flag).
@@ -345,6 +345,38 @@ class OptimizeOptions:
     fit: str = "auto"
     s2_anchor_shift: int | None = None
     target_angle: float | None = None
+
+
+@dataclass(frozen=True)
+class SearchOptions:
+    """The options of the anchor search (:func:`auxfab.design.tessellate.from_outlines`).
+
+    Attributes
+    ----------
+    points : int or None
+        Points per output shape (None: :data:`auxfab.design.tessellate.DEFAULT_POINTS`).
+    frame : {"auto", "square", "rectangle", "rhombus", "parallelogram"}
+        The template family (``auto``: the most regular within tolerance).
+    rotation : {"ccw", "cw", "auto"} or None
+        The direction T1 turns (``auto``: both tried; None: ``ccw``).
+    candidates : int
+        Finalists that go through the full optimize
+        (:data:`auxfab.design.tessellate.search.CANDIDATES`).
+    optimize : bool
+        Rank the finalists by the full optimize (else by the cheap estimate).
+    partner : {"auto", "none"}
+        For one outline: pair it with figures of the partner library, or not.
+    merge : {"scalar", "edge"}
+        The λ merge of the full optimize.
+    """
+
+    points: int | None = None
+    frame: str = "auto"
+    rotation: str | None = "ccw"
+    candidates: int = 24
+    optimize: bool = True
+    partner: str = "auto"
+    merge: str = "scalar"
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,7 @@ making it radially monotone from that point makes both CDDs exactly 0.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -37,7 +38,7 @@ import numpy as np
 from ..core.errors import InternalError, InvalidTessellation, OptimizationError, internal
 from ..core.geometry import is_simple, perimeter, signed_area
 from ..core.model import FAMILIES, Frame, Shape, Tessellation
-from ..core.records import OptimizeReport
+from ..core.records import OptimizeOptions, OptimizeReport
 from ..core.tiling import swap_edges, t2_contour, tiling_is_valid
 from .deployable import contour_heuristic, enforce_deployable
 from .metric import cdd, choose_family, choose_rotation, fdd, nearest_frame, opposite
@@ -159,22 +160,20 @@ class OptimizationResult:
     report: OptimizeReport
 
 
-def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | None = None,
-                    points: int | None = 100, s2_anchor_shift: int | None = None, w_margin: float = 0.15,
-                    alpha0: float = 0.5, max_iterations: int = 30, tolerance: float = 0.01,
-                    target_angle: float | None = None, prefer: str = "regular",
-                    merge: str = "scalar", fit: str = "auto") -> OptimizationResult:
-    """Run the optimization and keep the intermediate stages.  See :func:`optimize`."""
+def optimize_stages(tess: Tessellation, options: OptimizeOptions = OptimizeOptions(), *, w_margin: float = 0.15,
+                    alpha0: float = 0.5, max_iterations: int = 30, tolerance: float = 0.01) -> OptimizationResult:
+    """Run the optimization with ``options`` and keep the intermediate stages.  See :func:`optimize`."""
     from ..core.model import resample
     from .deform import deform_to_template
     from .merge import check_merge, contour_of, match_anchors, search_lambda
     from .similarity import posed_iou
 
+    frame, points, merge, fit = options.frame, options.points, options.merge, options.fit
     t_start = time.perf_counter()
     if frame not in ("auto",) + FAMILIES:
         raise InvalidTessellation(f"frame {frame!r} is unknown; use auto or one of {', '.join(FAMILIES)}")
     check_merge(merge)
-    rotation, depdis_by_rotation = _resolve_rotation(tess, rotation, frame, tolerance)
+    rotation, depdis_by_rotation = _resolve_rotation(tess, options.rotation, frame, tolerance)
     s1, s2 = tess.t1, tess.t2
     if points is not None:
         s1, s2 = resample(s1, int(points)), resample(s2, int(points))
@@ -184,10 +183,10 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
 
     # 1. correspondence and alignment (the anchor search labelled its candidates' anchors already:
     # their edges may differ much more than a drawn dual's, which is what the merge is for)
-    if s2_anchor_shift is None and _labelled(tess.metadata):
+    if options.s2_anchor_shift is None and _labelled(tess.metadata):
         match = match_anchors(s1, s2, 0, limit=np.inf)
     else:
-        match = match_anchors(s1, s2, s2_anchor_shift)
+        match = match_anchors(s1, s2, options.s2_anchor_shift)
     s2a = match.s2
     figures, fitting = _figures(fit, tess, s1, s2a)
 
@@ -195,7 +194,7 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     f1, f2 = fdd(s1), fdd(s2a)
     worst = {fam: max(f1[fam], f2[fam]) for fam in FAMILIES}
     family, corners = _choose_template(np.stack([s1.anchor_points, s2a.anchor_points]), worst, frame, tolerance,
-                                       rotation, prefer)
+                                       rotation, options.prefer)
     check_frame(corners, f"{family} template")
 
     # 3. bounding-box ARAP and boundary recovery
@@ -235,8 +234,8 @@ def optimize_stages(tess: Tessellation, *, frame: str = "auto", rotation: str | 
     ap = t1.anchor_points
     out = Tessellation(t1, t2, rotation=rotation, frame=Frame(family, ap[1] - ap[0], ap[3] - ap[0]),
                        metadata={**_provenance(tess.metadata), "report": report.to_dict()}, units=tess.units)
-    if target_angle is not None:
-        out = _repair(out, float(target_angle), (s1, s2a))
+    if options.target_angle is not None:
+        out = _repair(out, float(options.target_angle), (s1, s2a))
     return OptimizationResult(out, s1, s2a, corners, (d1.arap, d2.arap), (d1.recovered, d2.recovered),
                               merged, merged_anchors, heur, blend, match.shift, report)
 
@@ -352,8 +351,6 @@ def silhouettes(tess: Tessellation) -> tuple[np.ndarray, np.ndarray] | None:
 
 def _rescored(blended, s1: Shape, s2: Shape, points: np.ndarray, anchors, corners: np.ndarray):
     """``blended`` with E_sim and its terms measured on the fitted contour ``points`` (anchor 0 at index 0)."""
-    import dataclasses
-
     from .similarity import Reference
 
     m1 = Reference.of(s1.points, s1.anchors[0]).compare(points, 0)
@@ -460,5 +457,7 @@ def optimize(tess: Tessellation, *, frame: str = "auto", rotation: str | None = 
     OptimizationError
         A shape cannot be deformed onto the template without self-intersection.
     """
-    return optimize_stages(tess, frame=frame, rotation=rotation, points=points,
-                           s2_anchor_shift=s2_anchor_shift, **options).tessellation
+    fields = {f.name for f in dataclasses.fields(OptimizeOptions)}
+    record = OptimizeOptions(frame=frame, rotation=rotation, points=points, s2_anchor_shift=s2_anchor_shift,
+                             **{k: v for k, v in options.items() if k in fields})
+    return optimize_stages(tess, record, **{k: v for k, v in options.items() if k not in fields}).tessellation

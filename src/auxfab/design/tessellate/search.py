@@ -19,6 +19,7 @@ import numpy as np
 
 from ...core.errors import AuxfabError, InputFormatError, InvalidShape, InvalidTessellation, OptimizationError
 from ...core.model import ROTATIONS, Tessellation
+from ...core.records import OptimizeOptions, SearchOptions
 from ..metric import FAMILIES
 from ..similarity import closed_resample, similarity
 from .batch import GRID, LIMITS, FrameLimits, _edge_samples, _pair_cost
@@ -43,7 +44,7 @@ __all__ = ["from_outlines", "check_options", "Tessellated"]
 #: Library partners tried for a single shape (``partner="auto"``).
 PARTNERS = 3
 #: Finalists that go through the full optimize by default (as many as :data:`BUDGET` allows).
-CANDIDATES = 24
+CANDIDATES = SearchOptions.candidates
 #: Full optimizes the search may run on its finalists (more while none has succeeded).  The budget is
 #: counted in work, not in seconds, so the same inputs choose the same winner on any machine and under
 #: any load; 10 is what 4.5 CPU s reached on one idle core (8-13 on the benchmark's pairs).
@@ -69,7 +70,7 @@ class Tessellated:
         the choice (see :func:`from_outlines`).
     optimized : OptimizationResult or None
         The full optimize of the winner, ``optimize_stages(tessellation,
-        frame=frame, rotation=tessellation.rotation, points=points, merge=merge)``,
+        OptimizeOptions(frame=frame, rotation=tessellation.rotation, points=points, merge=merge))``,
         which ranked it; None when the finalists were ranked by the cheap
         similarity.
     frame : str
@@ -87,9 +88,7 @@ class Tessellated:
     merge: str = "scalar"
 
 
-def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | None = None, frame: str = "auto",
-                  rotation: str | None = "ccw", candidates: int = CANDIDATES, optimize: bool = True,
-                  partner: str = "auto", merge: str = "scalar") -> Tessellated:
+def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], options: SearchOptions = SearchOptions()) -> Tessellated:
     """A tessellation from one or two silhouette outlines.
 
     Parameters
@@ -97,20 +96,18 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
     outlines : one or two (name, (K, 2) float)
         Closed outlines, first point not repeated, either orientation (read
         them with :func:`auxfab.io.read_outline`).
-    points : int, optional
-        Points per output shape (default :data:`DEFAULT_POINTS`).
-    frame : "auto" or a family
-        Template family (``auto``: the most regular within tolerance).
-    rotation : "ccw", "cw" or "auto"
-        Direction in which T1 turns; ``auto`` tries both.
-    candidates : int
+    options : SearchOptions
+        The search's options (:class:`~auxfab.core.records.SearchOptions`):
+    options.points, options.frame, options.rotation
+        Points per output shape, template family, the direction T1 turns (``auto``: both tried).
+    options.candidates : int
         How many of the best candidates go through the full optimize (as
         many as the :data:`BUDGET` of full optimizes allows, at least one; near twins
         dropped, the best of each rotation of B first: :func:`~auxfab.design.tessellate.candidates._diverse`).
         A single shape with ``partner="auto"`` keeps ``candidates // PARTNERS``
         finalists out of its :data:`PARTNERS` pair searches, so that it costs
         about what a pair does.
-    optimize : bool
+    options.optimize : bool
         Rank the finalists by what the user sees, the worst IoU of an input
         silhouette with its tile after the full optimize
         (:func:`~auxfab.design.similarity.posed_iou`), then refine the winner's
@@ -119,12 +116,12 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
         share of it for fewer ``candidates``; not with partners); otherwise by
         the cheap estimate.  Budgets count work, never seconds: the same result
         under any load.
-    partner : "auto" or "none"
+    options.partner : "auto" or "none"
         For one outline: ``auto`` pairs it with the best figures of the
         partner library (:mod:`auxfab.design.tessellate.partners`) and keeps the
         pair whose two tiles look most like the two figures; ``none`` keeps
         T2 whatever the edge swap leaves over.
-    merge : "scalar" or "edge"
+    options.merge : "scalar" or "edge"
         The λ merge of the full optimize (:func:`auxfab.design.merge.search_lambda`):
         the paper's single λ, or a λ per edge of T1.
 
@@ -141,6 +138,8 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
         Not one or two outlines, a shape too thin for any anchor frame, or no
         candidate survives.
     """
+    points, frame, rotation, candidates, partner, merge = (options.points, options.frame, options.rotation,
+                                                           options.candidates, options.partner, options.merge)
     t0 = time.perf_counter()
     n = check_options(len(outlines), points, frame, rotation or "ccw", merge)
     shapes = [Outline(name, contour if len(contour) >= 8 else closed_resample(contour, 0, 64))
@@ -155,7 +154,7 @@ def from_outlines(outlines: Sequence[tuple[str, np.ndarray]], *, points: int | N
     else:
         finalists = _search(shapes, n, frame, rotation or "ccw", max(candidates, 1))
     t_search = time.perf_counter()
-    if optimize:
+    if options.optimize:
         share = 0.0 if with_partners else min(1.0, candidates / CANDIDATES)  # partners: no refinement
         best, finalists = _choose(finalists, shapes, n, frame, share, merge)
     else:
@@ -300,8 +299,8 @@ def _optimize_one(c: _Candidate, frame: str, merge: str = "scalar", fit: str = "
 
     tess, raw = c.built
     try:
-        c.result = optimize_stages(tess, frame=frame, rotation=tess.rotation, points=OPTIMIZE_POINTS, merge=merge,
-                                   fit=fit)
+        options = OptimizeOptions(frame=frame, rotation=tess.rotation, points=OPTIMIZE_POINTS, merge=merge, fit=fit)
+        c.result = optimize_stages(tess, options)
     except (AuxfabError, np.linalg.LinAlgError, GEOSException) as exc:  # this candidate cannot be built
         # (a bad placement, a singular ARAP fit, a GEOS topology error); any other exception is a bug
         # and goes up, not a silently different winner
