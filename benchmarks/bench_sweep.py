@@ -15,7 +15,7 @@ import argparse
 import tempfile
 import time
 
-from auxfab.sweep import sweep
+from auxfab.sweep import SweepExecution, sweep
 
 
 def main() -> None:
@@ -41,10 +41,11 @@ def main() -> None:
 
                     with LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None) as cluster:
                         out = sweep(inputs, "snap-ring", vary, tmp, grid_size=(rows, cols),
-                                    scheduler=cluster.scheduler_address, progress=False, cache=cache)
+                                    execution=SweepExecution(scheduler=cluster.scheduler_address, progress=False,
+                                                             cache=cache))
                 else:
-                    out = sweep(inputs, "snap-ring", vary, tmp, grid_size=(rows, cols), workers=workers,
-                                progress=False, cache=cache)
+                    out = sweep(inputs, "snap-ring", vary, tmp, grid_size=(rows, cols),
+                                execution=SweepExecution(workers=workers, progress=False, cache=cache))
                 dt = time.perf_counter() - t0
             ok = sum(r["status"] == "ok" for r in out)
             hits = sum(r.get("cache") == "hit" for r in out)

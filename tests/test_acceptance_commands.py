@@ -63,13 +63,13 @@ def test_tessellate_gives_an_exact_pair_that_reads_as_its_figures(tmp_path, seed
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", SWEEP_SEEDS)
 def test_a_sweep_over_a_generated_pair_writes_every_point(tmp_path, seed):
-    from auxfab.sweep import sweep
+    from auxfab.sweep import SweepExecution, sweep
 
     src = tmp_path / "pair.json"
     src.write_text(json.dumps(pair_document(make_pair(seed).tessellation)), encoding="utf-8")
     out = tmp_path / "sweep"
-    rows = sweep([str(src)], "snap-ring", [("clearance_mm", [0.3, 0.4])], out, grid_size=(2, 2), workers=1,
-                 progress=False)
+    rows = sweep([str(src)], "snap-ring", [("clearance_mm", [0.3, 0.4])], out, grid_size=(2, 2),
+                 execution=SweepExecution(workers=1, progress=False))
     assert [r["status"] for r in rows] == ["ok", "ok"], rows
     with open(out / "results.csv", encoding="utf-8", newline="") as f:
         listed = list(csv.DictReader(f))

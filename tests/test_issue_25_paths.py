@@ -345,11 +345,11 @@ CLEARANCE = [("clearance_mm", [0.3, 0.4])]
 
 def run_sweep(out: Path, varies=CLEARANCE) -> tuple[list[dict], list[str]]:
     """Sweep the example on a 1x2 patch in this process: ``(rows, ids of the points that ran)``."""
-    from auxfab.sweep import sweep
+    from auxfab.sweep import SweepExecution, sweep
 
     ran: list[str] = []
-    rows = sweep(["example:"], "snap-ring", varies, out, grid_size=(1, 2), workers=1, progress=False,
-                 on_row=lambda row: ran.append(row["point"]))
+    rows = sweep(["example:"], "snap-ring", varies, out, grid_size=(1, 2),
+                 execution=SweepExecution(workers=1, progress=False, on_row=lambda row: ran.append(row["point"])))
     return rows, ran
 
 

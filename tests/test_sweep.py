@@ -14,7 +14,17 @@ import pytest
 
 from auxfab.cli import main
 from auxfab.core.errors import SweepError
-from auxfab.sweep import MAX_POINTS, MAX_VALUES, SweepPoint, grid, parse_vary, point_id, run_point, sweep
+from auxfab.sweep import (
+    MAX_POINTS,
+    MAX_VALUES,
+    SweepExecution,
+    SweepPoint,
+    grid,
+    parse_vary,
+    point_id,
+    run_point,
+    sweep,
+)
 
 VARY = [("clearance_mm", [0.3, 0.4, 0.5]), ("ring_height_mm", [2.5, 3.0])]
 
@@ -64,7 +74,7 @@ def test_scheduler_without_distributed_says_what_to_install(tmp_path, monkeypatc
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "distributed" else real(name, *a))
     with pytest.raises(SweepError, match=r"auxfab\[cluster\]"):
         sweep(["example:"], "snap-ring", [("clearance_mm", [0.3])], tmp_path / "s", grid_size=(2, 2),
-              scheduler="tcp://127.0.0.1:1", progress=False)
+              execution=SweepExecution(scheduler="tcp://127.0.0.1:1", progress=False))
     assert not (tmp_path / "s").exists()
 
 
@@ -77,7 +87,7 @@ def test_unknown_key_is_refused_before_running(tmp_path):
 def test_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path):
     # a ring taller than half the unit height is refused by the preset; the other point runs
     rows = sweep(["example:"], "snap-ring", [("ring_height_mm", [2.5, 3.5])], tmp_path, grid_size=(2, 2),
-                 workers=1, progress=False)
+                 execution=SweepExecution(workers=1, progress=False))
     assert [r["status"] == "ok" for r in rows] == [True, False]
     assert "h/2" in rows[1]["status"] or "half" in rows[1]["status"]
     assert rows[0]["part_count"] == 4 and rows[0]["total_volume_mm3"] > 0
@@ -112,7 +122,8 @@ def test_per_key_cap_says_how_to_fix_it():
 def test_bad_values_are_refused_before_any_point_runs(tmp_path, varies, words):
     out = tmp_path / "s"
     with pytest.raises(SweepError) as info:
-        sweep(["example:"], "snap-ring", varies, out, grid_size=(2, 2), workers=1, progress=False)
+        sweep(["example:"], "snap-ring", varies, out, grid_size=(2, 2),
+              execution=SweepExecution(workers=1, progress=False))
     for w in words:
         assert w in str(info.value), str(info.value)
     assert not out.exists()
@@ -153,8 +164,8 @@ def test_ring_taller_than_a_varied_height_fails_at_its_point_and_the_cli_exits_1
     def on_row(row):
         seen.append(json.loads((tmp_path / "results.json").read_text()))
 
-    rows = sweep(["example:"], "snap-ring", vary, tmp_path, grid_size=(2, 2), workers=1, progress=False,
-                 on_row=on_row)
+    rows = sweep(["example:"], "snap-ring", vary, tmp_path, grid_size=(2, 2),
+                 execution=SweepExecution(workers=1, progress=False, on_row=on_row))
     assert [r["status"] == "ok" for r in rows] == [True, False]
     assert "h/2 = 2" in rows[1]["status"]
     # the file written while a point was pending says so; the last one is complete
@@ -212,10 +223,11 @@ def test_killed_sweep_resumes_without_redoing_done_points(tmp_path):
 def test_dask_gives_the_same_rows_as_the_local_pool(tmp_path):
     distributed = pytest.importorskip("distributed")
     vary = [("clearance_mm", [0.3, 0.45])]
-    local = sweep(["example:"], "snap-ring", vary, tmp_path / "local", grid_size=(2, 2), workers=2, progress=False)
+    local = sweep(["example:"], "snap-ring", vary, tmp_path / "local", grid_size=(2, 2),
+                  execution=SweepExecution(workers=2, progress=False))
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         remote = sweep(["example:"], "snap-ring", vary, tmp_path / "dask", grid_size=(2, 2),
-                       scheduler=cluster.scheduler_address, progress=False)
+                       execution=SweepExecution(scheduler=cluster.scheduler_address, progress=False))
     drop = ("wall_s", "folder", "cache")  # which of two racing points computes the cache entry varies
     assert [{k: v for k, v in r.items() if k not in drop} for r in local] == \
            [{k: v for k, v in r.items() if k not in drop} for r in remote]

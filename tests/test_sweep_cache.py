@@ -16,7 +16,7 @@ from auxfab.io import write
 from auxfab.io.jsonfmt import json_safe
 from auxfab.io.ownership import read_marker, write_files
 from auxfab.pipeline import PREPARE_FIELDS, RunConfig, prepare
-from auxfab.sweep import RUN_KEYS, SweepPoint, run_point, sweep
+from auxfab.sweep import RUN_KEYS, SweepExecution, SweepPoint, run_point, sweep
 from auxfab.sweep.cache import FOLDER, FORMAT, entry_name, input_hash, read_entry, stage_key, write_entry
 from test_kinematics import non_adjacent_design
 
@@ -129,7 +129,8 @@ def _drop(data: bytes, name: str) -> bytes:
 def test_a_cached_sweep_gives_the_rows_of_an_uncached_one_and_a_resume_reuses_it(tmp_path):
     vary = [("clearance_mm", [0.3, 0.4])]
     out = tmp_path / "cached"
-    rows = sweep(["example:"], "snap-ring", vary, out, grid_size=(1, 2), workers=1, progress=False)
+    rows = sweep(["example:"], "snap-ring", vary, out, grid_size=(1, 2),
+                 execution=SweepExecution(workers=1, progress=False))
     assert [r["status"] for r in rows] == ["ok", "ok"] and [r["cache"] for r in rows] == ["miss", "hit"]
     entries = sorted((out / FOLDER).iterdir())
     assert len(entries) == 1 and entry_name(entries[0].stem) in read_marker(out)["files"]
@@ -149,7 +150,7 @@ def test_a_cached_sweep_gives_the_rows_of_an_uncached_one_and_a_resume_reuses_it
     # resumed with one more value: the done points stay, the new one reads the same entry
     stamp = entries[0].stat().st_mtime_ns
     more = sweep(["example:"], "snap-ring", [("clearance_mm", [0.3, 0.4, 0.45])], out, grid_size=(1, 2),
-                 workers=1, progress=False)
+                 execution=SweepExecution(workers=1, progress=False))
     assert [r["cache"] for r in more] == ["miss", "hit", "hit"] and more[2]["status"] == "ok"
     assert sorted((out / FOLDER).iterdir()) == entries and entries[0].stat().st_mtime_ns == stamp
 
@@ -203,8 +204,8 @@ def test_points_that_prepare_differently_get_entries_of_their_own(tmp_path):
 
 def test_entries_of_other_releases_are_pruned_and_nothing_else(tmp_path):
     out = tmp_path / "sweep"
-    rows = sweep(["example:"], "snap-ring", [("clearance_mm", [0.3])], out, grid_size=(1, 2), workers=1,
-                 progress=False)
+    rows = sweep(["example:"], "snap-ring", [("clearance_mm", [0.3])], out, grid_size=(1, 2),
+                 execution=SweepExecution(workers=1, progress=False))
     assert rows[0]["cache"] == "miss"
     (current,) = (out / FOLDER).iterdir()
     doc = json.loads(current.read_text())
@@ -217,8 +218,8 @@ def test_entries_of_other_releases_are_pruned_and_nothing_else(tmp_path):
     write_files(out, {entry_name("4" * 32): old_bytes}, kind="sweep")
     os.remove(out / entry_name("4" * 32))  # listed, but gone
 
-    again = sweep(["example:"], "snap-ring", [("clearance_mm", [0.3])], out, grid_size=(1, 2), workers=1,
-                  progress=False)  # the point is done: the rerun only tidies
+    again = sweep(["example:"], "snap-ring", [("clearance_mm", [0.3])], out, grid_size=(1, 2),
+                  execution=SweepExecution(workers=1, progress=False))  # the point is done: the rerun only tidies
     assert again == rows
     left = sorted(p.name for p in (out / FOLDER).iterdir())
     assert left == sorted([current.name, f"{'2' * 32}.json", f"{'3' * 32}.json"])

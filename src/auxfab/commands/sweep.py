@@ -37,13 +37,14 @@ def run(args: argparse.Namespace) -> int:
 
     from ..io import input_label
     from ..pipeline import joint_label
-    from ..sweep import parse_vary, sweep
+    from ..sweep import SweepExecution, parse_vary, sweep
 
     varies = [parse_vary(v) for v in args.vary]
     inputs = tuple(args.inputs) or ("example:",)
     out = args.out or str(Path("outputs") / f"sweep-{input_label(list(inputs))}-{joint_label(args.joint)}")
-    rows = sweep(inputs, args.joint, varies, out, grid_size=tuple(args.grid), workers=args.workers,
-                 scheduler=args.scheduler, yes=args.yes, cache=args.cache)
+    rows = sweep(inputs, args.joint, varies, out, grid_size=tuple(args.grid),
+                 execution=SweepExecution(workers=args.workers, scheduler=args.scheduler, yes=args.yes,
+                                          cache=args.cache))
     ok = sum(r["status"] == "ok" for r in rows)
     failed = len(rows) - ok
     hits = sum(r.get("cache") == "hit" for r in rows)

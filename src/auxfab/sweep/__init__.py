@@ -38,6 +38,7 @@ import os
 import re
 import sys
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -74,15 +75,44 @@ __all__ = [
     "MAX_TOTAL",
     "run_point",
     "sweep",
+    "SweepExecution",
     "write_results",
     "plot_results",
 ]
 
 
+@dataclass(frozen=True)
+class SweepExecution:
+    """How :func:`sweep` runs its points (none of it changes a row but ``cache``'s hit or miss).
+
+    Attributes
+    ----------
+    workers : int or None
+        Local processes (None: the number of cores); ignored with ``scheduler``.
+    scheduler : str, distributed.Client or None
+        A Dask scheduler address (or a client) to submit the points to.
+    yes : bool
+        Run a grid above :data:`MAX_POINTS` points (up to :data:`MAX_TOTAL`).
+    progress : bool
+        Report each finished point on stderr.
+    cache : bool
+        Optimize, repair and the deploy check once, in ``out_dir/.cache/``
+        (:mod:`auxfab.sweep.cache`); False: at every point.
+    on_row : callable or None
+        Called with each finished point's row.
+    """
+
+    workers: int | None = None
+    scheduler: Any = None
+    yes: bool = False
+    progress: bool = True
+    cache: bool = True
+    on_row: Callable[[dict], None] | None = None
+
+
 def sweep(inputs: Sequence[str], joint: str, varies: Sequence[tuple[str, list]], out_dir: str | os.PathLike, *,
-          grid_size: tuple[int, int] = (4, 4), options: Mapping[str, Any] | None = None, workers: int | None = None,
-          scheduler: Any = None, yes: bool = False, progress: bool = True, cache: bool = True,
-          on_row: Callable[[dict], None] | None = None) -> list[dict[str, Any]]:
+          grid_size: tuple[int, int] = (4, 4), options: Mapping[str, Any] | None = None,
+          execution: SweepExecution = SweepExecution()) -> list[dict[str, Any]]:
     """Run every point of the grid that is not done yet; return all rows in grid order.
 
     Parameters
@@ -91,10 +121,9 @@ def sweep(inputs: Sequence[str], joint: str, varies: Sequence[tuple[str, list]],
     joint : preset name or path
     varies : ``[(key, values), ...]`` as from :func:`parse_vary`
     out_dir : folder for ``results.*``, plots and one folder per point
-    workers : local processes (default: number of cores); ignored with ``scheduler``
-    scheduler : a Dask scheduler address (or a ``distributed.Client``)
-    cache : optimize, repair and the deploy check once, in ``out_dir/.cache/``
-        (:mod:`auxfab.sweep.cache`); False: at every point
+    grid_size : the patch of every point (``--grid``)
+    options : run options of every point (:class:`auxfab.run_config.RunConfig` fields)
+    execution : workers, scheduler, progress, the cache (:class:`SweepExecution`)
 
     Everything is checked before anything is written: the grid, the values,
     the input, the scheduler, and that ``out_dir`` holds no other sweep and
@@ -106,7 +135,8 @@ def sweep(inputs: Sequence[str], joint: str, varies: Sequence[tuple[str, list]],
     from ..io.atomic import ensure_dir
     from ..io.ownership import clean_stale
 
-    points_params = grid(varies, yes=yes)
+    ex = execution
+    points_params = grid(varies, yes=ex.yes)
     keys = [k for k, _ in varies]
     preset = load_preset(joint)
     check_keys(preset, joint, keys)
@@ -116,9 +146,9 @@ def sweep(inputs: Sequence[str], joint: str, varies: Sequence[tuple[str, list]],
     identity = sweep_identity(_check_inputs(inputs), rows_cols, dict(options or {}), preset)
     config = identity["config"]
     points = [SweepPoint(i, p, inputs, joint, rows_cols, dict(options or {}), str(out_dir), config,
-                         identity["parts"]["input"], cache) for i, p in enumerate(points_params)]
+                         identity["parts"]["input"], ex.cache) for i, p in enumerate(points_params)]
     rows = _check_folder(Path(out_dir), identity, points, keys)
-    client, own = connect(scheduler) if scheduler is not None else (None, False)
+    client, own = connect(ex.scheduler) if ex.scheduler is not None else (None, False)
     try:
         out = ensure_dir(out_dir)
         _mark_sweep(out, identity)
@@ -127,27 +157,27 @@ def sweep(inputs: Sequence[str], joint: str, varies: Sequence[tuple[str, list]],
         if (out / CACHE).is_dir() and not (out / CACHE).is_symlink():
             clean_stale(out / CACHE)  # entries half written by a killed worker
             prune(out)  # entries of other releases, which no key reaches any more
-        return _run_points(points, rows, keys, out, client, workers, progress, on_row)
+        return _run_points(points, rows, keys, out, client, ex)
     finally:
         if own and client is not None:
             client.close()
 
 
-def _run_points(points, rows, keys, out, client, workers, progress, on_row) -> list[dict[str, Any]]:
+def _run_points(points, rows, keys, out, client, ex: SweepExecution) -> list[dict[str, Any]]:
     todo = [p for p in points if p.id not in rows]
     order = [p.id for p in points]
-    bar = _progress(len(points), len(rows), progress)
+    bar = _progress(len(points), len(rows), ex.progress)
     with interrupts_recorded():
         try:
             if todo:
                 execute = dask_executor(todo, client) if client is not None else local_executor(
-                    todo, workers or os.cpu_count() or 1)
+                    todo, ex.workers or os.cpu_count() or 1)
                 for row in execute:
                     rows[row["point"]] = row
                     write_results(out, [rows[i] for i in order if i in rows], keys, total=len(points))
                     bar(row)
-                    if on_row is not None:
-                        on_row(row)
+                    if ex.on_row is not None:
+                        ex.on_row(row)
         except KeyboardInterrupt:
             record_interrupted(points, keys, out)
             raise
