@@ -8,6 +8,8 @@ IDs and reports.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from ....core.errors import FabricationError
@@ -20,7 +22,7 @@ from ..part_ids import deboss_ids
 from ..patch import PatchGeometry
 from ..snapfit import require_insertion
 from ..variants import part_variants
-from .checks import _assembly_angle, _checks, _narrow_range, _require_walls, free_range, snap_check
+from .checks import _assembly_angle, _checks, _narrow_range, _require_walls, _ScanPlan, free_range, snap_check
 from .loose_pin import pin_parts
 from .pins import _HingeKits
 from .ring import RingDims, assembly_matrices
@@ -110,11 +112,11 @@ def build_snap_ring(geom: PatchGeometry, preset: JointPreset, spec: FabricationS
     variants = part_variants(parts)
     origins = [t.origin for t in tiles]
     warnings = ([chosen] if chosen else []) + _corner_warnings(tiles, p["min_corner_mm"])
-    lo, hi, angle_deg, scan = _narrow_range(parts, geom, dims, origins, (lo, hi), p["angle_step_deg"], angle_deg,
-                                            spec.angle_deg, check_interference, warnings,
+    plan = _ScanPlan((lo, hi), p["angle_step_deg"], angle_deg, spec.angle_deg, check_interference)
+    lo, hi, angle_deg, scan = _narrow_range(parts, geom, dims, origins, plan, warnings,
                                             pair_classes(geom, hood) if share else None)
     mats = assembly_matrices(geom, origins, [q.kind for q in parts], dims.h, np.deg2rad(angle_deg))
-    parts = [Part(q.name, q.kind, q.mesh, q.outline, m, q.holes, q.marks) for q, m in zip(parts, mats)]
+    parts = [dataclasses.replace(q, placement=m) for q, m in zip(parts, mats)]  # every field kept (variant too)
     # the IDs are cut last: they change neither the interference nor the walls measured above
     parts, ids = _mark_variants(parts, variants, dims, p["id_depth_mm"], warnings)
     if kits.loose is not None:  # one loose pin per hinge, after the tiles (whose order is the cells')

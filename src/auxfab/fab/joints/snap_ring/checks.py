@@ -287,17 +287,28 @@ class _Scan:
     step_deg: float
 
 
-def _narrow_range(parts: list[Part], geom: PatchGeometry, dims: RingDims, origins, rng: tuple[float, float],
-                  step_deg: float, angle_deg: float, user_angle: float | None, check: bool,
+@dataclass(frozen=True)
+class _ScanPlan:
+    """What :func:`_narrow_range` scans: the free range, the step, the assembly angle (and the user's), whether."""
+
+    rng: tuple[float, float]
+    step_deg: float
+    angle_deg: float
+    user_angle: float | None
+    check: bool
+
+
+def _narrow_range(parts: list[Part], geom: PatchGeometry, dims: RingDims, origins, plan: _ScanPlan,
                   warnings: list[str], pairs=None) -> tuple[float, float, float, _Scan]:
-    """Check interference at least every ``step_deg`` over ``rng``; keep the longest clean run of samples.
+    """Check interference at least every ``plan.step_deg`` over ``plan.rng``; keep the longest clean run of samples.
 
     Returns ``(lo, hi, assembly angle, scan)``; the 3D check has the last
     word over the 2D free range, and a narrowed range is warned.  ``pairs``
     (classes of neighbouring pairs) checks one pair per class; ``None``
     checks every pair.
     """
-    lo, hi = rng
+    lo, hi = plan.rng
+    step_deg, angle_deg, user_angle, check = plan.step_deg, plan.angle_deg, plan.user_angle, plan.check
     n = max(2, int(math.ceil((hi - lo) / step_deg - 1e-9)) + 1)
     samples = np.linspace(lo, hi, n)
     if not check:
