@@ -26,8 +26,8 @@ JOINTS = ("snap-ring", "bridge-pla", "bridge-leather")
 
 
 def fingerprint(inputs: list[str], grid: tuple[int, int]) -> dict:
-    from auxfab.fab import solids
     from auxfab.core.provenance import library_versions
+    from auxfab.fab import solids
     from auxfab.pipeline import RunConfig, run
 
     out: dict = {"versions": library_versions(), "runs": {}}
