@@ -64,7 +64,7 @@ def run_joints(tess, folder: Path) -> collections.Counter:
     counts: collections.Counter = collections.Counter()
     for joint in joint_presets():
         try:
-            run(RunConfig(inputs=(str(src),), joint=joint, grid=(3, 3), output=str(folder / joint), progress=False))
+            run(RunConfig.of(inputs=(str(src),), joint=joint, grid=(3, 3), output=str(folder / joint), progress=False))
             counts[f"{joint}: built"] += 1
         except AuxfabError as exc:
             counts[f"{joint}: refused"] += 1

@@ -34,7 +34,7 @@ def fingerprint(inputs: list[str], grid: tuple[int, int]) -> dict:
     for source in inputs:
         for joint in JOINTS:
             with tempfile.TemporaryDirectory() as d:
-                res = run(RunConfig(inputs=(source,), joint=joint, grid=grid, output=f"{d}/o", progress=False))
+                res = run(RunConfig.of(inputs=(source,), joint=joint, grid=grid, output=f"{d}/o", progress=False))
                 files = file_hashes(Path(d) / "o")
             out["runs"][f"{source} {joint}"] = {
                 p.name: [solids.volume(p.mesh), solids.surface_area(p.mesh), *solids.bounds(p.mesh).tolist()]

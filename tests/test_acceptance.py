@@ -285,5 +285,5 @@ def test_joint_requests_are_valid_specs(seed):
 
     req = make_joint_config(seed)
     load_preset(req["joint"])
-    spec = RunConfig(joint=req["joint"], grid=req["grid"], cell_mm=req["cell_mm"], height_mm=req["height_mm"]).spec
+    spec = RunConfig.of(joint=req["joint"], grid=req["grid"], cell_mm=req["cell_mm"], height_mm=req["height_mm"]).spec
     assert 4.0 <= spec.height_mm <= 12.0 and spec.cell_mm == req["cell_mm"]

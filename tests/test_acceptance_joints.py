@@ -9,7 +9,6 @@ drawing opens in ezdxf with a clean audit.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import re
 from pathlib import Path
@@ -61,7 +60,7 @@ def test_each_joint_with_its_defaults_writes_files_at_3x3(tmp_path, seed, joint)
     src = tmp_path / "pair.json"
     src.write_text(json.dumps(pair_document(case.tessellation)), encoding="utf-8")
     out = tmp_path / "out"
-    config = RunConfig(inputs=(str(src),), joint=joint, grid=(3, 3), output=str(out), progress=False)
+    config = RunConfig.of(inputs=(str(src),), joint=joint, grid=(3, 3), output=str(out), progress=False)
     try:
         result = run(config)
     except FabricationError as exc:
@@ -71,9 +70,9 @@ def test_each_joint_with_its_defaults_writes_files_at_3x3(tmp_path, seed, joint)
         assert "no cell " in text and "use fewer tiles (--grid)" in text, text
         assert len(re.findall(r"at \d+(\.\d+)? mm", text)) >= 2, text
         out = tmp_path / "fewer"
-        result = run(dataclasses.replace(config, grid=(2, 2), output=str(out)))
+        result = run(RunConfig.of(**{**config.flat(), "grid": (2, 2), "output": str(out)}))
     manifest = _check_written(out)
-    assert manifest["grid"] == list(result.config.grid)
+    assert manifest["grid"] == list(result.config.fabrication.grid)
     lo, hi = manifest["angle_range_deg"]
     assert hi - lo >= 10.0 - 1e-9, (lo, hi)  # a useful range at least, chosen or the preset's
     assert result.files
@@ -108,8 +107,8 @@ def test_joint_regression_builds_with_every_neck_model_trusted(tmp_path, path):
     doc = json.loads(path.read_text(encoding="utf-8"))
     src = tmp_path / "pair.json"
     src.write_text(json.dumps(doc["input"]), encoding="utf-8")
-    run(RunConfig(inputs=(str(src),), joint=doc["joint"], grid=tuple(doc["grid"]), output=str(tmp_path / "out"),
-                  progress=False))
+    run(RunConfig.of(inputs=(str(src),), joint=doc["joint"], grid=tuple(doc["grid"]), output=str(tmp_path / "out"),
+                     progress=False))
     manifest = _check_written(tmp_path / "out")
     trust = [float(t) for t in re.findall(r'"fe_over_beam": ([0-9.eE+-]+)', json.dumps(manifest))]
     assert trust and max(trust) <= min(2.0, TRUST_FACTOR), (doc["cause"], max(trust))

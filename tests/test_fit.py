@@ -115,4 +115,4 @@ def test_run_takes_fit_and_merge(tmp_path, capsys):
     for bad, words in (({"fit": "maybe"}, "fit 'maybe' is unknown"),
                        ({"merge": "vector"}, "merge 'vector' is unknown")):
         with pytest.raises(InvalidTessellation, match=words):
-            RunConfig(**bad).validate()
+            RunConfig.of(**bad).validate()

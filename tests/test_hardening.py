@@ -543,7 +543,7 @@ def test_issue_7_failed_replace_leaves_no_old_folder(tmp_path, monkeypatch):
 
     monkeypatch.setattr(pipeline.os, "replace", refuse)
     with pytest.raises(PermissionError):
-        pipeline.run(pipeline.RunConfig(grid=(2, 2), output=str(out), progress=False))
+        pipeline.run(pipeline.RunConfig.of(grid=(2, 2), output=str(out), progress=False))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
     owned, foreign = survey(out, read_marker(out))
     assert foreign == ["notes.txt"] and "manifest.json" in owned

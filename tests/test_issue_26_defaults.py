@@ -20,8 +20,8 @@ DATA = Path(__file__).parent / "data"
 def test_issue_26_the_readme_knight_plane_pla_example_writes_its_files_at_5x5(tmp_path):
     """``auxfab run "glyph:♞" "glyph:✈" --joint bridge-pla --grid 5x5``: the 40 mm sheet is larger than the bed."""
     out = tmp_path / "out"
-    run(RunConfig(inputs=(str(DATA / "issue26_knight_plane.json"),), joint="bridge-pla", grid=(5, 5),
-                  output=str(out), progress=False))
+    run(RunConfig.of(inputs=(str(DATA / "issue26_knight_plane.json"),), joint="bridge-pla", grid=(5, 5),
+                     output=str(out), progress=False))
     manifest = json.loads((out / "manifest.json").read_text())
     assert (out / "layout.dxf").exists() and any(out.glob("plate*.stl"))
     choice = manifest["cell_choice"]
@@ -39,8 +39,8 @@ def test_issue_26_a_leather_sheet_writes_its_files_at_3x3(tmp_path, name):
     The knight/plane sheet is the one whose root fillet, cut off at the trim disc, left a corner (3.5 x its beam).
     """
     out = tmp_path / "out"
-    run(RunConfig(inputs=(str(DATA / f"{name}.json"),), joint="bridge-leather", grid=(3, 3),
-                  output=str(out), progress=False))
+    run(RunConfig.of(inputs=(str(DATA / f"{name}.json"),), joint="bridge-leather", grid=(3, 3),
+                     output=str(out), progress=False))
     manifest = json.loads((out / "manifest.json").read_text())
     assert (out / "layout.dxf").exists() and manifest["checks"]["components"] == 1
     assert all(n["fe_over_beam"] <= 3.0 and n["peak_strain"] <= n["allowable_strain"] for n in manifest["necks"])

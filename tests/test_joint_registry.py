@@ -104,7 +104,7 @@ def test_a_kind_defined_in_a_test_runs_through_the_pipeline(slab, tmp_path):
     preset = tmp_path / "slab.toml"
     preset.write_text('kind = "test-slab"\nmax_angle_deg = 25.0\n')
     out = tmp_path / "out"
-    result = run(RunConfig(inputs=("example:",), joint=str(preset), grid=(2, 2), output=str(out), progress=False))
+    result = run(RunConfig.of(inputs=("example:",), joint=str(preset), grid=(2, 2), output=str(out), progress=False))
     assert result.fabrication.kind == "test-slab" and len(result.fabrication.parts) == 4
     for path in result.files:
         assert path.is_file() and path.stat().st_size > 0, path

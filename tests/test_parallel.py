@@ -66,7 +66,7 @@ def test_parts_built_in_two_processes_are_the_serial_parts():
     from auxfab.fab.solids import bounds, surface_area, volume
     from auxfab.pipeline import RunConfig, prepare
 
-    tess = prepare(RunConfig(progress=False)).tessellation
+    tess = prepare(RunConfig.of(progress=False)).tessellation
     serial = fabricate(tess, grid=(4, 4), auxetic=True, jobs=1)
     pooled = fabricate(tess, grid=(4, 4), auxetic=True, jobs=2)
     assert [p.name for p in serial.parts] == [p.name for p in pooled.parts]

@@ -129,8 +129,8 @@ def test_the_files_drawn_from_one_shared_layout_are_those_of_exporting_the_fabri
     from auxfab.fab.exporters import export
     from auxfab.pipeline import RunConfig, run
 
-    result = run(RunConfig(inputs=("example:",), joint="snap-ring", grid=(2, 2), output=str(tmp_path / "run"),
-                           progress=False))
+    result = run(RunConfig.of(inputs=("example:",), joint="snap-ring", grid=(2, 2), output=str(tmp_path / "run"),
+                              progress=False))
     fab, out, alone = result.fabrication, tmp_path / "run", tmp_path / "alone"
     alone.mkdir()
     assert len(fab.plates) >= 1
@@ -148,7 +148,7 @@ def test_run_bridge_leather_cuts_with_the_preset_kerf(rhombus_tessellation, tmp_
 
     src = _tess_file(rhombus_tessellation, tmp_path, "rhombus")
     out = tmp_path / "out"
-    result = run(RunConfig(inputs=(str(src),), joint="bridge-leather", grid=(3, 3), output=str(out), progress=False))
+    result = run(RunConfig.of(inputs=(str(src),), joint="bridge-leather", grid=(3, 3), output=str(out), progress=False))
     m = _check_folder(out, 3, 3)
     kerf = m["joint"]["kerf_mm"]
     assert m["kerf_mm"] == kerf > 0 and m["joint"]["process"] == "cut"
@@ -187,9 +187,9 @@ def test_run_all_presets_on_three_tessellations(fixture, joint, request, tmp_pat
 def test_default_output_folder_is_outputs_input_joint():
     from auxfab.pipeline import RunConfig, default_output
 
-    assert default_output(RunConfig()) == Path("outputs/example-snap-ring")
-    assert default_output(RunConfig(inputs=("a/fish.json",), joint="bridge-pla")) == Path("outputs/fish-bridge-pla")
-    assert default_output(RunConfig(joint="/x/my-joint.toml")) == Path("outputs/example-my-joint")
+    assert default_output(RunConfig.of()) == Path("outputs/example-snap-ring")
+    assert default_output(RunConfig.of(inputs=("a/fish.json",), joint="bridge-pla")) == Path("outputs/fish-bridge-pla")
+    assert default_output(RunConfig.of(joint="/x/my-joint.toml")) == Path("outputs/example-my-joint")
 
 
 def _custom_preset(tmp_path, **changes):
@@ -256,7 +256,7 @@ def test_a_failing_export_leaves_no_output(tmp_path, monkeypatch):
     monkeypatch.setattr(ex, "export", flaky)
     out = tmp_path / "out"
     with pytest.raises(ExportError, match="simulated"):
-        run(RunConfig(grid=(2, 2), output=str(out), progress=False))
+        run(RunConfig.of(grid=(2, 2), output=str(out), progress=False))
     assert len(calls) == 3
     assert list(tmp_path.iterdir()) == []
 
@@ -334,9 +334,9 @@ def test_prusaslicer_slices_a_30x30_panels_first_plate_and_reads_its_assembly(tm
 def test_default_output_names_glyphs_and_pairs_readably():
     from auxfab.pipeline import RunConfig, default_output
 
-    assert default_output(RunConfig(inputs=("glyph:♞", "glyph:✈@DejaVu Sans"))) == \
+    assert default_output(RunConfig.of(inputs=("glyph:♞", "glyph:✈@DejaVu Sans"))) == \
         Path("outputs/glyph-U265E+glyph-U2708-snap-ring")
-    assert default_output(RunConfig(inputs=("glyph:U+265e",), joint="bridge-pla")) == \
+    assert default_output(RunConfig.of(inputs=("glyph:U+265e",), joint="bridge-pla")) == \
         Path("outputs/glyph-U265E-bridge-pla")
 
 
@@ -362,7 +362,7 @@ def test_manifest_e_sim_and_iou_are_measured_against_the_input_silhouettes(tmp_p
     specs = ("glyph:♞@DejaVu Sans", "glyph:✈@DejaVu Sans")
     # bridge-pla: the report is not the joint's business; the fitted knight meets an anchor in a needle that a
     # snap ring cannot be seated on (a hinge neighbourhood constraint in the optimizer is issue 28's)
-    run(RunConfig(inputs=specs, joint="bridge-pla", grid=(2, 2), output=str(tmp_path / "out"), progress=False))
+    run(RunConfig.of(inputs=specs, joint="bridge-pla", grid=(2, 2), output=str(tmp_path / "out"), progress=False))
     rep = json.loads((tmp_path / "out" / "manifest.json").read_text())["report"]
     source = inputs.resolve(list(specs))
     assert len(searched) == 1  # the run searched these inputs, and this is its search

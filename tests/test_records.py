@@ -160,8 +160,8 @@ def test_run_kerf_zero_switches_the_leather_kerf_off(rhombus_tessellation, tmp_p
     # an uncompensated cut runs on the nominal outline
     from auxfab.pipeline import RunConfig, run
 
-    sheet = run(RunConfig(inputs=(str(src),), joint="bridge-leather", grid=(2, 2), kerf_mm=0.0,
-                          output=str(tmp_path / "again"), progress=False)).fabrication.parts[0]
+    sheet = run(RunConfig.of(inputs=(str(src),), joint="bridge-leather", grid=(2, 2), kerf_mm=0.0,
+                             output=str(tmp_path / "again"), progress=False)).fabrication.parts[0]
     nominal = shapely.Polygon(placed_outline(sheet, sheet.placement).exterior)
     assert cut.symmetric_difference(nominal).area < 1e-6 * nominal.area
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 from pathlib import Path
@@ -16,6 +15,7 @@ from auxfab.io import write
 from auxfab.io.jsonfmt import json_safe
 from auxfab.io.ownership import read_marker, write_files
 from auxfab.pipeline import PREPARE_FIELDS, RunConfig, prepare
+from auxfab.run_config import FLAT_FIELDS
 from auxfab.sweep import RUN_KEYS, SweepExecution, SweepPoint, run_point, sweep
 from auxfab.sweep.cache import FOLDER, FORMAT, entry_name, input_hash, read_entry, stage_key, write_entry
 from test_kinematics import non_adjacent_design
@@ -25,7 +25,7 @@ from test_kinematics import non_adjacent_design
 NOT_PREPARE = {"joint", "cell_mm", "cell_search", "height_mm", "angle_deg", "kerf_mm", "bed_mm", "sheet_mm",
                "labels", "step", "output", "progress", "joint_overrides", "clean_stale", "jobs"}
 
-#: A value other than the default for each RunConfig field.
+#: A value other than the default for each flat RunConfig option (RunConfig.of).
 OTHER = {"inputs": ("other.json",), "joint": "bridge-pla", "grid": (2, 3), "cell_mm": 30.0, "cell_search": False,
          "height_mm": 5.0,
          "angle_deg": 10.0, "kerf_mm": 0.1, "bed_mm": (200.0, 200.0), "sheet_mm": (300.0, 300.0),
@@ -40,30 +40,30 @@ def _without(row: dict, *keys: str) -> dict:
 
 
 def test_the_key_follows_exactly_the_fields_prepare_reads():
-    fields = {f.name for f in dataclasses.fields(RunConfig)}
+    fields = set(FLAT_FIELDS)
     assert fields == set(PREPARE_FIELDS) | NOT_PREPARE and not set(PREPARE_FIELDS) & NOT_PREPARE
     assert set(OTHER) == fields
     assert not set(RUN_KEYS) & set(PREPARE_FIELDS)  # today no sweep key changes the prepared tessellation
     sha = "1" * 64
-    base = stage_key(sha, RunConfig())
+    base = stage_key(sha, RunConfig.of())
     for name in sorted(fields - {"inputs"}):  # the input counts by content: its hash
-        changed = stage_key(sha, RunConfig(**{name: OTHER[name]}))
+        changed = stage_key(sha, RunConfig.of(**{name: OTHER[name]}))
         assert (changed != base) == (name in PREPARE_FIELDS), name
-    assert stage_key(sha, RunConfig(inputs=("other.json",))) == base
-    assert stage_key("2" * 64, RunConfig()) != base
+    assert stage_key(sha, RunConfig.of(inputs=("other.json",))) == base
+    assert stage_key("2" * 64, RunConfig.of()) != base
 
 
 def test_prepare_sees_only_its_fields():
-    plain = prepare(RunConfig(grid=(2, 2), progress=False))
+    plain = prepare(RunConfig.of(grid=(2, 2), progress=False))
     others = {k: OTHER[k] for k in NOT_PREPARE if k not in ("progress", "output")}
-    other = prepare(RunConfig(grid=(2, 2), progress=False, **others))
+    other = prepare(RunConfig.of(grid=(2, 2), progress=False, **others))
     assert other.tessellation.isclose(plain.tessellation, atol=0.0)
     assert other.deploy == plain.deploy
 
 
 def test_an_entry_round_trips_exactly_with_the_repair(tmp_path):
     write(non_adjacent_design(), tmp_path / "design.json")
-    config = RunConfig(inputs=(str(tmp_path / "design.json"),), grid=(2, 2), progress=False)
+    config = RunConfig.of(inputs=(str(tmp_path / "design.json"),), grid=(2, 2), progress=False)
     fresh = prepare(config)
     assert fresh.deploy.repair is not None and fresh.deploy.repair.status == "reached"  # it ran
     assert "repair" in fresh.tessellation.metadata
@@ -89,7 +89,7 @@ def test_an_entry_is_trusted_only_as_auxfab_wrote_it(tmp_path):
     out = tmp_path / "sweep"
     out.mkdir()
     assert read_entry(out, key) is None  # absent
-    write_entry(out, key, prepare(RunConfig(grid=(1, 2), progress=False)))
+    write_entry(out, key, prepare(RunConfig.of(grid=(1, 2), progress=False)))
     good = (out / entry_name(key)).read_bytes()
     assert FORMAT.encode() in good  # the "another format" entry below differs from it
     assert read_entry(out, key) is not None

@@ -110,7 +110,7 @@ class RunResult:
         """The content of ``manifest.json``: the one place it is built."""
         fab = self.report
         manifest: dict[str, Any] = {
-            "input": " ".join(self.config.inputs),
+            "input": " ".join(self.config.input.inputs),
             "joint": _json_safe(fab.joint),
             "units": "mm",
             "grid": list(fab.grid),
@@ -243,18 +243,19 @@ def prepare(config: RunConfig) -> Prepared:
         patch that cannot be made deployable.
     """
     config.validate()
-    return _prepare(config, _Progress(config.progress))
+    return _prepare(config, _Progress(config.output.progress))
 
 
 def _prepare(config: RunConfig, progress: _Progress) -> Prepared:
     from . import inputs
 
-    config = RunConfig(**{f: getattr(config, f) for f in PREPARE_FIELDS}, progress=config.progress)
+    flat = config.flat()
+    config = RunConfig.of(**{f: flat[f] for f in PREPARE_FIELDS}, progress=config.output.progress)
     started = time.perf_counter()
-    with progress.stage("load", "reading " + " ".join(config.inputs)):
-        source = inputs.resolve(list(config.inputs), pick=config.pick)
+    with progress.stage("load", "reading " + " ".join(config.input.inputs)):
+        source = inputs.resolve(list(config.input.inputs), pick=config.input.pick)
     with progress.stage("optimize", "optimize"):
-        tess = inputs.optimize(source, config.optimize_options)
+        tess = inputs.optimize(source, config.optimize)
     report = OptimizeReport.from_dict(tess.metadata["report"])
     tess, deploy = _deploy_check(tess, config, progress)
     return Prepared(tess, report, deploy, dict(progress.timings), round(time.perf_counter() - started, 3))
@@ -265,18 +266,19 @@ def _deploy_check(tess, config: RunConfig, progress: _Progress) -> tuple[Any, De
     from .design.repair import RepairOptions, repair
     from .mechanism import kinematics
 
-    rows, cols = config.grid
+    rows, cols = config.fabrication.grid
     # the patch is periodic: a 4 x 4 window holds every kind of tile pair, so it collides when the patch does
     wr, wc = min(rows, 4), min(cols, 4)
-    target = min(config.repair_target_deg, config.max_angle_deg)
+    max_angle = config.deploy.max_angle_deg
+    target = min(config.deploy.repair_target_deg, max_angle)
     with progress.stage("deploy", "deploy check"):
-        free = kinematics.max_free_angle(tess, wr, wc, config.max_angle_deg)
+        free = kinematics.max_free_angle(tess, wr, wc, max_angle)
     repair_report = None
     if free.angle_deg < target:
         with progress.stage("repair", f"repair (free up to {free.angle_deg:.2f} deg, target {target:g} deg)"):
             tess, repair_report = repair(tess, target, RepairOptions(rows=wr, cols=wc))
-        free = kinematics.max_free_angle(tess, wr, wc, config.max_angle_deg)
-    summary = kinematics.deploy_summary(tess, rows, cols, config.max_angle_deg, free=free)
+        free = kinematics.max_free_angle(tess, wr, wc, max_angle)
+    summary = kinematics.deploy_summary(tess, rows, cols, max_angle, free=free)
     return tess, DeploySummary.from_dict(summary, repair_report)
 
 
@@ -286,7 +288,7 @@ def run(config: RunConfig, prepared: Prepared | None = None) -> RunResult:
     Parameters
     ----------
     config : RunConfig
-        Progress goes to stderr when ``config.progress``.
+        Progress goes to stderr when ``config.output.progress``.
     prepared : Prepared, optional
         The stages before fabricate, from :func:`prepare` of a config with
         the same :data:`PREPARE_FIELDS` and input (a sweep's cache); None:
@@ -304,13 +306,14 @@ def run(config: RunConfig, prepared: Prepared | None = None) -> RunResult:
         output folder is left untouched.
     """
     config.validate()
-    folder = OutputFolder(Path(config.output) if config.output else default_output(config), RUN_NAMES,
+    given = config.output.folder
+    folder = OutputFolder(Path(given) if given else default_output(config), RUN_NAMES,
                           tuple(_protected(config)))
     folder.check()  # before the long stages
     preset = _preset(config)  # a bad preset fails before any long stage too
-    if config.clean_stale:
+    if config.output.clean_stale:
         folder.clean_stale()
-    progress = _Progress(config.progress)
+    progress = _Progress(config.output.progress)
     started = time.perf_counter()
     earlier = 0.0 if prepared is None else prepared.total_s  # stages run for this point before the call
     if prepared is None:
@@ -329,24 +332,26 @@ def run(config: RunConfig, prepared: Prepared | None = None) -> RunResult:
 
 def _protected(config: RunConfig) -> list[str]:
     """The run's input files (and preset file): never auxfab's to replace, even inside its folder."""
-    return [p for p in (*config.inputs, config.joint) if os.path.isfile(p)]
+    return [p for p in (*config.input.inputs, config.joint.preset) if os.path.isfile(p)]
 
 
 def _preset(config: RunConfig) -> Any:
     """The run's joint preset with its overrides (a bad preset or key is refused here)."""
     from .fab.joints import load_preset
 
-    preset = load_preset(config.joint)
-    return preset.replace(**dict(config.joint_overrides)) if config.joint_overrides else preset
+    joint = config.joint
+    preset = load_preset(joint.preset)
+    return preset.replace(**dict(joint.overrides)) if joint.overrides else preset
 
 
 def _fabricate(tess: Any, preset: Any, config: RunConfig, progress: _Progress) -> Fabrication:
     """The fabricate stage; its warnings go to stderr, one line each."""
     from .fab.fabrication import fabricate
 
-    with progress.stage("fabricate", f"fabricate ({config.joint}, {config.grid[0]}x{config.grid[1]})"):
-        fab = fabricate(tess, joint=preset, grid=config.grid, spec=config.spec, auxetic=True, jobs=config.jobs,
-                        cell_search=config.cell_search)
+    o = config.fabrication
+    with progress.stage("fabricate", f"fabricate ({config.joint.preset}, {o.grid[0]}x{o.grid[1]})"):
+        fab = fabricate(tess, joint=preset, grid=o.grid, spec=o.spec, auxetic=True, jobs=config.output.jobs,
+                        cell_search=o.cell_search)
     for warning in _report(fab).warnings:
         print(f"auxfab: warning: {warning}", file=sys.stderr, flush=True)
     return fab
@@ -359,9 +364,9 @@ def _export(fab: Fabrication, folder: Path, config: RunConfig, progress: _Progre
 
     step = tuple(f for f in RUN_FILES if f.key == "step")
     with progress.stage("export", f"writing {len(fab.parts)} part(s) and {len(fab.plates)} plate(s)"):
-        s = staging(fab, labels=config.labels, step=config.step)
+        s = staging(fab, labels=config.fabrication.labels, step=config.fabrication.step)
         files = write_run_files(s, folder, tuple(f for f in RUN_FILES if f not in step))
-    if config.step:
+    if config.fabrication.step:
         with progress.stage("step", "writing assembly.step (build123d)"):
             files.update(write_run_files(s, folder, step))
     return files

@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     from ..pipeline import run as run_pipeline
 
     given = {"cell_mm": args.cell, "height_mm": args.height, "bed_mm": args.bed}
-    config = RunConfig(
+    config = RunConfig.of(
         inputs=tuple(args.inputs) or ("example:",),
         pick=args.pick,
         joint=args.joint,

@@ -237,7 +237,7 @@ def run_options(form: Mapping[str, Any]) -> dict[str, Any]:
     Returns
     -------
     dict
-        The keyword arguments of :class:`~auxfab.pipeline.RunConfig` (without
+        The keyword arguments of :meth:`~auxfab.pipeline.RunConfig.of` (without
         ``inputs`` and ``output``).
 
     Raises
@@ -283,7 +283,7 @@ def run_options(form: Mapping[str, Any]) -> dict[str, Any]:
     if not (rows <= limits.MAX_GRID and cols <= limits.MAX_GRID):
         raise RequestError(f"grid {rows}x{cols} is too large for a run from the editor; it runs at most "
                            f"{limits.MAX_GRID}x{limits.MAX_GRID} (use auxfab run for more)")
-    RunConfig(**options).validate()
+    RunConfig.of(**options).validate()
     return options
 
 

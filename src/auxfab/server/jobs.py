@@ -143,7 +143,7 @@ def _run(folder: str, payload: dict) -> dict:
     with open(os.path.join(folder, source), "w", encoding="utf-8") as f:
         f.write(jsonfmt.dumps(tess))
     out = os.path.join(folder, "out")
-    config = RunConfig(inputs=(source,), output=out, progress=True, clean_stale=False, **payload["options"])
+    config = RunConfig.of(inputs=(source,), output=out, progress=True, clean_stale=False, **payload["options"])
     with contextlib.redirect_stderr(_StageLines(folder)):
         result = run_pipeline(config)
     m = result.manifest

@@ -122,7 +122,7 @@ def sweep(inputs: Sequence[str], joint: str, varies: Sequence[tuple[str, list]],
     varies : ``[(key, values), ...]`` as from :func:`parse_vary`
     out_dir : folder for ``results.*``, plots and one folder per point
     grid_size : the patch of every point (``--grid``)
-    options : run options of every point (:class:`auxfab.run_config.RunConfig` fields)
+    options : run options of every point (flat, :meth:`auxfab.run_config.RunConfig.of`)
     execution : workers, scheduler, progress, the cache (:class:`SweepExecution`)
 
     Everything is checked before anything is written: the grid, the values,

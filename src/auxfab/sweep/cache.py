@@ -88,17 +88,18 @@ def stage_key(input_sha: str, config: RunConfig) -> str:
     """The key of the entry that holds ``prepare(config)`` for the input of hash ``input_sha``.
 
     >>> from auxfab.pipeline import RunConfig
-    >>> a = stage_key("0" * 64, RunConfig(joint_overrides={"clearance_mm": 0.3}, cell_mm=30))
-    >>> a == stage_key("0" * 64, RunConfig(joint_overrides={"clearance_mm": 0.5}, cell_mm=50))
+    >>> a = stage_key("0" * 64, RunConfig.of(joint_overrides={"clearance_mm": 0.3}, cell_mm=30))
+    >>> a == stage_key("0" * 64, RunConfig.of(joint_overrides={"clearance_mm": 0.5}, cell_mm=50))
     True
-    >>> a == stage_key("0" * 64, RunConfig(points=80))
+    >>> a == stage_key("0" * 64, RunConfig.of(points=80))
     False
     """
     from ..core.provenance import library_versions
     from ..io.jsonfmt import json_safe
     from ..pipeline import PREPARE_FIELDS
 
-    options = {f: getattr(config, f) for f in PREPARE_FIELDS if f != "inputs"}  # the input counts by content
+    flat = config.flat()
+    options = {f: flat[f] for f in PREPARE_FIELDS if f != "inputs"}  # the input counts by content
     return _sha({"format": FORMAT, "input": input_sha, "options": json_safe(options),
                  "versions": library_versions()})[:32]
 

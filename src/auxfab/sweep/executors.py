@@ -90,9 +90,9 @@ def run_point(point: SweepPoint, jobs: int | str = 1) -> dict[str, Any]:
     try:
         if _Interrupt.requested:
             raise KeyboardInterrupt
-        config = RunConfig(inputs=tuple(point.inputs), joint=point.joint, joint_overrides=joint_overrides,
-                           grid=point.grid, output=str(folder), progress=False, clean_stale=False,
-                           jobs=jobs, **run_options)
+        config = RunConfig.of(inputs=tuple(point.inputs), joint=point.joint, joint_overrides=joint_overrides,
+                              grid=point.grid, output=str(folder), progress=False, clean_stale=False,
+                              jobs=jobs, **run_options)
         stages = _prepared(point, config)
         used = "off" if stages is None else stages.cache
         result = run(config, stages)

@@ -207,6 +207,6 @@ def check_values(joint: str, varies: Sequence[tuple[str, list]], inputs: tuple[s
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise SweepError(f"--vary {key}: {v!r} is not a number")
             try:
-                RunConfig(inputs=inputs, joint=joint, grid=grid_size, **{**dict(options), key: v}).validate()
+                RunConfig.of(inputs=inputs, joint=joint, grid=grid_size, **{**dict(options), key: v}).validate()
             except AuxfabError as exc:
                 raise SweepError(f"--vary {exc}") from None
