@@ -500,3 +500,14 @@ def test_prefer_auxetic_picks_the_family_that_stays_auxetic_longest():
     assert _choose_template(frames, worst, "rectangle", 0.01, "ccw", "auxetic")[0] == "rectangle"
     with pytest.raises(InvalidTessellation, match="prefer .longest. is unknown"):
         _choose_template(frames, worst, "auto", 0.01, "ccw", "longest")
+
+
+def test_optimize_keeps_its_keywords_and_builds_the_records(example_tessellation):
+    # the public keywords: OptimizeOptions' fields and the tuning of the steps, as before the records
+    out = optimize(example_tessellation, frame="square", points=60, merge="edge", fit="none", tolerance=0.01)
+    staged = optimize_stages(example_tessellation, OptimizeOptions(frame="square", points=60, merge="edge",
+                                                                   fit="none"), tolerance=0.01)
+    assert out.isclose(staged.tessellation, atol=0.0)
+    assert (out.frame.family, out.metadata["report"]["merge"]) == ("square", "edge")
+    with pytest.raises(TypeError):
+        optimize(example_tessellation, point=60)
