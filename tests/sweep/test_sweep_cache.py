@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 from pathlib import Path
@@ -16,7 +15,8 @@ from auxfab.io import write
 from auxfab.io.jsonfmt import json_safe
 from auxfab.io.ownership import read_marker, write_files
 from auxfab.pipeline import PREPARE_FIELDS, RunConfig, prepare
-from auxfab.sweep import RUN_KEYS, SweepPoint, run_point, sweep
+from auxfab.run_config import FLAT_FIELDS
+from auxfab.sweep import RUN_KEYS, SweepExecution, SweepPoint, run_point, sweep
 from auxfab.sweep.cache import FOLDER, FORMAT, entry_name, input_hash, read_entry, stage_key, write_entry
 from designs import non_adjacent_design
 
@@ -25,7 +25,7 @@ from designs import non_adjacent_design
 NOT_PREPARE = {"joint", "cell_mm", "cell_search", "height_mm", "angle_deg", "kerf_mm", "bed_mm", "sheet_mm",
                "labels", "step", "output", "progress", "joint_overrides", "clean_stale", "jobs"}
 
-#: A value other than the default for each RunConfig field.
+#: A value other than the default for each flat RunConfig option (RunConfig.of).
 OTHER = {"inputs": ("other.json",), "joint": "bridge-pla", "grid": (2, 3), "cell_mm": 30.0, "cell_search": False,
          "height_mm": 5.0,
          "angle_deg": 10.0, "kerf_mm": 0.1, "bed_mm": (200.0, 200.0), "sheet_mm": (300.0, 300.0),
@@ -40,30 +40,30 @@ def _without(row: dict, *keys: str) -> dict:
 
 
 def test_the_key_follows_exactly_the_fields_prepare_reads():
-    fields = {f.name for f in dataclasses.fields(RunConfig)}
+    fields = set(FLAT_FIELDS)
     assert fields == set(PREPARE_FIELDS) | NOT_PREPARE and not set(PREPARE_FIELDS) & NOT_PREPARE
     assert set(OTHER) == fields
     assert not set(RUN_KEYS) & set(PREPARE_FIELDS)  # today no sweep key changes the prepared tessellation
     sha = "1" * 64
-    base = stage_key(sha, RunConfig())
+    base = stage_key(sha, RunConfig.of())
     for name in sorted(fields - {"inputs"}):  # the input counts by content: its hash
-        changed = stage_key(sha, RunConfig(**{name: OTHER[name]}))
+        changed = stage_key(sha, RunConfig.of(**{name: OTHER[name]}))
         assert (changed != base) == (name in PREPARE_FIELDS), name
-    assert stage_key(sha, RunConfig(inputs=("other.json",))) == base
-    assert stage_key("2" * 64, RunConfig()) != base
+    assert stage_key(sha, RunConfig.of(inputs=("other.json",))) == base
+    assert stage_key("2" * 64, RunConfig.of()) != base
 
 
 def test_prepare_sees_only_its_fields():
-    plain = prepare(RunConfig(grid=(2, 2), progress=False))
+    plain = prepare(RunConfig.of(grid=(2, 2), progress=False))
     others = {k: OTHER[k] for k in NOT_PREPARE if k not in ("progress", "output")}
-    other = prepare(RunConfig(grid=(2, 2), progress=False, **others))
+    other = prepare(RunConfig.of(grid=(2, 2), progress=False, **others))
     assert other.tessellation.isclose(plain.tessellation, atol=0.0)
     assert other.deploy == plain.deploy
 
 
 def test_an_entry_round_trips_exactly_with_the_repair(tmp_path):
     write(non_adjacent_design(), tmp_path / "design.json")
-    config = RunConfig(inputs=(str(tmp_path / "design.json"),), grid=(2, 2), progress=False)
+    config = RunConfig.of(inputs=(str(tmp_path / "design.json"),), grid=(2, 2), progress=False)
     fresh = prepare(config)
     assert fresh.deploy.repair is not None and fresh.deploy.repair.status == "reached"  # it ran
     assert "repair" in fresh.tessellation.metadata
@@ -89,7 +89,7 @@ def test_an_entry_is_trusted_only_as_auxfab_wrote_it(tmp_path):
     out = tmp_path / "sweep"
     out.mkdir()
     assert read_entry(out, key) is None  # absent
-    write_entry(out, key, prepare(RunConfig(grid=(1, 2), progress=False)))
+    write_entry(out, key, prepare(RunConfig.of(grid=(1, 2), progress=False)))
     good = (out / entry_name(key)).read_bytes()
     assert FORMAT.encode() in good  # the "another format" entry below differs from it
     assert read_entry(out, key) is not None
@@ -129,7 +129,8 @@ def _drop(data: bytes, name: str) -> bytes:
 def test_a_cached_sweep_gives_the_rows_of_an_uncached_one_and_a_resume_reuses_it(tmp_path):
     vary = [("clearance_mm", [0.3, 0.4])]
     out = tmp_path / "cached"
-    rows = sweep(["example:"], "snap-ring", vary, out, grid_size=(1, 2), workers=1, progress=False)
+    rows = sweep(["example:"], "snap-ring", vary, out, grid_size=(1, 2),
+                 execution=SweepExecution(workers=1, progress=False))
     assert [r["status"] for r in rows] == ["ok", "ok"] and [r["cache"] for r in rows] == ["miss", "hit"]
     entries = sorted((out / FOLDER).iterdir())
     assert len(entries) == 1 and entry_name(entries[0].stem) in read_marker(out)["files"]
@@ -149,7 +150,7 @@ def test_a_cached_sweep_gives_the_rows_of_an_uncached_one_and_a_resume_reuses_it
     # resumed with one more value: the done points stay, the new one reads the same entry
     stamp = entries[0].stat().st_mtime_ns
     more = sweep(["example:"], "snap-ring", [("clearance_mm", [0.3, 0.4, 0.45])], out, grid_size=(1, 2),
-                 workers=1, progress=False)
+                 execution=SweepExecution(workers=1, progress=False))
     assert [r["cache"] for r in more] == ["miss", "hit", "hit"] and more[2]["status"] == "ok"
     assert sorted((out / FOLDER).iterdir()) == entries and entries[0].stat().st_mtime_ns == stamp
 
@@ -203,8 +204,8 @@ def test_points_that_prepare_differently_get_entries_of_their_own(tmp_path):
 
 def test_entries_of_other_releases_are_pruned_and_nothing_else(tmp_path):
     out = tmp_path / "sweep"
-    rows = sweep(["example:"], "snap-ring", [("clearance_mm", [0.3])], out, grid_size=(1, 2), workers=1,
-                 progress=False)
+    rows = sweep(["example:"], "snap-ring", [("clearance_mm", [0.3])], out, grid_size=(1, 2),
+                 execution=SweepExecution(workers=1, progress=False))
     assert rows[0]["cache"] == "miss"
     (current,) = (out / FOLDER).iterdir()
     doc = json.loads(current.read_text())
@@ -217,8 +218,8 @@ def test_entries_of_other_releases_are_pruned_and_nothing_else(tmp_path):
     write_files(out, {entry_name("4" * 32): old_bytes}, kind="sweep")
     os.remove(out / entry_name("4" * 32))  # listed, but gone
 
-    again = sweep(["example:"], "snap-ring", [("clearance_mm", [0.3])], out, grid_size=(1, 2), workers=1,
-                  progress=False)  # the point is done: the rerun only tidies
+    again = sweep(["example:"], "snap-ring", [("clearance_mm", [0.3])], out, grid_size=(1, 2),
+                  execution=SweepExecution(workers=1, progress=False))  # the point is done: the rerun only tidies
     assert again == rows
     left = sorted(p.name for p in (out / FOLDER).iterdir())
     assert left == sorted([current.name, f"{'2' * 32}.json", f"{'3' * 32}.json"])
