@@ -17,7 +17,7 @@ from auxfab import FabricationSpec, fabricate
 from auxfab.fab.exporters import export
 from auxfab.fab.joints import load_preset
 from auxfab.fab.joints.bridge import label_box
-from auxfab.fab.joints.neck_check import check_neck, euler_strain, root_shift
+from auxfab.fab.joints.neck_check import NeckLoad, NeckShape, check_neck, euler_strain, root_shift
 
 LAYER_NAMES = ("CUT", "HOLES", "MARK", "LABEL")
 
@@ -81,8 +81,8 @@ def test_a_straight_neck_shortens_by_d_squared_over_12_and_its_buckling_is_check
     neck = shapely.box(-length / 2 - 0.1, -w / 2, length / 2 + 0.1, w / 2)
     sheet = shapely.union_all([a, b, neck]).buffer(w / 2, quad_segs=16).buffer(-w / 2, quad_segs=16)
     d = 0.6
-    chk, _ = check_neck(sheet, 0, (0.0, 0.0), a, b, width=w, length=length, rotations=(-d, d), allowable=0.05,
-                        straight=True, roots=((-5.0, 0.0), (5.0, 0.0)), mesh_per_width=4)
+    chk, _ = check_neck(sheet, 0, (0.0, 0.0), a, b, NeckShape(w, length, True, None, ((-5.0, 0.0), (5.0, 0.0))),
+                        NeckLoad((-d, d), 0.05), mesh_per_width=4)
     # the middle of the neck carries the forced shortening (the stiff corners take a little of it)
     assert 0.6 * d * d / 12 < chk.compression < 1.05 * d * d / 12
     assert chk.buckling_strain == pytest.approx(euler_strain(w, length))

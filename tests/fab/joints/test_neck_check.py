@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import shapely
 
-from auxfab.fab.joints.neck_check import check_neck, euler_strain, neck_key, neck_model
+from auxfab.fab.joints.neck_check import NeckLoad, NeckShape, check_neck, euler_strain, neck_key, neck_model
 
 
 def test_euler_strain_of_a_clamped_strut():
@@ -38,8 +38,7 @@ def test_model_region_holds_the_neck_and_both_corners_with_separate_rims():
 def test_straight_filleted_neck_strain_and_buckling_over_the_range():
     sheet, a, b, w, length = _two_tiles()
     rots = (-math.radians(40), math.radians(30))
-    check, unit = check_neck(sheet, 0, (0.0, 0.0), a, b, width=w, length=length, rotations=rots,
-                             allowable=0.05, straight=True)
+    check, unit = check_neck(sheet, 0, (0.0, 0.0), a, b, NeckShape(w, length, True), NeckLoad(rots, 0.05))
     beam = w * math.radians(40) / (2 * length)
     # the root fillet concentrates the beam strain by a factor a little above one
     assert 1.0 < check.peak_strain / beam < 1.5
@@ -54,10 +53,8 @@ def test_straight_filleted_neck_strain_and_buckling_over_the_range():
 def test_a_hinge_beside_a_straight_neck_shortens_it_toward_buckling():
     sheet, a, b, w, length = _two_tiles()
     rots = (-0.5, 0.5)
-    off = check_neck(sheet, 0, (0.0, -2.0), a, b, width=w, length=length, rotations=rots, allowable=0.05,
-                     straight=True)[0]
-    centred = check_neck(sheet, 0, (0.0, 0.0), a, b, width=w, length=length, rotations=rots, allowable=0.05,
-                         straight=True)[0]
+    off = check_neck(sheet, 0, (0.0, -2.0), a, b, NeckShape(w, length, True), NeckLoad(rots, 0.05))[0]
+    centred = check_neck(sheet, 0, (0.0, 0.0), a, b, NeckShape(w, length, True), NeckLoad(rots, 0.05))[0]
     # one end of the range moves the far corner by 0.5 rad x 2 mm along the neck: about 1 mm of 10 shortening
     assert off.compression > 0.5 * 1.0 / length > 10 * centred.compression
     assert off.buckling_safety < 1.0 and not off.ok
@@ -86,15 +83,14 @@ def test_issue_26_a_notch_the_beam_contradicts_is_measured_when_two_meshes_agree
 
     d = json.loads((Path(__file__).parents[2] / "data" / "issue26_notched_neck.json").read_text())
     sheet, a, b = (shapely.from_wkt(d[k]) for k in ("sheet", "tile_a", "tile_b"))
-    checks = [check_neck(sheet, 2, d["hinge"], a, b, width=d["width"], length=d["length"],
-                         rotations=tuple(d["rotations"]), allowable=d["allowable"], straight=d["straight"],
-                         direction=d["direction"], roots=d["roots"], mesh_per_width=m)[0] for m in (4.0, 8.0)]
+    shape = NeckShape(d["width"], d["length"], d["straight"], d["direction"], d["roots"])
+    load = NeckLoad(tuple(d["rotations"]), d["allowable"])
+    checks = [check_neck(sheet, 2, d["hinge"], a, b, shape, load, mesh_per_width=m)[0] for m in (4.0, 8.0)]
     for chk in checks:
         assert chk.remeshed and chk.trust > TRUST_FACTOR and chk.peak_strain > d["allowable"] and not chk.ok
     assert abs(checks[1].peak_strain - checks[0].peak_strain) <= CONVERGED * checks[1].peak_strain
     sheet, a, b, w, length = _two_tiles()
-    sound = check_neck(sheet, 0, (0.0, 0.0), a, b, width=w, length=length, rotations=(-0.3, 0.3),
-                       allowable=0.05, straight=True)[0]
+    sound = check_neck(sheet, 0, (0.0, 0.0), a, b, NeckShape(w, length, True), NeckLoad((-0.3, 0.3), 0.05))[0]
     assert 0.5 < sound.trust <= TRUST_FACTOR and sound.across >= 3 and not sound.remeshed
     assert sound.to_dict()["fe_over_beam"] == sound.trust
 
@@ -114,16 +110,14 @@ def test_a_peak_that_disagrees_with_the_beam_and_moves_with_the_mesh_is_an_inter
     monkeypatch.setattr(nc, "neck_strains", growing)
     sheet, a, b, w, length = _two_tiles()
     with pytest.raises(nc.NeckModelError, match="internal error.*times its beam estimate.*moving with the mesh"):
-        check_neck(sheet, 0, (0.0, 0.0), a, b, width=w, length=length, rotations=(-0.3, 0.3), allowable=0.05,
-                   straight=True)
+        check_neck(sheet, 0, (0.0, 0.0), a, b, NeckShape(w, length, True), NeckLoad((-0.3, 0.3), 0.05))
 
 
 def test_the_peak_is_taken_away_from_the_models_cut_rims():
     """Within a neck width of the clamped or turned arc the field is the cut's: the peak is taken past it."""
     sheet, a, b, w, length = _two_tiles()
     region, clamp, turn = neck_model(sheet, (0.0, 0.0), a, b, width=w, length=length)
-    chk, field = check_neck(sheet, 0, (0.0, 0.0), a, b, width=w, length=length, rotations=(-0.3, 0.3),
-                            allowable=0.05, straight=True)
+    chk, field = check_neck(sheet, 0, (0.0, 0.0), a, b, NeckShape(w, length, True), NeckLoad((-0.3, 0.3), 0.05))
     rims = shapely.union_all([clamp, turn])
     assert rims.distance(shapely.Point(*field.at)) > w and chk.peak_strain == field.peak
 
@@ -148,7 +142,7 @@ def test_issue_26_the_knight_plane_neck_root_has_no_notch_and_agrees_with_its_be
     sheet = _sheet_polygon(necks)
     axis = necks.axes[0]
     assert sheet.geom_type == "Polygon" and axis is not None
-    chk = check_neck(sheet, 0, hp[0], a, b, width=d["width"], length=d["length"], rotations=tuple(d["rotations"]),
-                     allowable=d["allowable"], straight=True, direction=(np.cos(axis), np.sin(axis)),
-                     roots=necks.roots[0], mesh_per_width=4.0)[0]
+    shape = NeckShape(d["width"], d["length"], True, (np.cos(axis), np.sin(axis)), necks.roots[0])
+    load = NeckLoad(tuple(d["rotations"]), d["allowable"])
+    chk = check_neck(sheet, 0, hp[0], a, b, shape, load, mesh_per_width=4.0)[0]
     assert chk.trust < 2.0 and not chk.remeshed and chk.peak_strain < d["allowable"]

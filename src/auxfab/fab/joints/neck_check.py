@@ -46,7 +46,8 @@ import numpy as np
 
 from ..flexure import NeckStrain, neck_strains
 
-__all__ = ["NeckCheck", "NeckModelError", "neck_model", "check_neck", "euler_strain", "root_shift", "neck_key",
+__all__ = ["NeckCheck", "NeckShape", "NeckLoad", "NeckModelError", "neck_model", "check_neck", "euler_strain",
+           "root_shift", "neck_key",
            "beam_estimate", "away_from", "TRUST_FACTOR", "MIN_ACROSS", "CONVERGED"]
 
 #: Largest FE peak over beam estimate trusted.  Sound necks measure 1.1-1.9 (fillet concentration, bent necks'
@@ -216,18 +217,50 @@ def root_shift(hinge: Any, root_a: Any, root_b: Any, rotation: float) -> np.ndar
     return tb - ta + arc
 
 
-def check_neck(sheet: Any, hinge_index: int, hinge: Any, tile_a: Any, tile_b: Any, *, width: float,
-               length: float, rotations: tuple[float, float], allowable: float, straight: bool,
-               direction: Any = None, roots: Any = None, mesh_per_width: float = 6.0) -> tuple[NeckCheck, NeckStrain]:
-    """Check one neck; ``rotations`` are the relative rotations (rad) of B to A at the two ends of the range.
+@dataclass(frozen=True)
+class NeckShape:
+    """The neck a check models.
 
-    Each end is solved on its own: the rotation about the hinge and, when
-    ``roots`` (the neck's root points in tiles A and B, ``(2, 2)``) are
-    given, the translation :func:`root_shift` that a finite rotation adds.
-    ``direction`` is the straight neck's axis (for the buckling check); the
-    mesh has about ``mesh_per_width`` triangle edges across the neck, twice
-    as many when the first solve is not trusted (module docstring).
-    Returns the check and the strain field of the worse end (for pictures).
+    Attributes
+    ----------
+    width, length : float
+        ``w`` and ``L`` (mm).
+    straight : bool
+        A straight neck through its hinge (else bent at an elbow).
+    direction : (2,) float, optional
+        The straight neck's axis (for the buckling check); None: the long
+        axis of the model's middle.
+    roots : (2, 2) float, optional
+        The neck's root points in tiles A and B: a finite rotation then also
+        shifts B by :func:`root_shift`.
+    """
+
+    width: float
+    length: float
+    straight: bool
+    direction: Any = None
+    roots: Any = None
+
+
+@dataclass(frozen=True)
+class NeckLoad:
+    """What a neck must bear: ``rotations`` (rad), B's rotation relative to A at the two ends of the range, and
+    the ``allowable`` peak strain (a fraction)."""
+
+    rotations: tuple[float, float]
+    allowable: float
+
+
+def check_neck(sheet: Any, hinge_index: int, hinge: Any, tile_a: Any, tile_b: Any, neck: NeckShape, load: NeckLoad,
+               *, mesh_per_width: float = 6.0) -> tuple[NeckCheck, NeckStrain]:
+    """Check one neck of ``sheet`` at ``hinge`` between the untrimmed tiles ``tile_a`` and ``tile_b``.
+
+    Each end of ``load.rotations`` is solved on its own: the rotation about
+    the hinge and, when ``neck.roots`` are given, the translation
+    :func:`root_shift` that a finite rotation adds.  The mesh has about
+    ``mesh_per_width`` triangle edges across the neck, twice as many when the
+    first solve is not trusted (module docstring).  Returns the check and the
+    strain field of the worse end (for pictures).
 
     Raises
     ------
@@ -237,6 +270,8 @@ def check_neck(sheet: Any, hinge_index: int, hinge: Any, tile_a: Any, tile_b: An
     """
     import shapely
 
+    width, length, straight, direction, roots = neck.width, neck.length, neck.straight, neck.direction, neck.roots
+    rotations, allowable = load.rotations, load.allowable
     region, clamp, turn = neck_model(sheet, hinge, tile_a, tile_b, width=width, length=length)
     middle = shapely.Point(*map(float, hinge)).buffer(0.3 * length).intersection(region)
     if straight and direction is None:

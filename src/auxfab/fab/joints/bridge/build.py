@@ -79,7 +79,7 @@ def build_bridge(geom: PatchGeometry, preset: JointPreset,
     hp = geom.hinge_points(theta_f)
     _fits_bed(tiles, p, spec, (geom.rows, geom.cols))  # before the FE: a sheet too large is refused at once
     sized, (lo, hi), rotations, warns, narrowed = _size_in_range(
-        geom, preset, tiles, hp, (lo, hi), angle_deg, thickness=thickness, kerf=kerf, cell=spec.cell_mm)
+        geom, preset, tiles, hp, (lo, hi), angle_deg, cut=(thickness, kerf), cell=spec.cell_mm)
     rotation = max(abs(r) for r in rotations)
     why = narrowed or moved  # the preset's range could not be met: the one warning line, and the manifest's record
     choice = None if why is None else RangeChoice(requested, (lo, hi), angle_deg, why[0], why[1])

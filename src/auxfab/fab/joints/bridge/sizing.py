@@ -13,6 +13,7 @@ import numpy as np
 
 from ....core.errors import CellTooSmall, FabricationError, JointError
 from .. import JointPreset
+from ..neck_check import NeckLoad
 from ..patch import PatchGeometry
 from .necks import _neck_layout, _Necks, _sheet_polygon
 
@@ -129,8 +130,10 @@ def _larger_cell(cell: float, factor: float) -> float:
 
 
 def _size_in_range(geom: PatchGeometry, preset: JointPreset, tiles: list, hp: np.ndarray, rng: tuple[float, float],
-                   angle_deg: float, *, thickness: float, kerf: float, cell: float):
+                   angle_deg: float, *, cut: tuple[float, float], cell: float):
     """``(sized, range, rotations, warnings, choice)``: the FE-sized necks, the range narrowed if they must be.
+
+    ``cut`` is the sheet's ``(thickness, kerf)`` (mm), ``cell`` the cell size.
 
     When no neck the cell allows keeps the strain within the allowable over
     ``rng``, the range is narrowed about the fabrication angle in proportion
@@ -143,12 +146,13 @@ def _size_in_range(geom: PatchGeometry, preset: JointPreset, tiles: list, hp: np
     max_length = p["max_length_fraction"] * geom.shortest_side
     quad = max(3, int(p["segments"]) // 4)
     lo, hi = rng
+    thickness, kerf = cut
     for _ in range(4):
         rotations = _relative_rotations(geom, lo, hi, angle_deg)
         w, length, warns = choose_neck(preset, thickness=thickness, kerf=kerf, rotation=max(abs(r) for r in rotations),
                                        fab_angle=math.radians(angle_deg), max_length=max_length)
         try:
-            sized = _size_necks(geom, preset, tiles, hp, w, length, rotations, allowable, max_length, quad)
+            sized = _size_necks(geom, preset, tiles, hp, (w, length), NeckLoad(rotations, allowable), max_length, quad)
         except _NeckRefusal as exc:
             width = hi - lo
             if p["length_mm"] != "auto":  # the preset's own neck: the auto length is the fix that is known to work
@@ -202,9 +206,9 @@ class _Sized:
     steps: int
 
 
-def _size_necks(geom: PatchGeometry, preset: JointPreset, tiles: list, hp: np.ndarray, w: float, length: float,
-                rotations: tuple[float, float], allowable: float, max_length: float, quad: int) -> _Sized:
-    """Lengthen (then widen) the necks until every one passes its FE check, or refuse.
+def _size_necks(geom: PatchGeometry, preset: JointPreset, tiles: list, hp: np.ndarray, neck: tuple[float, float],
+                load: NeckLoad, max_length: float, quad: int) -> _Sized:
+    """Lengthen (then widen) the necks, starting at ``neck`` = ``(w, L)``, until every one passes its FE check.
 
     Bending strain falls about as ``1 / L``, the forced shortening
     ``D^2 / 12`` does not, so the length is scaled by the ratio of the
@@ -214,8 +218,9 @@ def _size_necks(geom: PatchGeometry, preset: JointPreset, tiles: list, hp: np.nd
     (``corner_width_factor``), as before.
     """
     p = preset.params
+    (w, length), allowable = neck, load.allowable
     auto_l, auto_w = p["length_mm"] == "auto", p["width_mm"] == "auto"
-    rotation = max(abs(r) for r in rotations)
+    rotation = max(abs(r) for r in load.rotations)
     forced = rotation ** 2 / 12  # the shortening of a straight neck: it does not fall with L
     if auto_l:
         length = _start_length(w, length, rotation, allowable, max_length)
@@ -225,7 +230,7 @@ def _size_necks(geom: PatchGeometry, preset: JointPreset, tiles: list, hp: np.nd
             length = math.ceil(length * 110) / 100
             necks = _neck_layout(geom, tiles, hp, w, length, quad)
         sheet = _sheet_polygon(necks)
-        checks, field = _fe_checks(geom, tiles, necks, hp, sheet, w, length, rotations, allowable)
+        checks, field = _fe_checks(geom, tiles, necks, hp, sheet, w, length, load)
         worst = max(checks, key=lambda c: c.peak_strain)
         buckle = min(checks, key=lambda c: math.inf if c.buckling_safety is None else c.buckling_safety)
         over = worst.peak_strain / allowable
@@ -268,10 +273,10 @@ MESH_PER_WIDTH = 4.0
 
 
 def _fe_checks(geom: PatchGeometry, tiles: list, necks: _Necks, hp: np.ndarray, sheet: Any, w: float,
-               length: float, rotations: tuple[float, float], allowable: float) -> tuple[list, Any]:
+               length: float, load: NeckLoad) -> tuple[list, Any]:
     """The FE check of every hinge's neck, each distinct neck (:func:`..neck_check.neck_key`) solved once."""
     from ....core.records import NeckField
-    from ..neck_check import check_neck, neck_key, neck_model
+    from ..neck_check import NeckShape, check_neck, neck_key, neck_model
 
     cache: dict[tuple, Any] = {}
     checks = []
@@ -281,13 +286,13 @@ def _fe_checks(geom: PatchGeometry, tiles: list, necks: _Necks, hp: np.ndarray, 
         axis = necks.axes[j]
         key = (neck_key(region, hp[j]), axis is None)
         if key not in cache:
-            chk, field = check_neck(sheet, j, hp[j], tiles[h.t1], tiles[h.t2], width=w, length=length,
-                                    rotations=rotations, allowable=allowable, straight=axis is not None,
-                                    direction=None if axis is None else (math.cos(axis), math.sin(axis)),
-                                    roots=necks.roots[j], mesh_per_width=MESH_PER_WIDTH)
+            shape = NeckShape(w, length, axis is not None,
+                              None if axis is None else (math.cos(axis), math.sin(axis)), necks.roots[j])
+            chk, field = check_neck(sheet, j, hp[j], tiles[h.t1], tiles[h.t2], shape, load,
+                                    mesh_per_width=MESH_PER_WIDTH)
             cache[key] = chk
             if worst is None or chk.peak_strain > worst.peak:
-                worst = NeckField(j, region, field.points, field.strain, field.peak, tuple(field.at), allowable,
+                worst = NeckField(j, region, field.points, field.strain, field.peak, tuple(field.at), load.allowable,
                                   axis is None)
         checks.append(cache[key])
     return checks, worst
