@@ -52,3 +52,12 @@ def test_the_allow_list_holds_only_functions_that_are_still_too_long():
     lengths = function_lengths()
     stale = {key for key in ALLOWED if lengths.get(key, 0) <= MAX_LINES}
     assert not stale, f"shortened or gone, delete from ALLOWED: {sorted(stale)}"
+
+
+def test_no_module_is_longer_than_600_lines_and_the_pipeline_reads_on_a_few_screens():
+    """A module that does several jobs is split (issue 27); ``pipeline.py`` is the stages and no more."""
+    lengths = {p.relative_to(SRC).as_posix(): len(p.read_text(encoding="utf-8").splitlines())
+               for p in SRC.rglob("*.py")}
+    assert len(lengths) > 100  # the walk found the package
+    assert not {m: n for m, n in lengths.items() if n > 600}, "modules over 600 lines: split them by job"
+    assert lengths["pipeline.py"] <= 400, lengths["pipeline.py"]

@@ -5,26 +5,12 @@ is the folder's transaction: everything is written into a temporary sibling
 folder first and moved into place at the end, so a failure (bad parameter,
 a stage that cannot succeed, a full disk) leaves the output folder as it
 was: absent, or holding the previous run.  The files are declared once, in
-:data:`auxfab.run_files.RUN_FILES`.
+:data:`auxfab.run_files.RUN_FILES` (its module lists them).
 
 The folder is auxfab's only as far as its marker ``.auxfab.json`` says
 (:mod:`auxfab.io.ownership`): a rerun replaces the files the earlier run wrote
 and keeps every other file (notes, sliced 3MFs, the input itself); a
 non-empty folder without the marker is refused.
-
-The folder holds::
-
-    .auxfab.json             the marker: every file auxfab wrote, with size and SHA-256
-
-    manifest.json            what was run, the stage reports, the checks, the files
-    parts/<variant>_x<n>.stl one file per part variant, printed n times (the whole sheet for bridges)
-    plate<i>.stl, .3mf, .png the print plates, parts laid flat on the bed
-    assembly.3mf             the assembly in the deployed state, one object per part (variants share a mesh)
-    layout.dxf, layout.svg   the cut drawing, deployed (kerf-compensated with --kerf)
-    deployed.png             preview of the deployed panel
-    strain.png               bridged sheets: the finite-element strain of the worst neck
-    assembly.svg, .png       snap rings: the assembly guide
-    assembly.step            with --step: one B-rep solid per part
 """
 
 from __future__ import annotations

@@ -7,6 +7,20 @@ writes them in table order (which is the order the manifest lists them in),
 and :data:`RUN_NAMES` (every name the table can produce) is what the
 output-folder check refuses to overwrite when a foreign file holds it
 (:class:`auxfab.io.outfolder.OutputFolder`): the list is not kept twice.
+
+A run's folder holds::
+
+    .auxfab.json             the marker: every file auxfab wrote, with size and SHA-256
+
+    manifest.json            what was run, the stage reports, the checks, the files
+    parts/<variant>_x<n>.stl one file per part variant, printed n times (the whole sheet for bridges)
+    plate<i>.stl, .3mf, .png the print plates, parts laid flat on the bed
+    assembly.3mf             the assembly in the deployed state, one object per part (variants share a mesh)
+    layout.dxf, layout.svg   the cut drawing, deployed (kerf-compensated with --kerf)
+    deployed.png             preview of the deployed panel
+    strain.png               bridged sheets: the finite-element strain of the worst neck
+    assembly.svg, .png       snap rings: the assembly guide
+    assembly.step            with --step: one B-rep solid per part
 """
 
 from __future__ import annotations

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .errors import FabricationError
+from .options import OptimizeOptions, SearchOptions  # the stages' options, here with the reports they give
 
 __all__ = ["FabricationSpec", "SPEC_FIELDS", "Checks", "FabricationReport", "RangeChoice", "CellChoice",
            "NeckField", "OptimizeOptions", "SearchOptions",
@@ -311,72 +312,6 @@ class NeckField:
     at: tuple[float, float]
     allowable: float
     bent: bool
-
-
-@dataclass(frozen=True)
-class OptimizeOptions:
-    """The options of the optimize stage (:func:`auxfab.design.optimization.optimize_stages`).
-
-    Attributes
-    ----------
-    frame : {"auto", "square", "rectangle", "rhombus", "parallelogram"}
-        The template's frame family (``auto``: the nearest by FDD).
-    rotation : {"ccw", "cw", "auto"} or None
-        T1's direction of rotation (None: the input's).
-    points : int or None
-        Points of T1's contour (None: as many as the input has).
-    prefer : {"regular", "auxetic"}
-        With ``frame="auto"``: the nearest family, or the one whose lattice stays auxetic longest.
-    merge : {"scalar", "edge"}
-        One λ for the whole contour (the paper's), or one per edge.
-    fit : {"auto", "inputs", "none"}
-        Fit T1 to the figures after the merge (``auto``: when they are known).
-    s2_anchor_shift : int or None
-        Relabel S2's anchors by this shift (None: the best match).
-    target_angle : float or None
-        Degrees: run the non-adjacent edge repair so the patch deploys freely that far.
-    """
-
-    frame: str = "auto"
-    rotation: str | None = None
-    points: int | None = 100
-    prefer: str = "regular"
-    merge: str = "scalar"
-    fit: str = "auto"
-    s2_anchor_shift: int | None = None
-    target_angle: float | None = None
-
-
-@dataclass(frozen=True)
-class SearchOptions:
-    """The options of the anchor search (:func:`auxfab.design.tessellate.from_outlines`).
-
-    Attributes
-    ----------
-    points : int or None
-        Points per output shape (None: :data:`auxfab.design.tessellate.DEFAULT_POINTS`).
-    frame : {"auto", "square", "rectangle", "rhombus", "parallelogram"}
-        The template family (``auto``: the most regular within tolerance).
-    rotation : {"ccw", "cw", "auto"} or None
-        The direction T1 turns (``auto``: both tried; None: ``ccw``).
-    candidates : int
-        Finalists that go through the full optimize
-        (:data:`auxfab.design.tessellate.search.CANDIDATES`).
-    optimize : bool
-        Rank the finalists by the full optimize (else by the cheap estimate).
-    partner : {"auto", "none"}
-        For one outline: pair it with figures of the partner library, or not.
-    merge : {"scalar", "edge"}
-        The λ merge of the full optimize.
-    """
-
-    points: int | None = None
-    frame: str = "auto"
-    rotation: str | None = "ccw"
-    candidates: int = 24
-    optimize: bool = True
-    partner: str = "auto"
-    merge: str = "scalar"
 
 
 @dataclass(frozen=True)
