@@ -11,6 +11,10 @@ medians and the worst.  Run it on one core:
 ``optimizes`` is the work the search's budget counts: the finalists and neighbours that went through the
 full optimize (the winner's fit not counted); it is the same on any machine, the seconds are not.
 
+``angle``, ``r`` and ``split`` are the fabricability minima over both tiles
+(:mod:`auxfab.design.fabricable`, ``docs/fabricable.md``): the least interior angle at an anchor
+(degrees), the least hinge neighbourhood and the least erosion that splits a tile (times sqrt(A)).
+
 ``lambda`` is the merge's λ of each edge of T1 (edges 0 to 3; all four equal with ``--merge scalar``,
 the paper's single λ).
 
@@ -70,10 +74,21 @@ def case(label: str, specs: list[str], partner: str = "auto", merge: str = "scal
     ious = [max(silhouette_iou(s, t), posed_iou(s, t)) for s, t in zip(sil, tiles)]
     optimizes = sum(c["e_sim"] is not None for c in found.tessellation.metadata["tessellate"]["candidates"])
     lams = "/".join(f"{x:.2f}" for x in rep.get("lambda_edges", [rep["lambda"]]))  # T1 edges 0-3
+    # fabricability (auxfab.design.fabricable): the least anchor angle, hinge neighbourhood and splitting
+    # erosion over both tiles (the last two times sqrt(A))
+    m = rep["minima"].values()
+    fab = (min(min(t["corner_angle_deg"]) for t in m), min(min(t["hinge_radius"]) for t in m),
+           min(t["split_erosion"] for t in m))
     print(f"{label:<13} {seconds:6.2f} s (cpu {cpu:5.2f} s, {optimizes:2d} optimizes)  E_sim {rep['e_sim']:.3f}  "
           f"CDD {c:.0e}  FDD {max(rep['fdd_after']):.1e}  lambda {lams}  IoU " + " ".join(f"{x:.3f}" for x in ious)
+          + f"  angle {fab[0]:5.1f}  r {fab[1]:.3f}  split {fab[2]:.3f}"
           + (f"  partner {partner_name}" if partner_name else ""), flush=True)
+    FABRICABLE.append(fab)
     return ious
+
+
+#: The fabricability figures of every case run, for the summary lines.
+FABRICABLE: list[tuple[float, float, float]] = []
 
 
 def main(argv: list[str]) -> None:
@@ -88,7 +103,10 @@ def main(argv: list[str]) -> None:
         ious: list[float] = []
         for label, specs in cases:
             ious += case(label, specs, partner, merge)
-        print(f"{name}: IoU median {statistics.median(ious):.3f} worst {min(ious):.3f}", flush=True)
+        print(f"{name}: IoU median {statistics.median(ious):.3f} worst {min(ious):.3f}; least anchor angle "
+              f"{min(f[0] for f in FABRICABLE):.1f} deg, hinge neighbourhood {min(f[1] for f in FABRICABLE):.3f}, "
+              f"splitting erosion {min(f[2] for f in FABRICABLE):.3f} (times sqrt(A))", flush=True)
+        FABRICABLE.clear()
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ non-empty folder without the marker is refused.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import os
 import sys
@@ -244,7 +245,18 @@ def _prepare(config: RunConfig, progress: _Progress) -> Prepared:
         tess = inputs.optimize(source, config.optimize)
     report = OptimizeReport.from_dict(tess.metadata["report"])
     tess, deploy = _deploy_check(tess, config, progress)
+    report = _minima(tess, report, config.optimize.limits)
     return Prepared(tess, report, deploy, dict(progress.timings), round(time.perf_counter() - started, 3))
+
+
+def _minima(tess: Any, report: OptimizeReport, limits: Any) -> OptimizeReport:
+    """``report`` with the minima of the tiles that go on (the repair moves edges too); shortfalls warned."""
+    from .design.fabricable import limit_warnings, tile_minima
+
+    minima = tile_minima(tess.shapes)
+    for warning in limit_warnings(minima, limits):
+        print(f"auxfab: warning: {warning}", file=sys.stderr, flush=True)
+    return dataclasses.replace(report, minima=minima)
 
 
 def _deploy_check(tess, config: RunConfig, progress: _Progress) -> tuple[Any, DeploySummary]:

@@ -26,7 +26,7 @@ from auxfab.design.optimization import (
 from auxfab.design.similarity import anchored_iou
 
 REPORT_KEYS = {"frame", "fdd_before", "fdd_after", "lambda", "lambda_edges", "merge", "fit", "e_sim", "sim",
-               "cdd_before", "cdd_after", "iterations", "seconds", "iou", "rotation"}
+               "cdd_before", "cdd_after", "iterations", "seconds", "iou", "rotation", "corners", "minima"}
 POINTS = 80
 
 
@@ -181,8 +181,8 @@ def test_report(results, label):
         assert all(0.0 <= sim[t] <= 1.0 for t in sim)
     assert rep["e_sim"] == pytest.approx(min(sum(rep["sim"]["S1"].values()), sum(rep["sim"]["S2"].values())))
     s = rep["seconds"]
-    assert set(s) == {"frame", "merge", "contour", "fit", "total"}
-    assert s["total"] >= s["frame"] + s["merge"] + s["contour"] - 1e-9
+    assert set(s) == {"frame", "merge", "contour", "fit", "corners", "total"}
+    assert s["total"] >= s["frame"] + s["merge"] + s["contour"] + s["corners"] - 1e-9
     assert isinstance(rep["iterations"], int) and rep["iterations"] >= 0
     # the tiles' IoU with the inputs, aligned with the areas equal: the tiles are edited copies of them
     from auxfab.design.similarity import silhouette_iou

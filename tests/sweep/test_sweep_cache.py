@@ -32,7 +32,7 @@ OTHER = {"inputs": ("other.json",), "joint": "bridge-pla", "grid": (2, 3), "cell
          "labels": "off", "step": True, "output": "elsewhere", "frame": "square", "rotation": "cw", "points": 80,
          "prefer": "auxetic", "merge": "edge", "fit": "none", "repair_target_deg": 20.0, "max_angle_deg": 40.0,
          "progress": False, "joint_overrides": {"clearance_mm": 0.4}, "clean_stale": False, "jobs": 2,
-         "pick": (1, 2)}
+         "pick": (1, 2), "min_anchor_angle": 30.0, "min_hinge_radius": 0.0}
 
 
 def _without(row: dict, *keys: str) -> dict:
@@ -63,7 +63,9 @@ def test_prepare_sees_only_its_fields():
 
 def test_an_entry_round_trips_exactly_with_the_repair(tmp_path):
     write(non_adjacent_design(), tmp_path / "design.json")
-    config = RunConfig.of(inputs=(str(tmp_path / "design.json"),), grid=(2, 2), progress=False)
+    # the designed collision is at a sharp corner, which the corner constraint would open
+    config = RunConfig.of(inputs=(str(tmp_path / "design.json"),), grid=(2, 2), progress=False,
+                          min_anchor_angle=0.0, min_hinge_radius=0.0)
     fresh = prepare(config)
     assert fresh.deploy.repair is not None and fresh.deploy.repair.status == "reached"  # it ran
     assert "repair" in fresh.tessellation.metadata

@@ -137,6 +137,12 @@ def add_merge_fit_options(p: argparse.ArgumentParser) -> None:
                         "(default) when the figures are known (a pair that tessellate built, also read from its "
                         "file), inputs always (to the shapes given when no figures are known), none never (the "
                         "paper's pipeline)")
+    p.add_argument("--min-anchor-angle", type=finite_float, default=20.0, metavar="DEG",
+                   help="least interior angle of each tile at each anchor (default 20; 0: none): the optimizer "
+                        "opens needle corners, where no ring seat or bridge root fits")
+    p.add_argument("--min-hinge-radius", type=finite_float, default=0.04, metavar="R",
+                   help="least hinge neighbourhood, times the square root of the tile's area (default 0.04; "
+                        "0: none): a disc of this radius inside the tile near each anchor")
 
 
 def add_frame_options(p: argparse.ArgumentParser) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from .common import (
     FRAME_CHOICES,
@@ -128,6 +129,7 @@ def plot_stages(result, path) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..core.errors import ExportError
     from ..core.records import OptimizeOptions
+    from ..design.fabricable import limit_warnings
     from ..inputs import optimized, resolve
     from ..io import write
 
@@ -136,12 +138,15 @@ def run(args: argparse.Namespace) -> int:
             raise ExportError(f"{target}: expected a {' or '.join(suffixes)} file name")
     check_not_an_input(args, ("-o", args.output), ("--plot", args.plot))
     source = resolve(args.inputs, pick=args.pick)  # optimize resamples once, to --points
-    result = optimized(source, OptimizeOptions(args.frame, args.rotation, args.points, args.prefer, args.merge,
-                                               args.fit, args.s2_anchor_shift, args.target_angle))
+    options = OptimizeOptions(args.frame, args.rotation, args.points, args.prefer, args.merge, args.fit,
+                              args.s2_anchor_shift, args.target_angle, args.min_anchor_angle, args.min_hinge_radius)
+    result = optimized(source, options)
     if args.target_angle is not None:
         rep = result.tessellation.metadata.get("repair", {})
         print(f"repair: {rep.get('status', '?')}, free angle {rep.get('free_angle_before_deg', float('nan')):.2f} -> "
               f"{rep.get('free_angle_after_deg', float('nan')):.2f} deg (target {args.target_angle:g})")
+    for warning in limit_warnings(dict(result.report.minima or {}), options.limits):
+        print(f"auxfab: warning: {warning}", file=sys.stderr)
     if args.plot:
         plot_stages(result, args.plot)
     if args.output:

@@ -106,6 +106,8 @@ def run(args: argparse.Namespace) -> int:
         prefer=args.prefer,
         merge=args.merge,
         fit=args.fit,
+        min_anchor_angle=args.min_anchor_angle,
+        min_hinge_radius=args.min_hinge_radius,
         progress=not args.quiet,
         jobs=args.jobs,
     )

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["OptimizeOptions", "SearchOptions"]
+__all__ = ["OptimizeOptions", "SearchOptions", "CornerLimits"]
 
 
 @dataclass(frozen=True)
@@ -33,6 +33,12 @@ class OptimizeOptions:
         Relabel S2's anchors by this shift (None: the best match).
     target_angle : float or None
         Degrees: run the non-adjacent edge repair so the patch deploys freely that far.
+    min_anchor_angle : float
+        Least interior angle of T1 and T2 at each anchor, degrees (0: no constraint); a needle there
+        cannot carry a ring seat or a bridge root (:mod:`auxfab.design.fabricable`).
+    min_hinge_radius : float
+        Least hinge neighbourhood of each tile, times ``sqrt(A)``: a disc of this radius inside the
+        tile near each anchor (0: only the angle).
     """
 
     frame: str = "auto"
@@ -43,6 +49,43 @@ class OptimizeOptions:
     fit: str = "auto"
     s2_anchor_shift: int | None = None
     target_angle: float | None = None
+    min_anchor_angle: float = 20.0
+    min_hinge_radius: float = 0.04
+
+    def __post_init__(self) -> None:
+        from .errors import InvalidTessellation
+
+        if not 0.0 <= self.min_anchor_angle <= 60.0:
+            raise InvalidTessellation(f"min_anchor_angle {self.min_anchor_angle!r} is out of range; give 0 to 60 "
+                                      f"degrees (20 is the default, 0 turns the constraint off)")
+        if not 0.0 <= self.min_hinge_radius <= 0.08:
+            raise InvalidTessellation(f"min_hinge_radius {self.min_hinge_radius!r} is out of range; give 0 to "
+                                      f"0.08 times the square root of the tile's area (0.04 is the default)")
+
+    @property
+    def limits(self) -> CornerLimits:
+        """The corner constraint of the optimize stage."""
+        return CornerLimits(self.min_anchor_angle, self.min_hinge_radius)
+
+
+@dataclass(frozen=True)
+class CornerLimits:
+    """The least corner a tile may have (:func:`auxfab.design.fabricable.open_corners`).
+
+    Attributes
+    ----------
+    angle : float
+        Least interior angle at an anchor, degrees (0: none).
+    radius : float
+        Least hinge neighbourhood, times ``sqrt(A)`` (0: none).
+    """
+
+    angle: float = 20.0
+    radius: float = 0.04
+
+    @property
+    def active(self) -> bool:
+        return self.angle > 0 or self.radius > 0
 
 
 @dataclass(frozen=True)

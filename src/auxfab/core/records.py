@@ -354,6 +354,14 @@ class OptimizeReport:
         ``"inputs"`` when T1 was fitted to the inputs after the merge
         (:mod:`auxfab.design.fit`; ``e_sim`` and ``sim`` are then the fitted
         contour's), ``"none"`` when not.
+    corners : mapping or None
+        What the corner constraint did (:class:`auxfab.design.fabricable.CornerReport`):
+        ``turned_deg``, ``met``, ``short``.
+    minima : mapping or None
+        Each tile's fabricability measures by name
+        (:class:`auxfab.design.fabricable.TileMinima`): corner angles at the
+        anchors (degrees), hinge neighbourhoods and the erosion that splits
+        the tile (times ``sqrt(A)``).
     """
 
     frame: str
@@ -372,6 +380,8 @@ class OptimizeReport:
     lam_edges: tuple[float, ...] | None = None
     merge: str | None = None
     fit: str | None = None
+    corners: Mapping[str, Any] | None = None
+    minima: Mapping[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The ``report`` of ``manifest.json`` and of ``metadata["report"]``."""
@@ -391,6 +401,10 @@ class OptimizeReport:
             doc["merge"] = self.merge
         if self.fit is not None:
             doc["fit"] = self.fit
+        if self.corners is not None:
+            doc["corners"] = dict(self.corners)
+        if self.minima is not None:
+            doc["minima"] = dict(self.minima)
         return doc
 
     @classmethod
@@ -404,7 +418,7 @@ class OptimizeReport:
                    pair("cdd_before"), pair("cdd_after"), doc["iterations"], doc["seconds"],
                    pair("iou") if "iou" in doc else None, doc.get("rotation"), doc.get("rotation_auto"),
                    tuple(doc["lambda_edges"]) if "lambda_edges" in doc else None, doc.get("merge"),
-                   doc.get("fit"))
+                   doc.get("fit"), doc.get("corners"), doc.get("minima"))
 
 
 @dataclass(frozen=True)

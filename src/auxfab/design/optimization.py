@@ -38,9 +38,11 @@ import numpy as np
 from ..core.errors import InternalError, InvalidTessellation, OptimizationError, internal
 from ..core.geometry import is_simple, perimeter, signed_area
 from ..core.model import FAMILIES, Frame, Shape, Tessellation
+from ..core.options import CornerLimits
 from ..core.records import OptimizeOptions, OptimizeReport
 from ..core.tiling import swap_edges, t2_contour, tiling_is_valid
 from .deployable import contour_heuristic, enforce_deployable
+from .fabricable import open_corners, tile_minima
 from .metric import cdd, choose_family, choose_rotation, fdd, nearest_frame, opposite
 
 __all__ = [
@@ -165,14 +167,12 @@ def optimize_stages(tess: Tessellation, options: OptimizeOptions = OptimizeOptio
     """Run the optimization with ``options`` and keep the intermediate stages.  See :func:`optimize`."""
     from ..core.model import resample
     from .deform import deform_to_template
-    from .merge import check_merge, contour_of, match_anchors, search_lambda
+    from .merge import contour_of, match_anchors, search_lambda
     from .similarity import posed_iou
 
     frame, points, merge, fit = options.frame, options.points, options.merge, options.fit
     t_start = time.perf_counter()
-    if frame not in ("auto",) + FAMILIES:
-        raise InvalidTessellation(f"frame {frame!r} is unknown; use auto or one of {', '.join(FAMILIES)}")
-    check_merge(merge)
+    _check_options(options)
     rotation, depdis_by_rotation = _resolve_rotation(tess, options.rotation, frame, tolerance)
     s1, s2 = tess.t1, tess.t2
     if points is not None:
@@ -210,8 +210,9 @@ def optimize_stages(tess: Tessellation, options: OptimizeOptions = OptimizeOptio
     t_merge = time.perf_counter()
 
     # 5. contour deployability (the paper's heuristic, then exact enforcement); 6. the fit, then step 5 again
-    heur, iterations, final, blend, anchors, blended, (dt_contour, dt_fit) = _contour_and_fit(
-        merged, merged_anchors, (rotation, corners, alpha0, max_iterations), fitting, blended, total)
+    # 7. the corner constraint: no needle at an anchor, room for a ring seat or a bridge root there
+    heur, iterations, final, blend, anchors, blended, opened, (dt_contour, dt_fit, dt_corners) = _contour_and_fit(
+        merged, merged_anchors, (rotation, corners, alpha0, max_iterations), fitting, blended, total, options.limits)
     with internal("T1 or T2 after the contour step"):
         t1 = Shape(final, anchors, s1.name)
         t2 = swap_edges(t1, name=s2.name)
@@ -228,16 +229,27 @@ def optimize_stages(tess: Tessellation, options: OptimizeOptions = OptimizeOptio
         cdd_before=(cdd(tess.t1, rotation), cdd(tess.t2, opposite(rotation))),
         cdd_after=(cdd_after[0], cdd_after[1]), iterations=iterations,
         seconds={"frame": t_frame - t_start, "merge": t_merge - t_frame, "contour": dt_contour, "fit": dt_fit,
-                 "total": time.perf_counter() - t_start}, iou=iou, rotation=rotation,
+                 "corners": dt_corners, "total": time.perf_counter() - t_start}, iou=iou, rotation=rotation,
         depdis_by_rotation=depdis_by_rotation, lam_edges=tuple(float(x) for x in blended.lams), merge=merge,
-        fit="inputs" if fitting else "none")
+        fit="inputs" if fitting else "none", corners=opened.to_dict())
     ap = t1.anchor_points
     out = Tessellation(t1, t2, rotation=rotation, frame=Frame(family, ap[1] - ap[0], ap[3] - ap[0]),
-                       metadata={**_provenance(tess.metadata), "report": report.to_dict()}, units=tess.units)
+                       metadata=_provenance(tess.metadata), units=tess.units)
     if options.target_angle is not None:
         out = _repair(out, float(options.target_angle), (s1, s2a))
+    # measured on the tiles written (after the repair, which moves edges too)
+    report = dataclasses.replace(report, minima=tile_minima(out.shapes))
+    out = out.replace(metadata={**out.metadata, "report": report.to_dict()})
     return OptimizationResult(out, s1, s2a, corners, (d1.arap, d2.arap), (d1.recovered, d2.recovered),
                               merged, merged_anchors, heur, blend, match.shift, report)
+
+
+def _check_options(options: OptimizeOptions) -> None:
+    from .merge import check_merge
+
+    if options.frame not in ("auto",) + FAMILIES:
+        raise InvalidTessellation(f"frame {options.frame!r} is unknown; use auto or one of {', '.join(FAMILIES)}")
+    check_merge(options.merge)
 
 
 def _auxetic_end(corners: np.ndarray, rotation: str) -> float:
@@ -291,14 +303,16 @@ def _deployable(points: np.ndarray, anchors, rotation: str, corners: np.ndarray,
 
 
 def _contour_and_fit(merged: np.ndarray, anchors, contour: tuple, inputs: tuple | None, blended,
-                     total: int) -> tuple:
-    """Steps 5 and 6: ``(heuristic, iterations, final, blend, anchors, merge result, (seconds, seconds))``.
+                     total: int, limits: CornerLimits) -> tuple:
+    """Steps 5 to 7: ``(heuristic, iterations, final, blend, anchors, merge result, corner report,
+    (seconds, seconds, seconds))``.
 
     With ``inputs`` (S1, S2 and the figures ``((M1, 2), (M2, 2))`` they should
     read as), T1's contour moves towards the figures from the deployable
     contour (a valid tiling, which the merged contour need not be), and
     step 5 runs again for the edges the fit moved; E_sim is then the fitted
-    contour's (against S1 and S2).
+    contour's (against S1 and S2).  Step 7 opens the corners short of
+    ``limits`` (:func:`auxfab.design.fabricable.open_corners`).
     """
     from .fit import fit_to_inputs
 
@@ -311,7 +325,10 @@ def _contour_and_fit(merged: np.ndarray, anchors, contour: tuple, inputs: tuple 
         anchors = moved.anchors
         blended = _rescored(blended, inputs[0], inputs[1], moved.points, anchors, corners)
         heur, iterations, final, blend = _deployable(moved.points, anchors, *contour)
-    return heur, iterations, final, blend, anchors, blended, (t1 - t0, time.perf_counter() - t1)
+    t2 = time.perf_counter()
+    final, opened = open_corners(final, anchors, contour[1], contour[0], limits)
+    return (heur, iterations, final, blend, anchors, blended, opened,
+            (t1 - t0, t2 - t1, time.perf_counter() - t2))
 
 
 #: The fit works on this many times the merge's points: an input's features need finer points than the

@@ -1,0 +1,394 @@
+"""Fabricability of a tile pair: the measures a maker needs, and the corner constraint of optimize.
+
+A tile is built as a solid: a ring seat or a bridge root sits at each anchor, so
+the tile needs room there, and a strand thinner than the nozzle or the kerf
+cannot be made.  Three measures, each relative to ``sqrt(A)`` (``A`` the tile's
+area) so they hold at any cell size:
+
+- **corner angle** (:func:`corner_angles`): the interior angle of the tile at
+  each anchor, between the rays to the contour a short arc
+  (:data:`RAY_ARC` ``* sqrt(A)``) along each of its two edges;
+- **hinge neighbourhood** (:func:`hinge_radius`): the radius of the widest
+  disc inside the tile whose centre lies within :data:`HINGE_REACH`
+  ``* sqrt(A)`` of the anchor;
+- **strand width** (:func:`split_erosion`): the least erosion that splits the
+  tile into pieces (a strand or an isthmus is twice as wide).
+
+:func:`open_corners` is the constraint step of optimize: it turns the ends of
+the edges about their anchors until every corner of T1 and of T2 meets a least
+angle and a least hinge neighbourhood.  The four corners at a lattice vertex
+share four rays (edge ends), so opening one corner narrows its neighbours; the
+rays are turned by the smallest turns that give every corner its least angle
+(:func:`spread_rays`).  Turning an edge end about its own anchor keeps every
+distance to that anchor, so an end at its hinge stays deployable; the other
+ends go through :func:`auxfab.design.deployable.enforce_deployable` again.
+T2 stays the edge swap of T1, so the pair stays exact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.options import CornerLimits
+
+__all__ = [
+    "RAY_ARC",
+    "HINGE_REACH",
+    "TileMinima",
+    "CornerLimits",
+    "corner_angles",
+    "hinge_radius",
+    "split_erosion",
+    "measure",
+    "spread_rays",
+    "open_corners",
+]
+
+#: The arc (times sqrt(A)) along each edge to the point the corner's ray goes through: about a
+#: millimetre on a 40 mm tile, the scale at which a maker sees a corner as sharp.
+RAY_ARC = 0.03
+#: The hinge neighbourhood: disc centres within this distance (times sqrt(A)) of the anchor.
+HINGE_REACH = 0.15
+#: The four rays at the two kinds of lattice vertex, in counter-clockwise order, as (edge, end) with
+#: end 0 its start and 1 its end; the gap after ray i is the corner CORNERS[vertex][i] = (tile, corner).
+RAYS = (((0, 0), (3, 1), (2, 0), (1, 1)), ((1, 0), (0, 1), (3, 0), (2, 1)))
+CORNERS = (((1, 0), (2, 1), (1, 2), (2, 3)), ((1, 1), (2, 2), (1, 3), (2, 0)))
+
+
+@dataclass(frozen=True)
+class TileMinima:
+    """The fabricability measures of one tile, each relative to ``sqrt(A)`` but the angles.
+
+    Attributes
+    ----------
+    corner_angle : (4,) float
+        Interior angle at each anchor ``P0..P3``, degrees.
+    hinge_radius : (4,) float
+        Widest disc inside the tile near each anchor, over ``sqrt(A)``.
+    split_erosion : float
+        Least erosion that splits the tile, over ``sqrt(A)`` (capped at 0.25).
+    sqrt_area : float
+        ``sqrt(A)`` in the tile's units.
+    """
+
+    corner_angle: tuple[float, float, float, float]
+    hinge_radius: tuple[float, float, float, float]
+    split_erosion: float
+    sqrt_area: float
+
+    def to_dict(self) -> dict:
+        """Plain values for the report and the manifest."""
+        return {"corner_angle_deg": [round(x, 3) for x in self.corner_angle],
+                "hinge_radius": [round(x, 5) for x in self.hinge_radius],
+                "split_erosion": round(self.split_erosion, 5), "sqrt_area": self.sqrt_area}
+
+
+def _arc(points: np.ndarray) -> np.ndarray:
+    """Cumulative arc length along a polyline ``(m, 2)`` -> ``(m,)``."""
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+
+
+def _ray(edge: np.ndarray, arc: float) -> float:
+    """Direction (radians) from ``edge[0]`` to the point ``arc`` along the polyline ``edge (m, 2)``."""
+    s = _arc(edge)
+    t = min(arc, s[-1])
+    p = np.array([np.interp(t, s, edge[:, 0]), np.interp(t, s, edge[:, 1])])
+    d = p - edge[0]
+    return float(np.arctan2(d[1], d[0]))
+
+
+def _edges(points: np.ndarray, anchors) -> list[np.ndarray]:
+    n = len(points)
+    return [points[np.arange(anchors[k], anchors[k] + (anchors[(k + 1) % 4] - anchors[k]) % n + 1) % n]
+            for k in range(4)]
+
+
+def ray_angles(points: np.ndarray, anchors, arc: float) -> np.ndarray:
+    """Ray directions ``(4, 2)`` (radians) of each edge's start (column 0) and end (column 1)."""
+    edges = _edges(np.asarray(points, float), anchors)
+    return np.array([[_ray(e, arc), _ray(e[::-1], arc)] for e in edges])
+
+
+def corner_angles(points: np.ndarray, anchors, arc: float | None = None) -> np.ndarray:
+    """Interior angles (degrees) of the CCW tile ``points (N, 2)`` at its four ``anchors`` -> ``(4,)``.
+
+    >>> sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    >>> corner_angles(sq, (0, 1, 2, 3)).round(6).tolist()
+    [90.0, 90.0, 90.0, 90.0]
+    """
+    from ..core.geometry import signed_area
+
+    p = np.asarray(points, float)
+    arc = RAY_ARC * np.sqrt(abs(signed_area(p))) if arc is None else arc
+    rays = ray_angles(p, anchors, arc)
+    # corner k: from the ray of edge k's start, counter-clockwise, to the ray of edge k-1's end
+    return np.degrees(np.mod([rays[(k - 1) % 4, 1] - rays[k, 0] for k in range(4)], 2 * np.pi))
+
+
+def hinge_radius(points: np.ndarray, anchor: np.ndarray, reach: float, rings: int = 16,
+                 spokes: int = 64) -> float:
+    """Radius of the widest disc inside ``points (N, 2)`` centred within ``reach`` of ``anchor (2,)``.
+
+    Centres are tried on a polar grid about the anchor (``rings * spokes`` of
+    them), then the best is refined on a finer grid about it.
+    """
+    import shapely
+
+    poly = shapely.Polygon(np.asarray(points, float))
+    boundary = poly.exterior
+    a = np.asarray(anchor, float)
+
+    def best(centre: np.ndarray, span: float) -> tuple[float, np.ndarray]:
+        r = np.linspace(0.0, span, rings + 1)[1:, None]
+        t = np.linspace(0.0, 2 * np.pi, spokes, endpoint=False)[None, :]
+        c = (centre + np.stack([r * np.cos(t), r * np.sin(t)], axis=-1)).reshape(-1, 2)
+        c = c[np.linalg.norm(c - a, axis=1) <= reach]
+        pts = shapely.points(c)
+        inside = shapely.contains(poly, pts)
+        if not inside.any():
+            return 0.0, centre
+        d = shapely.distance(pts[inside], boundary)
+        i = int(np.argmax(d))
+        return float(d[i]), c[inside][i]
+
+    r0, c0 = best(a, reach)
+    r1, _ = best(c0, 2 * reach / rings)
+    return max(r0, r1)
+
+
+def split_erosion(points: np.ndarray, cap: float, steps: int = 14) -> float:
+    """Least erosion (in the contour's units, at most ``cap``) that splits the polygon ``(N, 2)``.
+
+    Bisection on :meth:`shapely.Polygon.buffer` with a negative distance;
+    pieces smaller than ``1e-6`` of the area are crumbs, not pieces.
+    """
+    import shapely
+
+    poly = shapely.Polygon(np.asarray(points, float))
+    crumb = 1e-6 * poly.area
+
+    def pieces(d: float) -> int:
+        g = poly.buffer(-d, quad_segs=8)
+        return sum(1 for part in getattr(g, "geoms", [g]) if part.area > crumb)
+
+    if pieces(cap) <= 1:
+        return cap
+    lo, hi = 0.0, cap
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if pieces(mid) <= 1 else (lo, mid)
+    return lo
+
+
+def measure(points: np.ndarray, anchors) -> TileMinima:
+    """The :class:`TileMinima` of the tile ``points (N, 2)`` with ``anchors``."""
+    from ..core.geometry import signed_area
+
+    p = np.asarray(points, float)
+    root = float(np.sqrt(abs(signed_area(p))))
+    angles = corner_angles(p, anchors, RAY_ARC * root)
+    radii = [hinge_radius(p, p[a], HINGE_REACH * root) / root for a in anchors]
+    return TileMinima(tuple(float(x) for x in angles), tuple(float(x) for x in radii),  # type: ignore[arg-type]
+                      split_erosion(p, 0.25 * root) / root, root)
+
+
+def spread_rays(angles: np.ndarray, least: np.ndarray, sweeps: int = 400) -> np.ndarray:
+    """Turns ``(4,)`` (radians) of four rays so every gap between them is at least ``least (4,)``.
+
+    ``angles (4,)`` are the rays in counter-clockwise order; gap ``i`` runs
+    from ray ``i`` to ray ``i + 1`` (cyclic, the gaps sum to ``2 pi``).  A gap
+    short of its least pushes its two rays apart by halves of the shortfall,
+    sweep after sweep (a fixed number of sweeps: the same turns on any
+    machine); with ``sum(least) < 2 pi`` this converges to turns near the
+    smallest.
+
+    >>> t = spread_rays(np.radians([0, 10, 180, 270]), np.radians([20, 20, 20, 20]))
+    >>> np.degrees(t).round(3).tolist()
+    [-5.0, 5.0, 0.0, 0.0]
+    """
+    a = np.asarray(angles, float)
+    # unwrapped, so a ray pushed past its neighbour shows as a negative gap, not as a full turn
+    a = a[0] + np.concatenate([[0.0], np.cumsum(np.mod(np.diff(a), 2 * np.pi))])
+    turns = np.zeros(4)
+    for _ in range(sweeps):
+        moved = False
+        for i in range(4):
+            j = (i + 1) % 4
+            gap = a[j] + turns[j] - a[i] - turns[i] + (2 * np.pi if j == 0 else 0.0)
+            short = least[i] - gap
+            if short > 1e-12:
+                turns[i] -= 0.5 * short + 1e-12
+                turns[j] += 0.5 * short + 1e-12
+                moved = True
+        if not moved:
+            break
+    return turns
+
+
+def _weights(s: np.ndarray, flat: float, reach: float) -> np.ndarray:
+    """1 up to arc ``flat``, then a smooth fall to 0 at arc ``reach`` (``s (m,)`` arcs from the anchor)."""
+    x = np.clip((s - flat) / max(reach - flat, 1e-300), 0.0, 1.0)
+    return np.where(s <= flat, 1.0, np.where(x >= 1.0, 0.0, np.cos(0.5 * np.pi * x) ** 2))
+
+
+def turn_ends(points: np.ndarray, anchors, turns: np.ndarray, arc: float, region: float) -> np.ndarray:
+    """``points (N, 2)`` with each edge end turned about its anchor by ``turns (4, 2)`` radians.
+
+    The points within ``arc`` of the anchor (and the first beyond, which sets
+    the corner's ray) turn rigidly; the turn then fades to 0 at ``region``
+    along the edge (at most 0.45 of the edge, so the two ends of an edge
+    never overlap).
+    """
+    p = np.array(points, float)
+    n = len(p)
+    for k in range(4):
+        idx = np.arange(anchors[k], anchors[k] + (anchors[(k + 1) % 4] - anchors[k]) % n + 1) % n
+        s = _arc(p[idx])
+        length = s[-1]
+        for end, (centre, along) in enumerate(((p[idx[0]], s), (p[idx[-1]], length - s))):
+            if turns[k, end] == 0.0:
+                continue
+            flat = float(along[along >= min(arc, length)].min())
+            reach = min(0.45 * length, max(3.0 * flat, region))
+            w = _weights(along, min(flat, 0.5 * reach), reach) * turns[k, end]
+            c, sn = np.cos(w), np.sin(w)
+            d = p[idx] - centre
+            moved = centre + np.stack([c * d[:, 0] - sn * d[:, 1], sn * d[:, 0] + c * d[:, 1]], axis=1)
+            keep = w != 0.0
+            p[idx[keep]] = moved[keep]
+    p[list(anchors)] = np.asarray(points, float)[list(anchors)]  # the frame stays exact
+    return p
+
+
+#: How far along an edge (times sqrt(A)) the turn of its end fades out.
+TURN_REGION = 0.3
+#: Each round raises the least angle of a corner still short of its limits by this many degrees.
+ANGLE_STEP = 8.0
+ROUNDS = 6
+#: Each round turns edge ends over a region this much longer (times TURN_REGION).
+REGION_GROWTH = 0.25
+
+
+@dataclass(frozen=True)
+class CornerReport:
+    """What :func:`open_corners` did.
+
+    Attributes
+    ----------
+    turned : float
+        The largest turn of an edge end, degrees (0: every corner met its limits as it was).
+    met : bool
+        Every corner of T1 and T2 meets the limits.
+    short : tuple of str
+        The corners that do not (``"T1 P0"``, ...), when ``met`` is False.
+    """
+
+    turned: float
+    met: bool
+    short: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict:
+        return {"turned_deg": round(self.turned, 3), "met": self.met, "short": list(self.short)}
+
+
+def shortfalls(points: np.ndarray, anchors, corners: np.ndarray,
+               limits: CornerLimits) -> tuple[list[tuple[int, int]], float]:
+    """The corners ``(tile, k)`` (tile 1 or 2) of T1 ``points (N, 2)`` and its swap short of ``limits``,
+    and how far short they are in all (the relative shortfalls of angle and radius, summed)."""
+    from ..core.tiling import t2_contour
+
+    t2 = t2_contour(points, anchors, corners)
+    # t2_contour starts at P0; its anchors are where the swapped edges meet (T2 edge k is T1 edge k + 2)
+    lengths = [(anchors[(k + 1) % 4] - anchors[k]) % len(points) for k in range(4)]
+    t2_anchors = np.concatenate([[0], np.cumsum([lengths[(k + 2) % 4] for k in range(3)])]) % len(t2)
+    short, score = [], 0.0
+    for tile, (p, a) in enumerate(((np.asarray(points, float), anchors), (t2, t2_anchors)), start=1):
+        got = measure(p, a)
+        for k in range(4):
+            gap = (max(0.0, 1.0 - got.corner_angle[k] / limits.angle) if limits.angle > 0 else 0.0) + \
+                  (max(0.0, 1.0 - got.hinge_radius[k] / limits.radius) if limits.radius > 0 else 0.0)
+            if gap > 1e-9:
+                short.append((tile, k))
+                score += gap
+    return short, score
+
+
+def open_corners(points: np.ndarray, anchors, corners: np.ndarray, rotation: str,
+                 limits: CornerLimits = CornerLimits()) -> tuple[np.ndarray, CornerReport]:
+    """T1 ``points (N, 2)`` with every corner of T1 and T2 at least ``limits``, still exact and deployable.
+
+    Rounds of :func:`spread_rays` at both lattice vertices, :func:`turn_ends`
+    and :func:`auxfab.design.deployable.enforce_deployable`; a corner still
+    short of its angle or its hinge neighbourhood asks for
+    :data:`ANGLE_STEP` more degrees in the next round.  A round whose result
+    is not a valid tiling is tried with half the turns, then dropped.
+
+    Returns
+    -------
+    points : (N, 2) float
+        T1's contour (``points`` itself when every corner met the limits).
+    report : CornerReport
+    """
+    from ..core.geometry import signed_area
+    from ..core.tiling import tiling_is_valid
+    from .deployable import enforce_deployable
+
+    p0 = np.asarray(points, float)
+    short, score = shortfalls(p0, anchors, corners, limits) if limits.active else ([], 0.0)
+    if not short:
+        return p0, CornerReport(0.0, True)
+    root = float(np.sqrt(abs(signed_area(p0))))
+    arc = RAY_ARC * root
+    least = {(t, k): np.radians(limits.angle + 1.0) for t in (1, 2) for k in range(4)}
+    best, best_short, best_score, turned = p0, short, score, 0.0
+    for round_ in range(ROUNDS):
+        for key in short:
+            least[key] = min(least[key] + np.radians(ANGLE_STEP), np.radians(80.0))
+        # a corner short of its hinge neighbourhood is often a thin arm: later rounds turn longer ends
+        region = TURN_REGION * root * (1.0 + REGION_GROWTH * round_)
+        turns = _turns(ray_angles(p0, anchors, arc), least)
+        for scale in (1.0, 0.5):
+            p = enforce_deployable(turn_ends(p0, anchors, scale * turns, arc, region), anchors, rotation,
+                                   corners)[0]
+            if tiling_is_valid(p, anchors, corners):
+                break
+        else:
+            continue
+        short, score = shortfalls(p, anchors, corners, limits)
+        if score < best_score:
+            best, best_short, best_score, turned = p, short, score, float(np.degrees(np.abs(scale * turns).max()))
+        if not short:
+            break
+    names = tuple(f"T{t} P{k}" for t, k in best_short)
+    return best, CornerReport(turned, not best_short, names)
+
+
+def _turns(rays: np.ndarray, least: dict) -> np.ndarray:
+    """Turns ``(4, 2)`` of the edge ends for the rays ``(4, 2)`` so each corner gets its ``least`` angle."""
+    turns = np.zeros((4, 2))
+    for vertex in (0, 1):
+        a = np.array([rays[e, end] for e, end in RAYS[vertex]])
+        t = spread_rays(a, np.array([least[c] for c in CORNERS[vertex]]))
+        for (e, end), x in zip(RAYS[vertex], t):
+            turns[e, end] = x
+    return turns
+
+
+def tile_minima(shapes) -> dict[str, dict]:
+    """``{name: TileMinima.to_dict()}`` of each :class:`~auxfab.core.model.Shape` in ``shapes``."""
+    return {s.name: measure(s.points, s.anchors).to_dict() for s in shapes}
+
+
+def limit_warnings(minima: dict, limits: CornerLimits) -> list[str]:
+    """One line per tile corner of ``minima`` (from :func:`tile_minima`) short of ``limits``."""
+    lines = []
+    for name, m in minima.items():
+        for k, (angle, radius) in enumerate(zip(m["corner_angle_deg"], m["hinge_radius"])):
+            if angle < limits.angle - 1e-6 or radius < limits.radius - 1e-9:
+                lines.append(f"tile {name} at anchor P{k}: interior angle {angle:.1f} deg, hinge neighbourhood "
+                             f"{radius:.3f} sqrt(A), short of the least {limits.angle:g} deg and {limits.radius:g} "
+                             f"sqrt(A) (a ring seat or bridge root there may be thin; the optimizer could not open "
+                             f"it further without breaking the tiling)")
+    return lines
