@@ -201,7 +201,8 @@ def optimized(source: Resolved, options: OptimizeOptions = OptimizeOptions()) ->
     if (found is not None and found.optimized is not None and o.frame == found.frame
             and (o.rotation or tess.rotation) == tess.rotation and o.points == found.points
             and o.s2_anchor_shift is None and o.target_angle is None and o.prefer == "regular"
-            and o.merge == found.merge and o.fit == "auto" and o.limits == OptimizeOptions().limits):
+            and o.merge == found.merge and o.fit == "auto" and o.limits == OptimizeOptions().limits
+            and o.fit_keep_range == OptimizeOptions().fit_keep_range):
         result = found.optimized
         out = result.tessellation
         meta = {**tess.metadata, "report": out.metadata["report"]}

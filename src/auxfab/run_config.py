@@ -151,7 +151,7 @@ FLAT: dict[str, tuple[str, str]] = {
     "output": ("output", "folder"),
     # the optimize options a run takes (s2_anchor_shift and target_angle are the optimizer's own)
     **{name: ("optimize", name) for name in ("frame", "rotation", "points", "prefer", "merge", "fit",
-                                              "min_anchor_angle", "min_hinge_radius")},
+                                              "min_anchor_angle", "min_hinge_radius", "fit_keep_range")},
     "repair_target_deg": ("deploy", "repair_target_deg"), "max_angle_deg": ("deploy", "max_angle_deg"),
     "progress": ("output", "progress"),
     "joint_overrides": ("joint", "overrides"),
@@ -253,7 +253,7 @@ class RunConfig:
 #: on (with the input's content): a sweep's cache key (:mod:`auxfab.sweep.cache`).  Joint keys and sizes are not
 #: among them: optimize, repair and the deploy check do not see the joint.
 PREPARE_FIELDS = ("inputs", "pick", "grid", "frame", "rotation", "points", "prefer", "merge", "fit",
-                  "min_anchor_angle", "min_hinge_radius", "repair_target_deg", "max_angle_deg")
+                  "min_anchor_angle", "min_hinge_radius", "fit_keep_range", "repair_target_deg", "max_angle_deg")
 
 
 def joint_label(joint: str) -> str:

@@ -21,6 +21,7 @@ from auxfab.core.model import Shape
 from auxfab.core.options import CornerLimits, OptimizeOptions
 from auxfab.core.tiling import dual_tessellation, swap_edges, t2_contour, tiling_is_valid
 from auxfab.design.fabricable import (
+    RAY_ARC,
     corner_angles,
     hinge_radius,
     limit_warnings,
@@ -36,7 +37,7 @@ from auxfab.design.optimization import optimize, optimize_stages
 from auxfab.io import read
 
 DATA = Path(__file__).resolve().parent.parent / "data"
-OFF = {"min_anchor_angle": 0.0, "min_hinge_radius": 0.0}
+OFF = {"min_anchor_angle": 0.0, "min_hinge_radius": 0.0, "fit_keep_range": 0.0}  # as before issue 28
 
 
 def needle_pair():
@@ -55,7 +56,7 @@ def test_the_needle_pair_violates_the_angle_today():
     assert cdd(t1, "ccw") == 0.0 and cdd(tess.t2, "cw") == 0.0
     angles = corner_angles(t1.points, t1.anchors)
     assert angles[0] == pytest.approx(10.0, abs=1.5)
-    assert shortfalls(t1.points, t1.anchors, corners, CornerLimits())[0][0] == (1, 0)
+    assert (1, 0) in shortfalls(t1.points, t1.anchors, corners, CornerLimits())[0]
 
 
 def test_open_corners_opens_the_needle_and_keeps_the_pair_exact_and_deployable():
@@ -104,6 +105,31 @@ def test_star_heart_meets_the_hinge_neighbourhood_that_it_misses_today():
     on = optimize(tess).metadata["report"]["minima"]
     assert min(min(m["hinge_radius"]) for m in off.values()) < 0.04
     assert min(min(m["hinge_radius"]) for m in on.values()) >= 0.04 - 1e-9
+
+
+def test_a_stalk_at_an_anchor_is_widened_where_a_wider_angle_would_not_help():
+    """fish+dove as ``tessellate`` pairs them (the tessellation file it writes): T1 meets P0 at 45 degrees,
+    but on a stalk 0.047 sqrt(A) wide, so its hinge neighbourhood is 0.024 sqrt(A) without the constraint."""
+    from auxfab.design.fabricable import swell_ends
+
+    tess = read(str(DATA / "issue28_stalk_fish_dove.json"))
+    off = optimize(tess, **OFF).metadata["report"]["minima"]
+    t1_off = off[tess.t1.name]
+    assert t1_off["hinge_radius"][0] < 0.03 and t1_off["corner_angle_deg"][0] > 40.0
+    out = optimize(tess)
+    on = out.metadata["report"]["minima"]
+    assert min(min(m["hinge_radius"]) for m in on.values()) >= 0.04 - 1e-9
+    assert min(min(m["corner_angle_deg"]) for m in on.values()) >= 20.0 - 1e-6
+    assert cdd(out.t1, out.rotation) == 0.0 and cdd(out.t2, opposite(out.rotation)) == 0.0
+    # a swell moves the points beyond the corner's ray only: the anchors and the rays (at the same arc) stay
+    t1, root = out.t1, on[out.t1.name]["sqrt_area"]
+    swells = np.zeros((4, 2))
+    swells[0, 0] = 0.01 * root
+    moved = swell_ends(t1.points, t1.anchors, swells, root)
+    assert np.array_equal(moved[list(t1.anchors)], t1.points[list(t1.anchors)])
+    arc = RAY_ARC * root
+    assert np.allclose(corner_angles(moved, t1.anchors, arc), corner_angles(t1.points, t1.anchors, arc), atol=1e-9)
+    assert not np.allclose(moved, t1.points)
 
 
 def test_a_corner_the_optimizer_cannot_open_is_reported_and_warned():
@@ -173,3 +199,28 @@ def test_spread_rays_gives_every_gap_its_least(start, weights, least):
     gaps = np.diff(np.append(b, b[0] + 2 * np.pi))  # unwrapped: a ray pushed past its neighbour gives a gap < 0
     assert np.all(gaps >= m - 1e-6)
     assert np.all(gaps0 >= m) == np.allclose(turns, 0.0)
+
+
+# -- the opening range the fit may cost ------------------------------------------------------------
+
+def test_the_fit_keeps_nine_tenths_of_the_collision_free_range():
+    """fish+dove: the fit takes the closed patch's collision-free range from 35 to 22 degrees per tile
+    when it may cost any range; by default it is weakened until it keeps 90 % of it."""
+    tess = read(str(DATA / "issue28_stalk_fish_dove.json"))
+    free = optimize(tess, fit_keep_range=0.0).metadata["report"]["range"]
+    assert free["fit_weight"] == 1.0 and free["fitted_deg"] < 0.8 * free["unfitted_deg"]
+    out = optimize(tess)
+    kept = out.metadata["report"]["range"]
+    assert kept["unfitted_deg"] == free["unfitted_deg"] and kept["keep"] == 0.9
+    assert kept["fitted_deg"] >= 0.9 * kept["unfitted_deg"] - 1e-9
+    assert 0.0 <= kept["fit_weight"] < 1.0
+    # measured again on the tiles written, by the deploy check's own search
+    from auxfab.mechanism.kinematics import max_free_angle
+
+    assert np.degrees(max_free_angle(out, 4, 4, 45.0).angle) == pytest.approx(kept["fitted_deg"], abs=1e-9)
+    assert cdd(out.t1, out.rotation) == 0.0 and cdd(out.t2, opposite(out.rotation)) == 0.0
+
+
+def test_a_drawn_pair_is_not_fitted_and_reports_no_range():
+    tess, _ = needle_pair()
+    assert "range" not in optimize(tess).metadata["report"]

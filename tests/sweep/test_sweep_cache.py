@@ -32,7 +32,8 @@ OTHER = {"inputs": ("other.json",), "joint": "bridge-pla", "grid": (2, 3), "cell
          "labels": "off", "step": True, "output": "elsewhere", "frame": "square", "rotation": "cw", "points": 80,
          "prefer": "auxetic", "merge": "edge", "fit": "none", "repair_target_deg": 20.0, "max_angle_deg": 40.0,
          "progress": False, "joint_overrides": {"clearance_mm": 0.4}, "clean_stale": False, "jobs": 2,
-         "pick": (1, 2), "min_anchor_angle": 30.0, "min_hinge_radius": 0.0}
+         "pick": (1, 2), "min_anchor_angle": 30.0, "min_hinge_radius": 0.0,
+         "fit_keep_range": 0.5}
 
 
 def _without(row: dict, *keys: str) -> dict:

@@ -143,6 +143,9 @@ def add_merge_fit_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--min-hinge-radius", type=finite_float, default=0.04, metavar="R",
                    help="least hinge neighbourhood, times the square root of the tile's area (default 0.04; "
                         "0: none): a disc of this radius inside the tile near each anchor")
+    p.add_argument("--fit-keep-range", type=finite_float, default=0.9, metavar="F",
+                   help="the share of the unfitted pair's collision-free range the fit must keep (default 0.9; "
+                        "0: the fit may cost any range, 1: none); the fit is weakened until it does")
 
 
 def add_frame_options(p: argparse.ArgumentParser) -> None:

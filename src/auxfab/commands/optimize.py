@@ -139,7 +139,8 @@ def run(args: argparse.Namespace) -> int:
     check_not_an_input(args, ("-o", args.output), ("--plot", args.plot))
     source = resolve(args.inputs, pick=args.pick)  # optimize resamples once, to --points
     options = OptimizeOptions(args.frame, args.rotation, args.points, args.prefer, args.merge, args.fit,
-                              args.s2_anchor_shift, args.target_angle, args.min_anchor_angle, args.min_hinge_radius)
+                              args.s2_anchor_shift, args.target_angle, args.min_anchor_angle, args.min_hinge_radius,
+                              args.fit_keep_range)
     result = optimized(source, options)
     if args.target_angle is not None:
         rep = result.tessellation.metadata.get("repair", {})

@@ -108,6 +108,7 @@ def run(args: argparse.Namespace) -> int:
         fit=args.fit,
         min_anchor_angle=args.min_anchor_angle,
         min_hinge_radius=args.min_hinge_radius,
+        fit_keep_range=args.fit_keep_range,
         progress=not args.quiet,
         jobs=args.jobs,
     )

@@ -39,6 +39,9 @@ class OptimizeOptions:
     min_hinge_radius : float
         Least hinge neighbourhood of each tile, times ``sqrt(A)``: a disc of this radius inside the
         tile near each anchor (0: only the angle).
+    fit_keep_range : float
+        The share of the unfitted contour's collision-free range the fit must keep (0: any); the fit
+        is weakened until it does.
     """
 
     frame: str = "auto"
@@ -51,6 +54,7 @@ class OptimizeOptions:
     target_angle: float | None = None
     min_anchor_angle: float = 20.0
     min_hinge_radius: float = 0.04
+    fit_keep_range: float = 0.9
 
     def __post_init__(self) -> None:
         from .errors import InvalidTessellation
@@ -61,6 +65,9 @@ class OptimizeOptions:
         if not 0.0 <= self.min_hinge_radius <= 0.08:
             raise InvalidTessellation(f"min_hinge_radius {self.min_hinge_radius!r} is out of range; give 0 to "
                                       f"0.08 times the square root of the tile's area (0.04 is the default)")
+        if not 0.0 <= self.fit_keep_range <= 1.0:
+            raise InvalidTessellation(f"fit_keep_range {self.fit_keep_range!r} is out of range; give a share "
+                                      f"from 0 (the fit may cost any range) to 1 (none; 0.9 is the default)")
 
     @property
     def limits(self) -> CornerLimits:

@@ -357,6 +357,11 @@ class OptimizeReport:
     corners : mapping or None
         What the corner constraint did (:class:`auxfab.design.fabricable.CornerReport`):
         ``turned_deg``, ``met``, ``short``.
+    fit_range : mapping or None
+        After a fit (``"range"``): the collision-free per-tile range of the
+        closed 4 x 4 patch before and after it (``unfitted_deg``,
+        ``fitted_deg``, up to 45), the fit's weight kept (``fit_weight``, 1:
+        the whole fit) and ``keep``, the share of the range the fit may not go below.
     minima : mapping or None
         Each tile's fabricability measures by name
         (:class:`auxfab.design.fabricable.TileMinima`): corner angles at the
@@ -381,6 +386,7 @@ class OptimizeReport:
     merge: str | None = None
     fit: str | None = None
     corners: Mapping[str, Any] | None = None
+    fit_range: Mapping[str, Any] | None = None
     minima: Mapping[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
@@ -403,6 +409,8 @@ class OptimizeReport:
             doc["fit"] = self.fit
         if self.corners is not None:
             doc["corners"] = dict(self.corners)
+        if self.fit_range is not None:
+            doc["range"] = dict(self.fit_range)
         if self.minima is not None:
             doc["minima"] = dict(self.minima)
         return doc
@@ -418,7 +426,7 @@ class OptimizeReport:
                    pair("cdd_before"), pair("cdd_after"), doc["iterations"], doc["seconds"],
                    pair("iou") if "iou" in doc else None, doc.get("rotation"), doc.get("rotation_auto"),
                    tuple(doc["lambda_edges"]) if "lambda_edges" in doc else None, doc.get("merge"),
-                   doc.get("fit"), doc.get("corners"), doc.get("minima"))
+                   doc.get("fit"), doc.get("corners"), doc.get("range"), doc.get("minima"))
 
 
 @dataclass(frozen=True)

@@ -267,8 +267,6 @@ TURN_REGION = 0.3
 #: Each round raises the least angle of a corner still short of its limits by this many degrees.
 ANGLE_STEP = 8.0
 ROUNDS = 6
-#: Each round turns edge ends over a region this much longer (times TURN_REGION).
-REGION_GROWTH = 0.25
 
 
 @dataclass(frozen=True)
@@ -294,36 +292,82 @@ class CornerReport:
 
 
 def shortfalls(points: np.ndarray, anchors, corners: np.ndarray,
-               limits: CornerLimits) -> tuple[list[tuple[int, int]], float]:
-    """The corners ``(tile, k)`` (tile 1 or 2) of T1 ``points (N, 2)`` and its swap short of ``limits``,
-    and how far short they are in all (the relative shortfalls of angle and radius, summed)."""
+               limits: CornerLimits) -> tuple[dict[tuple[int, int], tuple[float, float]], float]:
+    """The corners ``(tile, k)`` (tile 1 or 2) of T1 ``points (N, 2)`` and its swap short of ``limits``, each
+    with its angle (degrees) and hinge neighbourhood (times sqrt(A)), and how far short they are in all
+    (the relative shortfalls of angle and radius, summed)."""
     from ..core.tiling import t2_contour
 
     t2 = t2_contour(points, anchors, corners)
     # t2_contour starts at P0; its anchors are where the swapped edges meet (T2 edge k is T1 edge k + 2)
     lengths = [(anchors[(k + 1) % 4] - anchors[k]) % len(points) for k in range(4)]
     t2_anchors = np.concatenate([[0], np.cumsum([lengths[(k + 2) % 4] for k in range(3)])]) % len(t2)
-    short, score = [], 0.0
+    short, score = {}, 0.0
     for tile, (p, a) in enumerate(((np.asarray(points, float), anchors), (t2, t2_anchors)), start=1):
         got = measure(p, a)
         for k in range(4):
-            gap = (max(0.0, 1.0 - got.corner_angle[k] / limits.angle) if limits.angle > 0 else 0.0) + \
-                  (max(0.0, 1.0 - got.hinge_radius[k] / limits.radius) if limits.radius > 0 else 0.0)
+            angle, radius = got.corner_angle[k], got.hinge_radius[k]
+            gap = (max(0.0, 1.0 - angle / limits.angle) if limits.angle > 0 else 0.0) + \
+                  (max(0.0, 1.0 - radius / limits.radius) if limits.radius > 0 else 0.0)
             if gap > 1e-9:
-                short.append((tile, k))
+                short[(tile, k)] = (angle, radius)
                 score += gap
     return short, score
+
+
+def swell_ends(points: np.ndarray, anchors, swells: np.ndarray, root: float) -> np.ndarray:
+    """``points (N, 2)`` with each edge end moved along T1's outward normal by ``swells (4, 2)`` (distances).
+
+    The move rises from 0 beyond the corner's ray (:data:`SWELL_START`
+    ``* root`` along the edge, so the corner angles stay) to its full size
+    at :data:`SWELL_INNER` ``* root``, holds to
+    :data:`HINGE_REACH` ``* root`` and fades out by twice that (at most 0.45
+    of the edge): a stalk at an anchor widens where the hinge neighbourhood
+    is measured.
+    """
+    p = np.array(points, float)
+    n = len(p)
+    for k in range(4):
+        if not swells[k].any():
+            continue
+        idx = np.arange(anchors[k], anchors[k] + (anchors[(k + 1) % 4] - anchors[k]) % n + 1) % n
+        e = p[idx]
+        tangent = np.gradient(e, axis=0)
+        normal = np.stack([tangent[:, 1], -tangent[:, 0]], axis=1)  # the right of a CCW walk: outward
+        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+        s = _arc(e)
+        length = s[-1]
+        move = np.zeros(len(e))
+        for end, along in enumerate((s, length - s)):
+            reach = min(HINGE_REACH * root, 0.225 * length)
+            # past the point that sets the corner's ray, so the ray stays
+            ray_point = float(along[along >= min(RAY_ARC * root, length)].min())
+            start = max(min(SWELL_START * root, 0.25 * reach), ray_point)
+            inner = max(min(SWELL_INNER * root, 0.5 * reach), 1.5 * start)
+            rise = np.sin(0.5 * np.pi * np.clip((along - start) / (inner - start), 0.0, 1.0)) ** 2
+            move += swells[k, end] * rise * _weights(along, reach, 2.0 * reach)
+        p[idx] = e + move[:, None] * normal
+    p[list(anchors)] = np.asarray(points, float)[list(anchors)]
+    return p
+
+
+#: Where the swell of an edge end starts (beyond the corner's ray, RAY_ARC) and reaches its full size
+#: (times sqrt(A)).
+SWELL_START = 1.5 * RAY_ARC
+SWELL_INNER = 0.09
 
 
 def open_corners(points: np.ndarray, anchors, corners: np.ndarray, rotation: str,
                  limits: CornerLimits = CornerLimits()) -> tuple[np.ndarray, CornerReport]:
     """T1 ``points (N, 2)`` with every corner of T1 and T2 at least ``limits``, still exact and deployable.
 
-    Rounds of :func:`spread_rays` at both lattice vertices, :func:`turn_ends`
-    and :func:`auxfab.design.deployable.enforce_deployable`; a corner still
-    short of its angle or its hinge neighbourhood asks for
-    :data:`ANGLE_STEP` more degrees in the next round.  A round whose result
-    is not a valid tiling is tried with half the turns, then dropped.
+    Rounds of :func:`spread_rays` at both lattice vertices, :func:`turn_ends`,
+    :func:`swell_ends` and :func:`auxfab.design.deployable.enforce_deployable`:
+    a corner short of its angle asks for :data:`ANGLE_STEP` more degrees in
+    the next round, one short of its hinge neighbourhood (a stalk at the
+    anchor, which a wider angle does not widen) for its sides to move apart
+    by the shortfall.  A round whose result is not a valid tiling is tried
+    with half the changes, then dropped; the round closest to the limits is kept.
 
     Returns
     -------
@@ -332,37 +376,65 @@ def open_corners(points: np.ndarray, anchors, corners: np.ndarray, rotation: str
     report : CornerReport
     """
     from ..core.geometry import signed_area
-    from ..core.tiling import tiling_is_valid
-    from .deployable import enforce_deployable
 
     p0 = np.asarray(points, float)
-    short, score = shortfalls(p0, anchors, corners, limits) if limits.active else ([], 0.0)
+    short, score = shortfalls(p0, anchors, corners, limits) if limits.active else ({}, 0.0)
     if not short:
         return p0, CornerReport(0.0, True)
     root = float(np.sqrt(abs(signed_area(p0))))
     arc = RAY_ARC * root
     least = {(t, k): np.radians(limits.angle + 1.0) for t in (1, 2) for k in range(4)}
+    swell = {(t, k): 0.0 for t in (1, 2) for k in range(4)}
     best, best_short, best_score, turned = p0, short, score, 0.0
-    for round_ in range(ROUNDS):
-        for key in short:
-            least[key] = min(least[key] + np.radians(ANGLE_STEP), np.radians(80.0))
-        # a corner short of its hinge neighbourhood is often a thin arm: later rounds turn longer ends
-        region = TURN_REGION * root * (1.0 + REGION_GROWTH * round_)
+    for _ in range(ROUNDS):
+        for key, (angle, radius) in short.items():
+            if angle < limits.angle or angle < 45.0:
+                least[key] = min(least[key] + np.radians(ANGLE_STEP), np.radians(80.0))
+            if radius < limits.radius:
+                swell[key] += SWELL_GAIN * (limits.radius - radius) * root
         turns = _turns(ray_angles(p0, anchors, arc), least)
-        for scale in (1.0, 0.5):
-            p = enforce_deployable(turn_ends(p0, anchors, scale * turns, arc, region), anchors, rotation,
-                                   corners)[0]
-            if tiling_is_valid(p, anchors, corners):
-                break
-        else:
+        p = _round(p0, anchors, corners, rotation, (turns, _swells(swell), arc, root))
+        if p is None:
             continue
         short, score = shortfalls(p, anchors, corners, limits)
         if score < best_score:
-            best, best_short, best_score, turned = p, short, score, float(np.degrees(np.abs(scale * turns).max()))
+            best, best_short, best_score, turned = p, short, score, float(np.degrees(np.abs(turns).max()))
         if not short:
             break
     names = tuple(f"T{t} P{k}" for t, k in best_short)
     return best, CornerReport(turned, not best_short, names)
+
+
+#: How much of a hinge neighbourhood's shortfall each round moves a stalk's sides apart by.
+SWELL_GAIN = 1.25
+
+
+def _round(p0: np.ndarray, anchors, corners: np.ndarray, rotation: str, change: tuple) -> np.ndarray | None:
+    """One round of :func:`open_corners`: ``p0`` turned and swelled by ``change``, deployable; None when
+    neither the change nor half of it gives a valid tiling."""
+    from ..core.tiling import tiling_is_valid
+    from .deployable import enforce_deployable
+
+    turns, swells, arc, root = change
+    for scale in (1.0, 0.5):
+        p = turn_ends(p0, anchors, scale * turns, arc, TURN_REGION * root)
+        p = swell_ends(p, anchors, scale * swells, root)
+        p = enforce_deployable(p, anchors, rotation, corners)[0]
+        if tiling_is_valid(p, anchors, corners):
+            return p
+    return None
+
+
+def _swells(swell: dict) -> np.ndarray:
+    """Moves ``(4, 2)`` of the edge ends along T1's outward normal for each corner's ``swell``: a corner's
+    two rays move out of it (T2's corners run along T1's edges the other way)."""
+    out = np.zeros((4, 2))
+    for vertex in (0, 1):
+        for i, corner in enumerate(CORNERS[vertex]):
+            amount = swell[corner] * (1.0 if corner[0] == 1 else -1.0)
+            for e, end in (RAYS[vertex][i], RAYS[vertex][(i + 1) % 4]):
+                out[e, end] += amount
+    return out
 
 
 def _turns(rays: np.ndarray, least: dict) -> np.ndarray:

@@ -38,7 +38,6 @@ import numpy as np
 from ..core.errors import InternalError, InvalidTessellation, OptimizationError, internal
 from ..core.geometry import is_simple, perimeter, signed_area
 from ..core.model import FAMILIES, Frame, Shape, Tessellation
-from ..core.options import CornerLimits
 from ..core.records import OptimizeOptions, OptimizeReport
 from ..core.tiling import swap_edges, t2_contour, tiling_is_valid
 from .deployable import contour_heuristic, enforce_deployable
@@ -211,8 +210,8 @@ def optimize_stages(tess: Tessellation, options: OptimizeOptions = OptimizeOptio
 
     # 5. contour deployability (the paper's heuristic, then exact enforcement); 6. the fit, then step 5 again
     # 7. the corner constraint: no needle at an anchor, room for a ring seat or a bridge root there
-    heur, iterations, final, blend, anchors, blended, opened, (dt_contour, dt_fit, dt_corners) = _contour_and_fit(
-        merged, merged_anchors, (rotation, corners, alpha0, max_iterations), fitting, blended, total, options.limits)
+    heur, iterations, final, blend, anchors, blended, opened, span, (dt_contour, dt_fit, dt_corners) = \
+        _contour_and_fit(merged, merged_anchors, (rotation, corners, alpha0, max_iterations), fitting, blended, options)
     with internal("T1 or T2 after the contour step"):
         t1 = Shape(final, anchors, s1.name)
         t2 = swap_edges(t1, name=s2.name)
@@ -231,7 +230,7 @@ def optimize_stages(tess: Tessellation, options: OptimizeOptions = OptimizeOptio
         seconds={"frame": t_frame - t_start, "merge": t_merge - t_frame, "contour": dt_contour, "fit": dt_fit,
                  "corners": dt_corners, "total": time.perf_counter() - t_start}, iou=iou, rotation=rotation,
         depdis_by_rotation=depdis_by_rotation, lam_edges=tuple(float(x) for x in blended.lams), merge=merge,
-        fit="inputs" if fitting else "none", corners=opened.to_dict())
+        fit="inputs" if fitting else "none", corners=opened.to_dict(), fit_range=span)
     ap = t1.anchor_points
     out = Tessellation(t1, t2, rotation=rotation, frame=Frame(family, ap[1] - ap[0], ap[3] - ap[0]),
                        metadata=_provenance(tess.metadata), units=tess.units)
@@ -303,32 +302,91 @@ def _deployable(points: np.ndarray, anchors, rotation: str, corners: np.ndarray,
 
 
 def _contour_and_fit(merged: np.ndarray, anchors, contour: tuple, inputs: tuple | None, blended,
-                     total: int, limits: CornerLimits) -> tuple:
+                     options: OptimizeOptions) -> tuple:
     """Steps 5 to 7: ``(heuristic, iterations, final, blend, anchors, merge result, corner report,
-    (seconds, seconds, seconds))``.
+    range record or None, (seconds, seconds, seconds))``.
 
     With ``inputs`` (S1, S2 and the figures ``((M1, 2), (M2, 2))`` they should
     read as), T1's contour moves towards the figures from the deployable
     contour (a valid tiling, which the merged contour need not be), and
     step 5 runs again for the edges the fit moved; E_sim is then the fitted
     contour's (against S1 and S2).  Step 7 opens the corners short of
-    ``limits`` (:func:`auxfab.design.fabricable.open_corners`).
+    the options' ``limits`` (:func:`auxfab.design.fabricable.open_corners`);
+    after a fit, :func:`_keep_range` holds the collision-free range.
     """
     from .fit import fit_to_inputs
 
     t0 = time.perf_counter()
     heur, iterations, final, blend = _deployable(merged, anchors, *contour)
     t1 = time.perf_counter()
+    unfitted = None
     if inputs is not None:
         corners = contour[1]
-        moved = fit_to_inputs(final, anchors, corners, inputs[2][0], inputs[2][1], count=FIT_POINTS_FACTOR * total)
+        unfitted = (final, anchors)
+        count = FIT_POINTS_FACTOR * len(merged)
+        moved = fit_to_inputs(final, anchors, corners, inputs[2][0], inputs[2][1], count=count)
         anchors = moved.anchors
         blended = _rescored(blended, inputs[0], inputs[1], moved.points, anchors, corners)
         heur, iterations, final, blend = _deployable(moved.points, anchors, *contour)
     t2 = time.perf_counter()
-    final, opened = open_corners(final, anchors, contour[1], contour[0], limits)
-    return (heur, iterations, final, blend, anchors, blended, opened,
+    span = None
+    if unfitted is None:
+        final, opened = open_corners(final, anchors, contour[1], contour[0], options.limits)
+    else:
+        final, opened, span = _keep_range(unfitted, final, anchors, contour, options)
+    return (heur, iterations, final, blend, anchors, blended, opened, span,
             (t1 - t0, t2 - t1, time.perf_counter() - t2))
+
+
+#: The collision-free range is measured on a 4 x 4 patch up to this per-tile angle (degrees), as the
+#: deploy check does by default; the fit's weight is bisected this many times when it costs range.
+RANGE_DEG = 45.0
+RANGE_BISECTIONS = 4
+
+
+def _free_range(points: np.ndarray, anchors, rotation: str) -> float:
+    """The collision-free per-tile range (degrees) of the closed 4 x 4 patch of T1 ``points (N, 2)``."""
+    from ..core.tiling import dual_tessellation
+    from ..mechanism.kinematics import max_free_angle
+
+    with internal("T1 while its range is measured"):
+        tess = dual_tessellation(Shape(points, anchors), rotation=rotation)
+    return float(np.degrees(max_free_angle(tess, 4, 4, RANGE_DEG).angle))
+
+
+def _keep_range(unfitted: tuple, fitted: np.ndarray, anchors, contour: tuple,
+                options: OptimizeOptions) -> tuple[np.ndarray, Any, dict]:
+    """Step 7 after a fit, with the collision-free range held to ``options.fit_keep_range`` of the
+    unfitted contour's: ``(T1's contour, corner report, range record)``.
+
+    When the fitted contour (its corners opened) keeps less, the fit's weight
+    ``t`` (the contour ``(1 - t) * unfitted + t * fitted``, made deployable and
+    its corners opened again) is bisected for the largest that keeps it.
+    """
+    from ..core.model import resample
+
+    rotation, corners, limits, keep = contour[0], contour[1], options.limits, options.fit_keep_range
+    with internal("T1 before the fit"):
+        base = resample(Shape(*unfitted), len(fitted))
+    before = _free_range(unfitted[0], unfitted[1], rotation)
+
+    def at(t: float) -> tuple[np.ndarray, Any, float]:
+        p = fitted if t == 1.0 else _deployable((1.0 - t) * base.points + t * fitted, anchors, *contour)[2]
+        p, opened = open_corners(p, anchors, corners, rotation, limits)
+        return p, opened, _free_range(p, anchors, rotation)
+
+    best, weight = at(1.0), 1.0
+    if keep > 0.0 and best[2] < keep * before - 1e-9 and tuple(base.anchors) == tuple(anchors):
+        lo, hi, best, weight = 0.0, 1.0, at(0.0), 0.0
+        for _ in range(RANGE_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            trial = at(mid)
+            lo, hi = (mid, hi) if trial[2] >= keep * before - 1e-9 else (lo, mid)
+            if lo == mid:
+                best, weight = trial, mid
+    record = {"unfitted_deg": round(before, 3), "fitted_deg": round(best[2], 3), "fit_weight": weight,
+              "keep": keep}
+    return best[0], best[1], record
 
 
 #: The fit works on this many times the merge's points: an input's features need finer points than the
