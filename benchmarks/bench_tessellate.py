@@ -13,7 +13,9 @@ full optimize (the winner's fit not counted); it is the same on any machine, the
 
 ``angle``, ``r`` and ``split`` are the fabricability minima over both tiles
 (:mod:`auxfab.design.fabricable`, ``docs/fabricable.md``): the least interior angle at an anchor
-(degrees), the least hinge neighbourhood and the least erosion that splits a tile (times sqrt(A)).
+(degrees), the least hinge neighbourhood and the least erosion that splits a tile (times sqrt(A));
+``boundary`` the Hausdorff distance of each figure's outline from its tile's (times sqrt(A), after the
+fit), ``range`` the closed patch's collision-free range before and after the fit (degrees per tile).
 
 ``lambda`` is the merge's λ of each edge of T1 (edges 0 to 3; all four equal with ``--merge scalar``,
 the paper's single λ).
@@ -82,6 +84,8 @@ def case(label: str, specs: list[str], partner: str = "auto", merge: str = "scal
     print(f"{label:<13} {seconds:6.2f} s (cpu {cpu:5.2f} s, {optimizes:2d} optimizes)  E_sim {rep['e_sim']:.3f}  "
           f"CDD {c:.0e}  FDD {max(rep['fdd_after']):.1e}  lambda {lams}  IoU " + " ".join(f"{x:.3f}" for x in ious)
           + f"  angle {fab[0]:5.1f}  r {fab[1]:.3f}  split {fab[2]:.3f}"
+          + ("  boundary " + "/".join(f"{x:.3f}" for x in rep["boundary"]) if rep.get("boundary") else "")
+          + (f"  range {rep['range']['unfitted_deg']:.1f}->{rep['range']['fitted_deg']:.1f}" if rep.get("range") else "")
           + (f"  partner {partner_name}" if partner_name else ""), flush=True)
     FABRICABLE.append(fab)
     return ious

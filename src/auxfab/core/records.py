@@ -357,6 +357,11 @@ class OptimizeReport:
     corners : mapping or None
         What the corner constraint did (:class:`auxfab.design.fabricable.CornerReport`):
         ``turned_deg``, ``met``, ``short``.
+    boundary : (float, float) or None
+        After a fit: the symmetric Hausdorff distance between each figure
+        (S1, S2) in its best pose and its tile, over the square root of the
+        tile's area (:func:`auxfab.design.similarity.posed_boundary`): a thin
+        limb the fit lost shows here, where area IoU hardly sees it.
     fit_range : mapping or None
         After a fit (``"range"``): the collision-free per-tile range of the
         closed 4 x 4 patch before and after it (``unfitted_deg``,
@@ -386,6 +391,7 @@ class OptimizeReport:
     merge: str | None = None
     fit: str | None = None
     corners: Mapping[str, Any] | None = None
+    boundary: tuple[float, float] | None = None
     fit_range: Mapping[str, Any] | None = None
     minima: Mapping[str, Any] | None = None
 
@@ -409,6 +415,8 @@ class OptimizeReport:
             doc["fit"] = self.fit
         if self.corners is not None:
             doc["corners"] = dict(self.corners)
+        if self.boundary is not None:
+            doc["boundary"] = list(self.boundary)
         if self.fit_range is not None:
             doc["range"] = dict(self.fit_range)
         if self.minima is not None:
@@ -426,7 +434,8 @@ class OptimizeReport:
                    pair("cdd_before"), pair("cdd_after"), doc["iterations"], doc["seconds"],
                    pair("iou") if "iou" in doc else None, doc.get("rotation"), doc.get("rotation_auto"),
                    tuple(doc["lambda_edges"]) if "lambda_edges" in doc else None, doc.get("merge"),
-                   doc.get("fit"), doc.get("corners"), doc.get("range"), doc.get("minima"))
+                   doc.get("fit"), doc.get("corners"), pair("boundary") if "boundary" in doc else None,
+                   doc.get("range"), doc.get("minima"))
 
 
 @dataclass(frozen=True)

@@ -40,6 +40,8 @@ __all__ = [
     "CornerLimits",
     "corner_angles",
     "hinge_radius",
+    "hinge_disc",
+    "thinnest_place",
     "split_erosion",
     "measure",
     "spread_rays",
@@ -127,9 +129,27 @@ def corner_angles(points: np.ndarray, anchors, arc: float | None = None) -> np.n
     return np.degrees(np.mod([rays[(k - 1) % 4, 1] - rays[k, 0] for k in range(4)], 2 * np.pi))
 
 
-def hinge_radius(points: np.ndarray, anchor: np.ndarray, reach: float, rings: int = 16,
-                 spokes: int = 64) -> float:
-    """Radius of the widest disc inside ``points (N, 2)`` centred within ``reach`` of ``anchor (2,)``.
+def hinge_radius(points: np.ndarray, anchor: np.ndarray, reach: float) -> float:
+    """Radius of the widest disc inside ``points (N, 2)`` centred within ``reach`` of ``anchor (2,)``."""
+    return hinge_disc(points, anchor, reach)[1]
+
+
+def thinnest_place(points: np.ndarray, anchors) -> tuple[np.ndarray, float, int]:
+    """``(centre (2,), radius, k)``: the hinge neighbourhood disc of the tile's thinnest corner ``P_k``
+    (what a preview marks)."""
+    from ..core.geometry import signed_area
+
+    p = np.asarray(points, float)
+    reach = HINGE_REACH * float(np.sqrt(abs(signed_area(p))))
+    discs = [hinge_disc(p, p[a], reach) for a in anchors]
+    k = int(np.argmin([r for _, r in discs]))
+    return discs[k][0], discs[k][1], k
+
+
+def hinge_disc(points: np.ndarray, anchor: np.ndarray, reach: float, rings: int = 16,
+               spokes: int = 64) -> tuple[np.ndarray, float]:
+    """``(centre (2,), radius)`` of the widest disc inside ``points (N, 2)`` centred within ``reach`` of
+    ``anchor (2,)``.
 
     Centres are tried on a polar grid about the anchor (``rings * spokes`` of
     them), then the best is refined on a finer grid about it.
@@ -154,8 +174,8 @@ def hinge_radius(points: np.ndarray, anchor: np.ndarray, reach: float, rings: in
         return float(d[i]), c[inside][i]
 
     r0, c0 = best(a, reach)
-    r1, _ = best(c0, 2 * reach / rings)
-    return max(r0, r1)
+    r1, c1 = best(c0, 2 * reach / rings)
+    return (c1, r1) if r1 > r0 else (c0, r0)
 
 
 def split_erosion(points: np.ndarray, cap: float, steps: int = 14) -> float:
@@ -390,7 +410,9 @@ def open_corners(points: np.ndarray, anchors, corners: np.ndarray, rotation: str
         for key, (angle, radius) in short.items():
             if angle < limits.angle or angle < 45.0:
                 least[key] = min(least[key] + np.radians(ANGLE_STEP), np.radians(80.0))
-            if radius < limits.radius:
+            # a stalk (a wide angle, a thin neighbourhood) is swelled; a needle is opened first (a swell beyond
+            # its tip would hang a bulb on it, and a bridge's neck root sits at the tip)
+            if radius < limits.radius and angle >= limits.angle + ANGLE_STEP:
                 swell[key] += SWELL_GAIN * (limits.radius - radius) * root
         turns = _turns(ray_angles(p0, anchors, arc), least)
         p = _round(p0, anchors, corners, rotation, (turns, _swells(swell), arc, root))

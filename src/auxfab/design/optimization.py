@@ -167,7 +167,6 @@ def optimize_stages(tess: Tessellation, options: OptimizeOptions = OptimizeOptio
     from ..core.model import resample
     from .deform import deform_to_template
     from .merge import contour_of, match_anchors, search_lambda
-    from .similarity import posed_iou
 
     frame, points, merge, fit = options.frame, options.points, options.merge, options.fit
     t_start = time.perf_counter()
@@ -216,8 +215,7 @@ def optimize_stages(tess: Tessellation, options: OptimizeOptions = OptimizeOptio
         t1 = Shape(final, anchors, s1.name)
         t2 = swap_edges(t1, name=s2.name)
 
-    # the merge can turn a tile away from its input's pose: the alignment starts from the best coarse rotation
-    iou = (posed_iou(figures[0], t1.points), posed_iou(figures[1], t2.points))
+    iou, boundary = _likeness(figures, (t1, t2), fitting is not None)
     cdd_after = [cdd(t1, rotation), cdd(t2, opposite(rotation))]
     if max(cdd_after) != 0.0:  # pragma: no cover - enforce_deployable guarantees it
         raise InternalError(f"CDD after optimization is {cdd_after}, expected 0")
@@ -230,7 +228,7 @@ def optimize_stages(tess: Tessellation, options: OptimizeOptions = OptimizeOptio
         seconds={"frame": t_frame - t_start, "merge": t_merge - t_frame, "contour": dt_contour, "fit": dt_fit,
                  "corners": dt_corners, "total": time.perf_counter() - t_start}, iou=iou, rotation=rotation,
         depdis_by_rotation=depdis_by_rotation, lam_edges=tuple(float(x) for x in blended.lams), merge=merge,
-        fit="inputs" if fitting else "none", corners=opened.to_dict(), fit_range=span)
+        fit="inputs" if fitting else "none", corners=opened.to_dict(), fit_range=span, boundary=boundary)
     ap = t1.anchor_points
     out = Tessellation(t1, t2, rotation=rotation, frame=Frame(family, ap[1] - ap[0], ap[3] - ap[0]),
                        metadata=_provenance(tess.metadata), units=tess.units)
@@ -241,6 +239,17 @@ def optimize_stages(tess: Tessellation, options: OptimizeOptions = OptimizeOptio
     out = out.replace(metadata={**out.metadata, "report": report.to_dict()})
     return OptimizationResult(out, s1, s2a, corners, (d1.arap, d2.arap), (d1.recovered, d2.recovered),
                               merged, merged_anchors, heur, blend, match.shift, report)
+
+
+def _likeness(figures: tuple, tiles: tuple[Shape, Shape], fitted: bool) -> tuple[tuple, tuple | None]:
+    """The IoU of each figure with its tile and, after a fit, their outlines' distance (Hausdorff)."""
+    from .similarity import posed_boundary, posed_iou
+
+    # the merge can turn a tile away from its input's pose: the alignment starts from the best coarse rotation
+    iou = (posed_iou(figures[0], tiles[0].points), posed_iou(figures[1], tiles[1].points))
+    if not fitted:  # (the anchor search ranks its finalists unfitted, by IoU: the distance would cost it time)
+        return iou, None
+    return iou, (posed_boundary(figures[0], tiles[0].points), posed_boundary(figures[1], tiles[1].points))
 
 
 def _check_options(options: OptimizeOptions) -> None:

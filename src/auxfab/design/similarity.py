@@ -32,6 +32,7 @@ __all__ = [
     "iou",
     "silhouette_iou",
     "posed_iou",
+    "posed_boundary",
     "align",
     "valid_polygon",
     "anchored_iou",
@@ -421,3 +422,23 @@ class Reference:
 def similarity(a: np.ndarray, b: np.ndarray, start_a: int = 0, start_b: int = 0) -> Similarity:
     """Sim of contour ``b`` to reference ``a`` (``Insec`` penalizes either)."""
     return Reference.of(a, start_a).compare(b, start_b)
+
+
+def posed_boundary(source: np.ndarray, target: np.ndarray) -> float:
+    """How far the outlines of a silhouette and its tile lie apart, over the square root of the tile's area.
+
+    The symmetric Hausdorff distance between the tile ``target (M, 2)`` and
+    the silhouette ``source (N, 2)`` in its best pose (:func:`align`, areas
+    equal).  Area IoU hardly sees a thin limb lost (a leg, a fin, a sail);
+    this measure does: the limb's tip is as far from the tile as it is long.
+
+    >>> sq = np.array([[0, 0], [4, 0], [4, 1], [0, 1]], float)
+    >>> round(posed_boundary(sq, sq[:, ::-1]), 6)
+    0.0
+    """
+    import shapely
+
+    placed, _, _ = align(source, target)
+    a, b = shapely.LinearRing(placed), shapely.LinearRing(np.asarray(target, float))
+    size = np.sqrt(valid_polygon(target).area)
+    return float(shapely.hausdorff_distance(a, b, densify=0.05) / size)

@@ -23,66 +23,11 @@ import trimesh
 from auxfab.core.errors import FabricationError
 from auxfab.fab.fabrication import fabricate
 from auxfab.fab.joints import load_preset
-from conftest import mesh_section, run_main
-
-DUST = 1e-4  # mm²: a piece this small is the section's own rounding, not material
+from conftest import run_main
+from measure import thinnest_feature
 
 # s10: a generated rhombus-like pair (tests/generators.make_pair(10) on branch issue26-generator), optimized
 S10 = Path(__file__).parents[2] / "data" / "issue25_s10.json"
-
-
-def _polygons(g) -> list:
-    return [p for p in shapely.get_parts(g) if p.geom_type == "Polygon" and p.area > DUST]
-
-
-def _holes(g) -> int:
-    return sum(1 for p in _polygons(g) for r in p.interiors if shapely.Polygon(r).area > DUST)
-
-
-def thin_features(sec, w: float) -> list[tuple[str, object]]:
-    """``[(kind, piece)]`` of the section ``sec`` narrower than ``w`` (see the module docstring)."""
-    opened = sec.buffer(-w / 2, quad_segs=16).buffer(w / 2, quad_segs=16)
-    out = []
-    for g in _polygons(sec.difference(opened)):
-        far = max(opened.boundary.distance(shapely.Point(c)) for c in g.exterior.coords) if not opened.is_empty \
-            else np.inf
-        if not g.intersects(opened.buffer(1e-6)) or far > w / 2 + 0.01:
-            out.append(("strand", g))
-    for p in _polygons(sec):
-        eroded = p.buffer(-w / 2, quad_segs=16)
-        if len(_polygons(eroded)) > 1:
-            out.append(("neck", p))
-        if _holes(eroded) < _holes(p):
-            out.append(("wall", p))
-    return out
-
-
-def section_heights(mesh, above: float) -> list[float]:
-    """Heights just above, between and just below the mesh's vertex heights, over ``above``."""
-    z = np.unique(np.round(mesh.vertices[:, 2], 4))
-    out = []
-    for a, b in zip(z[:-1], z[1:]):
-        if b - a >= 1e-3:
-            d = min(0.01, (b - a) / 4)
-            out += [h for h in (a + d, (a + b) / 2, b - d) if h > above]
-    return out
-
-
-def thinnest_feature(mesh, minimum: float, above: float) -> tuple[float, float, str] | None:
-    """``(width, z, kind)`` of the mesh's thinnest feature under ``minimum`` (0.01 mm steps), or None."""
-    worst = None
-    for z in section_heights(mesh, above):
-        sec = mesh_section(mesh, z)
-        if sec.is_empty or not thin_features(sec, minimum):
-            continue
-        lo, hi = 0.0, minimum
-        while hi - lo > 0.01:
-            mid = 0.5 * (lo + hi)
-            lo, hi = (lo, mid) if thin_features(sec, mid) else (mid, hi)
-        kind = thin_features(sec, hi)[0][0] if thin_features(sec, hi) else "strand"
-        worst = min(worst or (np.inf, 0.0, ""), (round(hi, 3), round(float(z), 3), kind))
-    return worst
-
 
 def _written_parts(out: Path):
     man = json.loads((out / "manifest.json").read_text())

@@ -224,11 +224,14 @@ def _min_gap(geom: PatchGeometry, tiles: list, necks: _Necks, length: float) -> 
     return float(min_gap)
 
 
-def _sheet_polygon(necks: _Necks):
-    """The one-body sheet polygon (trimmed tiles and necks), small slivers of holes dropped."""
+def _sheet_polygon(necks: _Necks, minimum: float = 0.0):
+    """The one-body sheet polygon (trimmed tiles and necks), small slivers of holes dropped, without the
+    spikes thinner than the process ``minimum`` (mm: the nozzle or the kerf; :func:`_without_spikes`)."""
     import shapely
 
     sheet = close_cracks(shapely.union_all(necks.trimmed + necks.necks))  # no zero-width slits to cut
+    if minimum > 0:
+        sheet = _without_spikes(sheet, minimum)
     if sheet.geom_type == "MultiPolygon":  # slivers of the buffers (under 0.001 mm²) are dropped
         pieces = [g for g in sheet.geoms if g.area > 1e-3]
         sheet = pieces[0] if len(pieces) == 1 else sheet
@@ -240,6 +243,31 @@ def _sheet_polygon(necks: _Necks):
     sheet = shapely.Polygon(sheet.exterior, [r for r in sheet.interiors if shapely.Polygon(r).area > 1e-6])
     # vertices closer than a micrometre (where fillets meet trim arcs) would coincide in the solid's single precision
     return sheet.simplify(1e-3, preserve_topology=True)
+
+
+def _without_spikes(sheet, minimum: float):
+    """``sheet`` less every spike, sliver or island thinner than ``minimum``; the rest unmoved.
+
+    An opening by ``minimum`` (erode by half of it, dilate back) keeps what a
+    disc of that diameter covers.  Each piece it takes off that reaches more
+    than half of ``minimum`` past what it keeps (a tip sharper than about 60
+    degrees: a figure's sharp tip, the cusp where a trim arc meets a tile's
+    edge at a glancing angle) is removed, 0.02 mm past its root; the rounding
+    of a blunter corner reaches less and stays, and so does every other
+    point: the necks and their fillets keep their exact shape for the
+    finite-element check.
+    """
+    import shapely
+
+    opened = sheet.buffer(-minimum / 2, quad_segs=8).buffer(minimum / 2, quad_segs=8)
+    spikes = []
+    for g in shapely.get_parts(sheet.difference(opened)):
+        if g.geom_type != "Polygon" or g.area < 1e-6:
+            continue
+        reach = g.hausdorff_distance(g.intersection(opened.buffer(1e-6))) if g.intersects(opened) else math.inf
+        if reach > minimum / 2:
+            spikes.append(g)
+    return sheet.difference(shapely.union_all(spikes).buffer(0.02)) if spikes else sheet
 
 
 def _sheet_part(geom: PatchGeometry, necks: _Necks, hp: np.ndarray, thickness: float,

@@ -229,7 +229,7 @@ def _size_necks(geom: PatchGeometry, preset: JointPreset, tiles: list, hp: np.nd
         while auto_l and necks.min_corner < p["corner_width_factor"] * w and length * 1.1 <= max_length:
             length = math.ceil(length * 110) / 100
             necks = _neck_layout(geom, tiles, hp, w, length, quad)
-        sheet = _sheet_polygon(necks)
+        sheet = _sheet_polygon(necks, p["nozzle_mm"] if p["process"] == "print" else p["kerf_mm"])
         checks, field = _fe_checks(geom, tiles, necks, hp, sheet, w, length, load)
         worst = max(checks, key=lambda c: c.peak_strain)
         buckle = min(checks, key=lambda c: math.inf if c.buckling_safety is None else c.buckling_safety)
