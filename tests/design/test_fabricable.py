@@ -224,3 +224,15 @@ def test_the_fit_keeps_nine_tenths_of_the_collision_free_range():
 def test_a_drawn_pair_is_not_fitted_and_reports_no_range():
     tess, _ = needle_pair()
     assert "range" not in optimize(tess).metadata["report"]
+
+
+def test_a_strand_is_warned():
+    """The tessellations above have none (their least splitting erosion is 0.047 sqrt(A) over the benchmark's
+    pairs and singles); a dumbbell tile has one, measured and warned."""
+    left, right = shapely.box(0, 0, 1, 1), shapely.box(2, 0, 3, 1)
+    ring = np.asarray(shapely.union_all([left, right, shapely.box(0.9, 0.48, 2.1, 0.52)]).exterior.coords)[:-1]
+    anchors = tuple(int(i) for i in np.linspace(0, len(ring), 4, endpoint=False))
+    m = measure(ring, anchors)
+    assert m.split_erosion < 0.02
+    lines = limit_warnings({"T1": m.to_dict()}, CornerLimits(0.0, 0.0))
+    assert len(lines) == 1 and "strand" in lines[0] and lines[0].startswith("tile T1")

@@ -214,15 +214,16 @@ def measure(points: np.ndarray, anchors) -> TileMinima:
                       split_erosion(p, 0.25 * root) / root, root)
 
 
-def spread_rays(angles: np.ndarray, least: np.ndarray, sweeps: int = 400) -> np.ndarray:
+def spread_rays(angles: np.ndarray, least: np.ndarray, mobility: np.ndarray | None = None,
+                sweeps: int = 400) -> np.ndarray:
     """Turns ``(4,)`` (radians) of four rays so every gap between them is at least ``least (4,)``.
 
     ``angles (4,)`` are the rays in counter-clockwise order; gap ``i`` runs
     from ray ``i`` to ray ``i + 1`` (cyclic, the gaps sum to ``2 pi``).  A gap
-    short of its least pushes its two rays apart by halves of the shortfall,
-    sweep after sweep (a fixed number of sweeps: the same turns on any
-    machine); with ``sum(least) < 2 pi`` this converges to turns near the
-    smallest.
+    short of its least pushes its two rays apart by the shortfall, shared in
+    proportion to their ``mobility (4,)`` (default equal), sweep after sweep
+    (a fixed number of sweeps: the same turns on any machine); with
+    ``sum(least) < 2 pi`` this converges to turns near the smallest.
 
     >>> t = spread_rays(np.radians([0, 10, 180, 270]), np.radians([20, 20, 20, 20]))
     >>> np.degrees(t).round(3).tolist()
@@ -231,6 +232,7 @@ def spread_rays(angles: np.ndarray, least: np.ndarray, sweeps: int = 400) -> np.
     a = np.asarray(angles, float)
     # unwrapped, so a ray pushed past its neighbour shows as a negative gap, not as a full turn
     a = a[0] + np.concatenate([[0.0], np.cumsum(np.mod(np.diff(a), 2 * np.pi))])
+    m = np.ones(4) if mobility is None else np.asarray(mobility, float)
     turns = np.zeros(4)
     for _ in range(sweeps):
         moved = False
@@ -239,8 +241,9 @@ def spread_rays(angles: np.ndarray, least: np.ndarray, sweeps: int = 400) -> np.
             gap = a[j] + turns[j] - a[i] - turns[i] + (2 * np.pi if j == 0 else 0.0)
             short = least[i] - gap
             if short > 1e-12:
-                turns[i] -= 0.5 * short + 1e-12
-                turns[j] += 0.5 * short + 1e-12
+                share = m[i] / (m[i] + m[j])
+                turns[i] -= share * short + 1e-12
+                turns[j] += (1.0 - share) * short + 1e-12
                 moved = True
         if not moved:
             break
@@ -414,8 +417,8 @@ def open_corners(points: np.ndarray, anchors, corners: np.ndarray, rotation: str
             # its tip would hang a bulb on it, and a bridge's neck root sits at the tip)
             if radius < limits.radius and angle >= limits.angle + ANGLE_STEP:
                 swell[key] += SWELL_GAIN * (limits.radius - radius) * root
-        turns = _turns(ray_angles(p0, anchors, arc), least)
-        p = _round(p0, anchors, corners, rotation, (turns, _swells(swell), arc, root))
+        turns = _turns(ray_angles(p0, anchors, arc), least, rotation)
+        p = _round(p0, anchors, corners, rotation, (turns, _swells(swell, rotation), arc, root))
         if p is None:
             continue
         short, score = shortfalls(p, anchors, corners, limits)
@@ -447,24 +450,39 @@ def _round(p0: np.ndarray, anchors, corners: np.ndarray, rotation: str, change: 
     return None
 
 
-def _swells(swell: dict) -> np.ndarray:
-    """Moves ``(4, 2)`` of the edge ends along T1's outward normal for each corner's ``swell``: a corner's
-    two rays move out of it (T2's corners run along T1's edges the other way)."""
+#: How readily a ray at its edge's hinge turns, against 1 for the other ray of a corner.  An edge turned
+#: about its hinge by a turn that fades along it winds about the hinge, and its two tiles then pass close
+#: by each other when the patch opens (a bridged sheet's gaps close); every corner has one ray of each.
+HINGED_MOBILITY = 0.1
+
+
+def _hinged(rotation: str) -> int:
+    """Which end of T1's edges is at their hinge: the start (0) turning ccw, the end (1) turning cw."""
+    return 0 if rotation == "ccw" else 1
+
+
+def _swells(swell: dict, rotation: str) -> np.ndarray:
+    """Moves ``(4, 2)`` of the edge ends along T1's outward normal for each corner's ``swell``: the corner's
+    ray away from its hinge moves out of it by twice the swell (the hinged side stays, for the reason of
+    :data:`HINGED_MOBILITY`; T2's corners run along T1's edges the other way)."""
     out = np.zeros((4, 2))
     for vertex in (0, 1):
         for i, corner in enumerate(CORNERS[vertex]):
             amount = swell[corner] * (1.0 if corner[0] == 1 else -1.0)
             for e, end in (RAYS[vertex][i], RAYS[vertex][(i + 1) % 4]):
-                out[e, end] += amount
+                if end != _hinged(rotation):
+                    out[e, end] += 2.0 * amount
     return out
 
 
-def _turns(rays: np.ndarray, least: dict) -> np.ndarray:
-    """Turns ``(4, 2)`` of the edge ends for the rays ``(4, 2)`` so each corner gets its ``least`` angle."""
+def _turns(rays: np.ndarray, least: dict, rotation: str) -> np.ndarray:
+    """Turns ``(4, 2)`` of the edge ends for the rays ``(4, 2)`` so each corner gets its ``least`` angle,
+    mostly by the rays away from their hinges (:data:`HINGED_MOBILITY`)."""
     turns = np.zeros((4, 2))
     for vertex in (0, 1):
         a = np.array([rays[e, end] for e, end in RAYS[vertex]])
-        t = spread_rays(a, np.array([least[c] for c in CORNERS[vertex]]))
+        mobility = np.array([HINGED_MOBILITY if end == _hinged(rotation) else 1.0 for _, end in RAYS[vertex]])
+        t = spread_rays(a, np.array([least[c] for c in CORNERS[vertex]]), mobility)
         for (e, end), x in zip(RAYS[vertex], t):
             turns[e, end] = x
     return turns
@@ -475,10 +493,19 @@ def tile_minima(shapes) -> dict[str, dict]:
     return {s.name: measure(s.points, s.anchors).to_dict() for s in shapes}
 
 
+#: A tile that an erosion by this much (times sqrt(A)) splits carries a strand: 0.8 mm on a 40 mm cell.
+STRAND = 0.02
+
+
 def limit_warnings(minima: dict, limits: CornerLimits) -> list[str]:
-    """One line per tile corner of ``minima`` (from :func:`tile_minima`) short of ``limits``."""
+    """One line per tile corner of ``minima`` (from :func:`tile_minima`) short of ``limits``, and one per
+    tile with a strand (split by an erosion under :data:`STRAND`)."""
     lines = []
     for name, m in minima.items():
+        if m["split_erosion"] < STRAND:
+            lines.append(f"tile {name} has a strand or isthmus: an erosion by {m['split_erosion']:.3f} sqrt(A) "
+                         f"splits it (under {STRAND:g} sqrt(A), {2 * STRAND * 40:.1f} mm wide on a 40 mm cell); "
+                         f"the parts may break there")
         for k, (angle, radius) in enumerate(zip(m["corner_angle_deg"], m["hinge_radius"])):
             if angle < limits.angle - 1e-6 or radius < limits.radius - 1e-9:
                 lines.append(f"tile {name} at anchor P{k}: interior angle {angle:.1f} deg, hinge neighbourhood "

@@ -232,8 +232,12 @@ def _sheet_polygon(necks: _Necks, minimum: float = 0.0):
     sheet = close_cracks(shapely.union_all(necks.trimmed + necks.necks))  # no zero-width slits to cut
     if minimum > 0:
         sheet = _without_spikes(sheet, minimum)
-    if sheet.geom_type == "MultiPolygon":  # slivers of the buffers (under 0.001 mm²) are dropped
-        pieces = [g for g in sheet.geoms if g.area > 1e-3]
+    if sheet.geom_type == "MultiPolygon":
+        # crumbs are dropped: slivers of the buffers, and the bits of a tile's outline that a trim circle cuts
+        # off where the outline leaves the circle and comes back (they would fall out of the sheet); a
+        # tile cut loose is larger than a hundredth of the smallest tile
+        crumb = 0.01 * min(t.area for t in necks.trimmed)
+        pieces = [g for g in sheet.geoms if g.area > max(crumb, 1e-3)]
         sheet = pieces[0] if len(pieces) == 1 else sheet
     if sheet.geom_type != "Polygon":
         n = len(getattr(sheet, "geoms", []))
