@@ -85,7 +85,8 @@ def case(label: str, specs: list[str], partner: str = "auto", merge: str = "scal
           f"CDD {c:.0e}  FDD {max(rep['fdd_after']):.1e}  lambda {lams}  IoU " + " ".join(f"{x:.3f}" for x in ious)
           + f"  angle {fab[0]:5.1f}  r {fab[1]:.3f}  split {fab[2]:.3f}"
           + ("  boundary " + "/".join(f"{x:.3f}" for x in rep["boundary"]) if rep.get("boundary") else "")
-          + (f"  range {rep['range']['unfitted_deg']:.1f}->{rep['range']['fitted_deg']:.1f}" if rep.get("range") else "")
+          + (f"  range {rep['range']['unfitted_deg']:.1f}->{rep['range']['fitted_deg']:.1f}"
+             if rep.get("range") else "")
           + (f"  partner {partner_name}" if partner_name else ""), flush=True)
     FABRICABLE.append(fab)
     return ious
