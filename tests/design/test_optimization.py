@@ -152,7 +152,9 @@ def test_acceptance(results, label):
 
     polys = [shapely.Polygon(p) for _, p in patch_polygons(out, 4, 4)]
     total = sum(p.area for p in polys)
-    union = shapely.union_all(polys)
+    # noded on a grid of 1e-9 of the patch's size: a shared edge placed from two cells coincides only up to
+    # rounding, which one GEOS release unions into slivers and another into a tile standing apart
+    union = shapely.union_all(polys, grid_size=1e-9 * np.sqrt(total))
     assert abs(union.area - total) <= 1e-9 * total
     assert union.geom_type == "Polygon"
     holes = sum(shapely.Polygon(r).area for r in union.interiors)  # rounding slivers only
