@@ -6,7 +6,9 @@ held to their preset's ``min_wall_mm`` (two nozzle widths), as tests/fab/joints/
 does.  Printed meshes are cut into horizontal sections as a slicer does (:mod:`measure`); a cut sheet's
 ``layout.dxf`` is read back with ezdxf, its CUT and HOLES outlines combined by the even-odd rule as a
 laser does.  The pair is the README's knight and plane (DejaVu Sans, which CI installs), whose optimized
-tiles meet an anchor at 0.2 degrees without the corner constraint.
+tiles meet an anchor at 0.2 degrees without the corner constraint; its snap-ring T1 parts had a tunnel
+from the bed face to a ring cut (a notch whose mouth a ring disc spans: genus 1, refused) until such
+holes, too narrow for a nozzle to leave open, were filled.
 """
 
 from __future__ import annotations
@@ -47,14 +49,8 @@ def _drawing(path: Path):
     return reduce(lambda a, b: a.symmetric_difference(b), rings, shapely.Polygon())
 
 
-#: Known, not fixed: on this pair the snap-ring build refuses three T1 parts whose floor layer has a hole
-#: (genus 1 where its pins expect 0), with and without the corner constraint (left for the joints issue).
-KNOWN = {"snap-ring": "T1 parts of genus 1: a hole in the floor layer under a ring (pre-existing, unfixed)"}
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("joint", [pytest.param(j, marks=pytest.mark.xfail(strict=True, reason=KNOWN[j]))
-                                   if j in KNOWN else j for j in joint_presets()])
+@pytest.mark.parametrize("joint", joint_presets())
 def test_the_readme_path_writes_no_feature_under_the_process_minimum(pair_file, joint, tmp_path, capsys):
     out = tmp_path / joint
     code, _, err = run_main(capsys, "run", str(pair_file), "--joint", joint, "--grid", "3x3", "--quiet",

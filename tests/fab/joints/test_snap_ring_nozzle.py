@@ -108,3 +108,20 @@ def test_issue_25_a_wall_under_the_minimum_is_refused_and_the_fix_builds(square_
     fab = fabricate(square_tessellation, joint=preset.replace(ring_wall_mm=0.8 + by), grid=(2, 2), cell_mm=40.0,
                     height_mm=6.0)
     assert fab.info["checks"]["min_wall_mm"] >= 0.8
+
+
+def test_a_ring_disc_over_a_notch_leaves_no_hole_a_nozzle_cannot_keep_open():
+    """The knight/plane pair's T1 parts had a tunnel: a ring disc spanning the mouth of a narrow notch in the
+    tile enclosed its bottom (genus 1, the part refused).  Such a hole is filled; a wide one stays."""
+    from auxfab.fab.joints.snap_ring.tiles import _closed
+
+    tile = shapely.box(0, 0, 20, 20).difference(shapely.box(9.8, 10, 10.2, 20))  # a 0.4 mm notch from the top
+    disc = shapely.Point(10, 17).buffer(2.0)  # a ring disc over the notch's mouth region, not its bottom
+    footprint = shapely.union_all([tile, disc])
+    assert len(footprint.interiors) == 1  # the notch's bottom, enclosed
+    closed = _closed(footprint, 0.8)
+    assert not closed.interiors and closed.area == pytest.approx(footprint.area + shapely.Polygon(
+        footprint.interiors[0]).area)
+    wide = shapely.union_all([shapely.box(0, 0, 20, 20).difference(shapely.box(8, 10, 12, 20)),
+                              shapely.Point(10, 17).buffer(2.5)])
+    assert len(_closed(wide, 0.8).interiors) == len(wide.interiors) == 1

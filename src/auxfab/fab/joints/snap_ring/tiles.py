@@ -315,7 +315,7 @@ def _tile_solid(sec: _Section, k: int, centres: list[np.ndarray], dims: RingDims
     import shapely
 
     ring_discs = shapely.union_all([shapely.Point(q).buffer(dims.R, quad_segs=kits.quad) for q in centres])
-    footprint = shapely.union_all([sec.body, ring_discs])
+    footprint = _closed(shapely.union_all([sec.body, ring_discs]), dims.min_wall)
     body = extrude(footprint, dims.h)
     moves = [(float(q[0]), float(q[1]), 0.0) for q in centres]
     extra = []  # thin tips the ring cut leaves in its layer
@@ -340,6 +340,22 @@ def _tile_solid(sec: _Section, k: int, centres: list[np.ndarray], dims: RingDims
     footprint = footprint.difference(shapely.union_all([shapely.Point(q).buffer(dims.r_bore, quad_segs=kits.quad)
                                                         for q in centres]))
     return body, footprint, tuple((float(q[0]), float(q[1]), dims.r_bore) for q in centres)
+
+
+def _closed(footprint, minimum: float):
+    """``footprint`` with its holes narrower than ``minimum`` filled.
+
+    Where a ring disc spans the mouth of a narrow notch in the tile's outline, the union encloses the
+    notch's bottom: a hole no nozzle can leave open (the slicer closes it), which would make the part a
+    solid with a tunnel from its bed face to the ring cut.
+    """
+    import shapely
+
+    if footprint.geom_type != "Polygon" or not footprint.interiors:
+        return footprint
+    keep = [r for r in footprint.interiors
+            if 2 * shapely.maximum_inscribed_circle(shapely.Polygon(r), tolerance=0.01).length >= minimum]
+    return shapely.Polygon(footprint.exterior, keep)
 
 
 def _repairs(tiles: list[_Tile]) -> list[dict]:
