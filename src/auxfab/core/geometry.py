@@ -11,6 +11,7 @@ __all__ = [
     "is_simple",
     "perimeter",
     "rotation_matrix",
+    "turn_about",
     "resample_polyline",
     "polygon_area",
     "ring_area",
@@ -75,6 +76,19 @@ def rotation_matrix(theta: float) -> np.ndarray:
     """``(2, 2)`` matrix of a CCW rotation by ``theta`` radians."""
     c, s = np.cos(theta), np.sin(theta)
     return np.array([[c, -s], [s, c]])
+
+
+def turn_about(points: np.ndarray, centre: np.ndarray, angles) -> np.ndarray:
+    """``points (m, 2)`` each turned counter-clockwise about ``centre (2,)`` by its own angle (radians, ``(m,)``).
+
+    The one place the edge-end turns (the search's dual wedges, the optimizer's corner constraint) rotate.
+
+    >>> turn_about(np.array([[1.0, 0.0], [2.0, 0.0]]), np.zeros(2), np.array([0.0, np.pi / 2])).round(9).tolist()
+    [[1.0, 0.0], [0.0, 2.0]]
+    """
+    d = np.asarray(points, float) - centre
+    cs, sn = np.cos(angles), np.sin(angles)
+    return centre + np.stack([cs * d[:, 0] - sn * d[:, 1], sn * d[:, 0] + cs * d[:, 1]], axis=1)
 
 
 def resample_polyline(points: np.ndarray, count: int) -> np.ndarray:

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.geometry import turn_about
 from ..core.options import CornerLimits
 
 __all__ = [
@@ -208,10 +209,15 @@ def measure(points: np.ndarray, anchors) -> TileMinima:
 
     p = np.asarray(points, float)
     root = float(np.sqrt(abs(signed_area(p))))
-    angles = corner_angles(p, anchors, RAY_ARC * root)
-    radii = [hinge_radius(p, p[a], HINGE_REACH * root) / root for a in anchors]
+    angles, radii = _corners(p, anchors, root)
     return TileMinima(tuple(float(x) for x in angles), tuple(float(x) for x in radii),  # type: ignore[arg-type]
                       split_erosion(p, 0.25 * root) / root, root)
+
+
+def _corners(p: np.ndarray, anchors, root: float) -> tuple[np.ndarray, list[float]]:
+    """The corner angles (degrees) and hinge neighbourhoods (times ``root``) of the tile ``p (N, 2)``."""
+    return corner_angles(p, anchors, RAY_ARC * root), [hinge_radius(p, p[a], HINGE_REACH * root) / root
+                                                       for a in anchors]
 
 
 def spread_rays(angles: np.ndarray, least: np.ndarray, mobility: np.ndarray | None = None,
@@ -276,9 +282,7 @@ def turn_ends(points: np.ndarray, anchors, turns: np.ndarray, arc: float, region
             flat = float(along[along >= min(arc, length)].min())
             reach = min(0.45 * length, max(3.0 * flat, region))
             w = _weights(along, min(flat, 0.5 * reach), reach) * turns[k, end]
-            c, sn = np.cos(w), np.sin(w)
-            d = p[idx] - centre
-            moved = centre + np.stack([c * d[:, 0] - sn * d[:, 1], sn * d[:, 0] + c * d[:, 1]], axis=1)
+            moved = turn_about(p[idx], centre, w)
             keep = w != 0.0
             p[idx[keep]] = moved[keep]
     p[list(anchors)] = np.asarray(points, float)[list(anchors)]  # the frame stays exact
@@ -319,6 +323,7 @@ def shortfalls(points: np.ndarray, anchors, corners: np.ndarray,
     """The corners ``(tile, k)`` (tile 1 or 2) of T1 ``points (N, 2)`` and its swap short of ``limits``, each
     with its angle (degrees) and hinge neighbourhood (times sqrt(A)), and how far short they are in all
     (the relative shortfalls of angle and radius, summed)."""
+    from ..core.geometry import signed_area
     from ..core.tiling import t2_contour
 
     t2 = t2_contour(points, anchors, corners)
@@ -327,9 +332,10 @@ def shortfalls(points: np.ndarray, anchors, corners: np.ndarray,
     t2_anchors = np.concatenate([[0], np.cumsum([lengths[(k + 2) % 4] for k in range(3)])]) % len(t2)
     short, score = {}, 0.0
     for tile, (p, a) in enumerate(((np.asarray(points, float), anchors), (t2, t2_anchors)), start=1):
-        got = measure(p, a)
+        # the corners only: the splitting erosion (a dozen buffers) is no limit of this step
+        angles, radii = _corners(p, a, float(np.sqrt(abs(signed_area(p)))))
         for k in range(4):
-            angle, radius = got.corner_angle[k], got.hinge_radius[k]
+            angle, radius = float(angles[k]), radii[k]
             gap = (max(0.0, 1.0 - angle / limits.angle) if limits.angle > 0 else 0.0) + \
                   (max(0.0, 1.0 - radius / limits.radius) if limits.radius > 0 else 0.0)
             if gap > 1e-9:

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...core.errors import InvalidShape
-from ...core.geometry import allocate, is_simple, resample_polyline, signed_area
+from ...core.geometry import allocate, is_simple, resample_polyline, signed_area, turn_about
 from ...core.model import Shape
 from ...core.tiling import swap_edge_curves
 from ..similarity import iou, posed_iou, silhouette_iou, valid_polygon
@@ -229,11 +229,7 @@ def open_corners(shape: Shape, min_wedge_deg: float = 14.0, reach: float = 0.2, 
                 m = len(idx) - 1
                 t = np.arange(m + 1) / m
                 phi = sign * 0.5 * dfc * np.clip(1.0 - t / reach, 0.0, 1.0) ** 2
-                c = pts[idx[0]]
-                d = pts[idx] - c
-                cs, sn = np.cos(phi), np.sin(phi)
-                rot = np.stack([cs * d[:, 0] - sn * d[:, 1], sn * d[:, 0] + cs * d[:, 1]], axis=1)
-                pts[idx[1:-1]] = (c + rot)[1:-1]
+                pts[idx[1:-1]] = turn_about(pts[idx], pts[idx[0]], phi)[1:-1]
         try:
             cur = Shape(pts, cur.anchors, cur.name)
         except InvalidShape:
