@@ -6,7 +6,8 @@ IoU of each input silhouette with its tile (:func:`auxfab.design.tessellate.silh
 :func:`auxfab.design.similarity.posed_iou` where its search finds the better pose), then the
 medians and the worst.  Run it on one core:
 
-    .venv/bin/python benchmarks/bench_tessellate.py [--pairs-only | --singles-only] [--merge edge|scalar]
+    .venv/bin/python benchmarks/bench_tessellate.py [--pairs-only | --singles-only | --partner-auto-only]
+        [--merge edge|scalar]
 
 ``optimizes`` is the work the search's budget counts: the finalists and neighbours that went through the
 full optimize (the winner's fit not counted); it is the same on any machine, the seconds are not.
@@ -104,10 +105,18 @@ def main(argv: list[str]) -> None:
     if "--singles-only" in argv:
         groups = groups[1:]
     merge = argv[argv.index("--merge") + 1] if "--merge" in argv else "scalar"
+    if "--partner-auto-only" in argv:
+        groups = groups[2:]
     for name, cases, partner in groups:
         ious: list[float] = []
+        firsts: list[float] = []  # the user's own figure (T1) of each case
         for label, specs in cases:
-            ious += case(label, specs, partner, merge)
+            found = case(label, specs, partner, merge)
+            ious += found
+            firsts.append(found[0])
+        if cases is SINGLES and partner == "auto":
+            print(f"{name}: the single figure's own IoU (T1) median {statistics.median(firsts):.3f} "
+                  f"worst {min(firsts):.3f}", flush=True)
         print(f"{name}: IoU median {statistics.median(ious):.3f} worst {min(ious):.3f}; least anchor angle "
               f"{min(f[0] for f in FABRICABLE):.1f} deg, hinge neighbourhood {min(f[1] for f in FABRICABLE):.3f}, "
               f"splitting erosion {min(f[2] for f in FABRICABLE):.3f} (times sqrt(A))", flush=True)

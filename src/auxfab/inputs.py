@@ -130,16 +130,18 @@ def tessellate(specs: Specs, options: SearchOptions = SearchOptions(), *,
             "seconds": {"read": t_read, **seconds, "total": t_read + seconds["total"]}}
     tess = found.tessellation
     meta = {**tess.metadata, "tessellate": info}
-    if _figures(meta):  # what optimize fitted the winner to, and fits it to again when read from its file
-        meta["silhouettes"] = (tess.t1.points, tess.t2.points)
+    count = _figures(meta)  # what optimize fitted the winner to, and fits it to again when read from its file
+    if count:  # a single shape's dual is only the swap of its outline: its one figure is recorded
+        meta["silhouettes"] = (tess.t1.points, tess.t2.points)[:count]
     return dataclasses.replace(found, tessellation=tess.replace(metadata=meta))
 
 
-def _figures(metadata) -> bool:
-    """True for the anchor search's pair of figures (two inputs, or one and a partner); not a single
-    shape's dual, which is only the swap of its outline."""
+def _figures(metadata) -> int:
+    """How many figures the anchor search's winner reads as: 2 for a pair (two inputs, or one and a
+    partner), 1 for a single shape and its dual, 0 for anything else."""
     source = metadata.get("source")
-    return bool(metadata.get("labelled")) and isinstance(source, list) and len(source) == 2
+    labelled = bool(metadata.get("labelled")) and isinstance(source, list)
+    return len(source) if labelled and len(source) in (1, 2) else 0
 
 
 def resolve(specs: Specs, points: int | None = None, pick: tuple[int, ...] | None = None) -> Resolved:

@@ -132,6 +132,33 @@ def test_a_stalk_at_an_anchor_is_widened_where_a_wider_angle_would_not_help():
     assert not np.allclose(moved, t1.points)
 
 
+def test_a_beak_at_an_anchor_is_thickened_where_swelling_its_edge_ends_would_not_help():
+    """The bird glyph with its library partner (``tests/data/issue28_beak_bird.json``, what optimize made of
+    it before ``thicken``): T1 P0 sits at the tip of a beak at 120 degrees whose far side lies further along
+    the edge than a swell of the edge ends reaches; its hinge neighbourhood stayed 0.037 sqrt(A)."""
+    from auxfab.design.fabricable import thicken
+
+    tess = read(str(DATA / "issue28_beak_bird.json"))
+    limits = OptimizeOptions().limits
+    t1, corners = tess.t1, tess.t1.anchor_points
+    short, _ = shortfalls(t1.points, t1.anchors, corners, limits)
+    assert list(short) == [(1, 0)] and short[(1, 0)][0] > 100.0 and short[(1, 0)][1] < 0.038  # wide, thin
+    points, report = open_corners(t1.points, t1.anchors, corners, tess.rotation, limits)
+    assert report.met and not shortfalls(points, t1.anchors, corners, limits)[0]
+    assert tiling_is_valid(points, t1.anchors, corners)
+    opened = Shape(points, t1.anchors, "T1")
+    assert cdd(opened, tess.rotation) == 0.0 and cdd(swap_edges(opened), opposite(tess.rotation)) == 0.0
+    # thicken moves T1 out about a T1 centre (T2 in): the anchors stay, the corners away from it too
+    root = measure(t1.points, t1.anchors).sqrt_area
+    centre = t1.points[t1.anchors[0]] + np.array([0.0, -0.04 * root])
+    moved = thicken(t1.points, t1.anchors, corners, [(1, centre, 0.01 * root)], root)
+    assert np.array_equal(moved[list(t1.anchors)], t1.points[list(t1.anchors)])
+    assert shapely.Polygon(moved).area > shapely.Polygon(t1.points).area
+    arc = RAY_ARC * root
+    before, after = corner_angles(t1.points, t1.anchors, arc), corner_angles(moved, t1.anchors, arc)
+    assert np.allclose(after[1:], before[1:], atol=1e-9) and after[0] > before[0]  # P0 only opens further
+
+
 def test_a_corner_the_optimizer_cannot_open_is_reported_and_warned():
     tess = read(str(DATA / "issue26_knight_plane.json"))
     result = optimize_stages(tess, OptimizeOptions())

@@ -82,8 +82,8 @@ def test_auto_fits_the_pairs_tessellate_built_and_nothing_else():
     assert optimize_stages(drawn).tessellation.metadata["report"]["fit"] == "none"  # a drawn dual: as merged
     pair = drawn.replace(metadata={"source": ["fish", "bird"], "labelled": True})
     assert optimize_stages(pair).tessellation.metadata["report"]["fit"] == "inputs"
-    single = drawn.replace(metadata={"source": ["fish"], "labelled": True})  # S2 is only S1's swap
-    assert optimize_stages(single).tessellation.metadata["report"]["fit"] == "none"
+    single = drawn.replace(metadata={"source": ["fish"], "labelled": True})  # one figure: T1 fits it
+    assert optimize_stages(single).tessellation.metadata["report"]["fit"] == "inputs"
     with pytest.raises(InvalidTessellation, match="fit 'silhouettes' is unknown"):
         optimize_stages(drawn, OptimizeOptions(fit="silhouettes"))
 
@@ -116,3 +116,30 @@ def test_run_takes_fit_and_merge(tmp_path, capsys):
                        ({"merge": "vector"}, "merge 'vector' is unknown")):
         with pytest.raises(InvalidTessellation, match=words):
             RunConfig.of(**bad).validate()
+
+
+def test_a_single_figure_is_fitted_alone_and_its_dual_stays_a_tile():
+    """One figure (S2 only its swap): T1 moves towards it further than a pair's fit would move it, and T2
+    is held near its unfitted shape (DUAL_WEIGHT), not left as whatever T1's fit leaves."""
+    drawn = example()
+    single = drawn.replace(metadata={"source": ["fish"], "labelled": True})
+    fitted = optimize_stages(single)
+    plain = optimize_stages(single, OptimizeOptions(fit="none")).tessellation
+    out = fitted.tessellation
+    figure = single.t1.points
+    alone = posed_iou(figure, out.t1.points)
+    assert alone > posed_iou(figure, plain.t1.points) + 0.005
+    as_pair = optimize_stages(drawn.replace(metadata={"source": ["fish", "bird"], "labelled": True}))
+    assert alone >= posed_iou(figure, as_pair.tessellation.t1.points) - 1e-9  # T1 first, T2 is only its dual
+    assert posed_iou(plain.t2.points, out.t2.points) > 0.85  # the dual keeps its shape
+
+
+def test_a_library_partner_counts_less_than_the_users_figure():
+    """A single figure paired with a library partner (metadata ``partner``): the user's figure gains."""
+    drawn = example()
+    pair = drawn.replace(metadata={"source": ["fish", "bird"], "labelled": True})
+    even = optimize_stages(pair).tessellation
+    partnered = optimize_stages(pair.replace(metadata={**pair.metadata, "partner": "bird"})).tessellation
+    figure = drawn.t1.points
+    assert posed_iou(figure, partnered.t1.points) >= posed_iou(figure, even.t1.points) - 1e-9
+    assert partnered.metadata["report"]["iou"] != even.metadata["report"]["iou"]

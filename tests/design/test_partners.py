@@ -68,5 +68,12 @@ def test_a_bat_with_default_options_gets_a_partner_figure(tmp_path, capsys):
     from auxfab.io import read
 
     require_exact_dual(optimize(read(out)))
+    assert len(doc["silhouettes"]) == 2  # the bat and its partner, which the fit weighs below the bat
     code, text, _ = run_main(capsys, "tessellate", "tests/data/bat.svg", "--partner", "none", "-o", out)
     assert code == 0 and "partner" not in text
+    alone = json.loads(out.read_text())
+    # one figure recorded (T2 is only the bat's dual): optimizing the file fits T1 to the bat again
+    assert len(alone["silhouettes"]) == 1
+    again = optimize(read(out))
+    assert again.metadata["report"]["fit"] == "inputs"
+    assert again.metadata["report"]["iou"][0] > 0.85

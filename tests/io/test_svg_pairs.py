@@ -151,10 +151,14 @@ def test_silhouettes_round_trip_and_older_files_read_as_before():
     assert np.array_equal(s1, tess.t1.points) and np.array_equal(s2, tess.t2.points)
     old = jsonfmt.loads(jsonfmt.dumps(tess))
     assert "silhouettes" not in old.metadata and "silhouettes" not in jsonfmt.to_document(old)
+    single = jsonfmt.loads(jsonfmt.dumps(tess.replace(metadata={"silhouettes": (tess.t1.points,)})))
+    (only,) = single.metadata["silhouettes"]  # a single figure and its dual: one figure, S1's
+    assert np.array_equal(only, tess.t1.points)
 
 
 @pytest.mark.parametrize("bad, match", [
-    ([{"points": [[0, 0], [1, 0], [0, 1]]}], "two figures"),
+    ([{"points": [[0, 0], [1, 0], [0, 1]]}] * 3, "one figure"),
+    ([], "one figure"),
     ([{"points": [[0, 0], [1, 0]]}, {"points": [[0, 0], [1, 0], [0, 1]]}], "2 points"),
     ([{"points": [[0, 0], [1, 0], [0, None]]}, {"points": [[0, 0], [1, 0], [0, 1]]}], "finite"),
     ([{"points": [[0, 0], [1, 0], [0, "x"]]}, {"points": [[0, 0], [1, 0], [0, 1]]}], "numbers"),

@@ -22,6 +22,7 @@ __all__ = [
     "swap_edge_curves",
     "swap_edges",
     "swap_edge_arrays",
+    "swap_offsets",
     "t2_contour",
     "tiling_is_valid",
     "dual_error",
@@ -105,6 +106,23 @@ def swap_edge_arrays(edges: list[np.ndarray], corners: np.ndarray) -> list[np.nd
     for k in range(4):
         res[k][0], res[k][-1] = c[k], c[(k + 1) % 4]
     return res
+
+
+def swap_offsets(anchors, corners: np.ndarray, n: int) -> np.ndarray:
+    """``(N, 2)``: a point of T1's edge k (``anchors``, on the frame ``corners (4, 2)``, ``n`` points) plus
+    its row is the same point on T2 (see :func:`swap_edge_arrays`).
+
+    >>> sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    >>> swap_offsets((0, 1, 2, 3), sq, 4).tolist()
+    [[0.0, 1.0], [-1.0, -0.0], [-0.0, -1.0], [1.0, 0.0]]
+    """
+    c = np.asarray(corners, float)
+    u, v = c[1] - c[0], c[3] - c[0]
+    offsets = np.empty((n, 2))
+    for k, shift in enumerate((v, -u, -v, u)):
+        a, b = anchors[k], anchors[(k + 1) % 4]
+        offsets[np.arange(a, a + (b - a) % n) % n] = shift
+    return offsets
 
 
 def t2_contour(points: np.ndarray, anchors, corners: np.ndarray) -> np.ndarray:

@@ -327,9 +327,7 @@ def shortfalls(points: np.ndarray, anchors, corners: np.ndarray,
     from ..core.tiling import t2_contour
 
     t2 = t2_contour(points, anchors, corners)
-    # t2_contour starts at P0; its anchors are where the swapped edges meet (T2 edge k is T1 edge k + 2)
-    lengths = [(anchors[(k + 1) % 4] - anchors[k]) % len(points) for k in range(4)]
-    t2_anchors = np.concatenate([[0], np.cumsum([lengths[(k + 2) % 4] for k in range(3)])]) % len(t2)
+    t2_anchors = _t2_anchors(anchors, len(points))  # t2_contour starts at P0
     short, score = {}, 0.0
     for tile, (p, a) in enumerate(((np.asarray(points, float), anchors), (t2, t2_anchors)), start=1):
         # the corners only: the splitting erosion (a dozen buffers) is no limit of this step
@@ -386,6 +384,41 @@ SWELL_START = 1.5 * RAY_ARC
 SWELL_INNER = 0.09
 
 
+def thicken(points: np.ndarray, anchors, corners: np.ndarray, bulges: list[tuple[int, np.ndarray, float]],
+            root: float) -> np.ndarray:
+    """T1 ``points (N, 2)`` pushed out about each bulge's disc centre (T2's pushed out: T1's pulled in).
+
+    ``bulges``: ``(tile, centre (2,), amount)``, the centre in that tile's
+    coordinates.  Every point of the tile within :data:`HINGE_REACH` ``* root``
+    of the centre moves along its outward normal by ``amount``, fading out over
+    as much again; points near an anchor move less (none at the anchor, all
+    beyond :data:`SWELL_START` ``* root`` from it), so the anchors stay and
+    the corner's rays turn a little (its angle is measured again).
+    Where :func:`swell_ends` moves the ends of the corner's own edges, this
+    widens an arm whose far side lies further along an edge (a beak with the
+    anchor at its tip), the two sides of it apart.
+    """
+    from ..core.tiling import swap_offsets
+
+    p = np.asarray(points, float)
+    tangent = np.roll(p, -1, axis=0) - np.roll(p, 1, axis=0)
+    ccw = np.sign(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
+    normal = ccw * np.stack([tangent[:, 1], -tangent[:, 0]], axis=1)
+    normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+    offsets = swap_offsets(anchors, corners, len(p))
+    near = np.min(np.linalg.norm(p[:, None, :] - p[list(anchors)][None, :, :], axis=2), axis=1)
+    taper = np.clip(near / (SWELL_START * root), 0.0, 1.0) ** 2
+    reach = HINGE_REACH * root
+    move = np.zeros(len(p))
+    for tile, centre, amount in bulges:
+        d = np.linalg.norm((p if tile == 1 else p + offsets) - centre, axis=1)
+        fade = np.sin(0.5 * np.pi * np.clip((2.0 * reach - d) / reach, 0.0, 1.0)) ** 2
+        move += (amount if tile == 1 else -amount) * fade
+    out = p + (move * taper)[:, None] * normal
+    out[list(anchors)] = p[list(anchors)]
+    return out
+
+
 def open_corners(points: np.ndarray, anchors, corners: np.ndarray, rotation: str,
                  limits: CornerLimits = CornerLimits()) -> tuple[np.ndarray, CornerReport]:
     """T1 ``points (N, 2)`` with every corner of T1 and T2 at least ``limits``, still exact and deployable.
@@ -424,7 +457,8 @@ def open_corners(points: np.ndarray, anchors, corners: np.ndarray, rotation: str
             if radius < limits.radius and angle >= limits.angle + ANGLE_STEP:
                 swell[key] += SWELL_GAIN * (limits.radius - radius) * root
         turns = _turns(ray_angles(p0, anchors, arc), least, rotation)
-        p = _round(p0, anchors, corners, rotation, (turns, _swells(swell, rotation), arc, root))
+        bulges = _bulges(p0, anchors, corners, swell, root)
+        p = _round(p0, anchors, corners, rotation, (turns, _swells(swell, rotation), bulges, arc, root))
         if p is None:
             continue
         short, score = shortfalls(p, anchors, corners, limits)
@@ -440,16 +474,40 @@ def open_corners(points: np.ndarray, anchors, corners: np.ndarray, rotation: str
 SWELL_GAIN = 1.25
 
 
+def _bulges(p: np.ndarray, anchors, corners: np.ndarray, swell: dict, root: float) -> list:
+    """``(tile, disc centre, amount)`` for :func:`thicken` of each corner with a ``swell``: all of it about the
+    centre of its hinge neighbourhood on T1 ``p (N, 2)`` or on its swap."""
+    from ..core.tiling import t2_contour
+
+    t2 = t2_contour(p, anchors, corners)
+    t2_anchors = _t2_anchors(anchors, len(p))
+    out = []
+    for (tile, k), amount in swell.items():
+        if amount > 0.0:
+            q, a = (p, anchors) if tile == 1 else (t2, t2_anchors)
+            centre, _ = hinge_disc(q, q[a[k]], HINGE_REACH * root)
+            out.append((tile, centre, amount))
+    return out
+
+
+def _t2_anchors(anchors, n: int) -> np.ndarray:
+    """T2's anchor indices on :func:`auxfab.core.tiling.t2_contour` of T1 (``n`` points, ``anchors``): where
+    the swapped edges meet (T2 edge k is T1 edge k + 2)."""
+    lengths = [(anchors[(k + 1) % 4] - anchors[k]) % n for k in range(4)]
+    return np.concatenate([[0], np.cumsum([lengths[(k + 2) % 4] for k in range(3)])]).astype(int) % n
+
+
 def _round(p0: np.ndarray, anchors, corners: np.ndarray, rotation: str, change: tuple) -> np.ndarray | None:
     """One round of :func:`open_corners`: ``p0`` turned and swelled by ``change``, deployable; None when
     neither the change nor half of it gives a valid tiling."""
     from ..core.tiling import tiling_is_valid
     from .deployable import enforce_deployable
 
-    turns, swells, arc, root = change
+    turns, swells, bulges, arc, root = change
     for scale in (1.0, 0.5):
         p = turn_ends(p0, anchors, scale * turns, arc, TURN_REGION * root)
         p = swell_ends(p, anchors, scale * swells, root)
+        p = thicken(p, anchors, corners, [(t, c, scale * a) for t, c, a in bulges], root)
         p = enforce_deployable(p, anchors, rotation, corners)[0]
         if tiling_is_valid(p, anchors, corners):
             return p

@@ -7,8 +7,9 @@ alone onto the frame keeps an IoU of 0.85-0.95 with its silhouette, the
 blend 0.70-0.80.  This stage moves each point of T1's contour along its
 normal, up the gradient of
 
-    F = IoU(S1, T1) + IoU(S2, T2) - balance * |IoU(S1, T1) - IoU(S2, T2)|
+    F = w1 IoU(S1, T1) + w2 IoU(S2, T2) - balance * |IoU(S1, T1) - IoU(S2, T2)|
 
+(weights 1 for two figures; :data:`DUAL_WEIGHT` and :data:`PARTNER_WEIGHT` for a single figure)
 with each IoU similarity-aligned and the areas equal, as
 :func:`auxfab.design.similarity.silhouette_iou` measures it.  T2 is T1's edge swap,
 so a point of T1 moved outward is the same point of T2 moved inward: one
@@ -36,14 +37,14 @@ import numpy as np
 
 from ..core.errors import InvalidTessellation, internal
 from ..core.geometry import is_simple, resample_polyline
-from ..core.tiling import t2_contour, tiling_is_valid
+from ..core.tiling import swap_offsets, t2_contour, tiling_is_valid
 from .similarity import align, valid_polygon
 
-__all__ = ["FitResult", "fit_to_inputs", "FITS", "check_fit"]
+__all__ = ["FitResult", "FitTerms", "fit_to_inputs", "FITS", "check_fit"]
 
 #: ``fit`` options of :func:`auxfab.design.optimization.optimize`: ``auto`` fits when the figures are known (the pairs
 #: that ``tessellate`` built, which record them, :func:`auxfab.design.optimization.silhouettes`), and leaves a drawn
-#: tessellation (and a single shape's dual) as the merge made it; ``inputs`` fits always.
+#: tessellation as the merge made it; ``inputs`` fits always.
 FITS = ("auto", "inputs", "none")
 
 
@@ -58,6 +59,48 @@ def check_fit(fit: str) -> None:
 #: Weight of the gap between the two IoUs: 0 maximizes their sum, which may sacrifice one figure.
 #: On the bench's pairs 0.25 keeps the worse figure within 0.03 of where the merge left it.
 BALANCE = 0.25
+#: A single figure's fit (no second figure: T2 is what the edge swap leaves) holds T2 near its unfitted
+#: shape by this weight beside T1's 1, so that the dual tile stays a tile rather than the leftover of T1's
+#: fit; on the bench's 8 singles T1's IoU median goes from 0.87 (unfitted) to 0.95, T2 keeps 0.85 or more.
+DUAL_WEIGHT = 0.3
+#: A single figure paired with a library partner: the partner counts this much beside the user's figure
+#: (1), with no balance term: on the bench's 8 singles the user's figure reads at an IoU median of 0.90
+#: (0.80 with 1 and the balance) and the partner at 0.70 (0.78).
+PARTNER_WEIGHT = 0.4
+
+
+@dataclass(frozen=True)
+class FitTerms:
+    """How the two IoUs count in F (see the module).
+
+    Attributes
+    ----------
+    weights : (float, float)
+        Of T1's IoU and T2's: ``(1, 1)`` for two figures, ``(1, DUAL_WEIGHT)``
+        for a single figure, ``(1, PARTNER_WEIGHT)`` beside a library partner.
+    balance : float
+        Weight of the gap between them (0 maximizes the weighted sum).
+
+    Examples
+    --------
+    >>> FitTerms.single().weights, FitTerms.partnered().balance
+    ((1.0, 0.3), 0.0)
+    """
+
+    weights: tuple[float, float] = (1.0, 1.0)
+    balance: float = BALANCE
+
+    @classmethod
+    def single(cls) -> FitTerms:
+        """A single figure: T2 held near its unfitted dual."""
+        return cls((1.0, DUAL_WEIGHT), 0.0)
+
+    @classmethod
+    def partnered(cls) -> FitTerms:
+        """The user's figure and a library partner."""
+        return cls((1.0, PARTNER_WEIGHT), 0.0)
+
+
 #: Steps tried at most; the fit stops earlier once a step has been halved below STEP_FLOOR.
 STEPS = 200
 STEP_FLOOR = 0.004
@@ -115,9 +158,9 @@ class _Poses:
         return out[0], out[1]
 
 
-def _objective(m: tuple, balance: float) -> float:
+def _objective(m: tuple, balance: float, weights: tuple[float, float] = (1.0, 1.0)) -> float:
     i1, i2 = m[0][2], m[1][2]
-    return i1 + i2 - balance * abs(i1 - i2)
+    return weights[0] * i1 + weights[1] * i2 - balance * abs(i1 - i2)
 
 
 def _inside(posed, q: np.ndarray, width: float) -> np.ndarray:
@@ -129,8 +172,8 @@ def _inside(posed, q: np.ndarray, width: float) -> np.ndarray:
     return 0.5 * (1.0 + np.tanh(signed / (2.0 * width)))
 
 
-def _gradient(p: np.ndarray, m: tuple, image: np.ndarray, width: float,
-              balance: float) -> tuple[np.ndarray, np.ndarray]:
+def _gradient(p: np.ndarray, m: tuple, image: np.ndarray, width: float, balance: float,
+              weights: tuple[float, float] = (1.0, 1.0)) -> tuple[np.ndarray, np.ndarray]:
     """``(dF/dδ (N,), outward normals (N, 2))`` of T1's contour ``p (N, 2)`` (``m``: :meth:`_Poses.measure`).
 
     ``image (N, 2)``: each point of T1 as a point of T2 (T1 outward is T2 inward there).
@@ -143,21 +186,10 @@ def _gradient(p: np.ndarray, m: tuple, image: np.ndarray, width: float,
     g = np.zeros(len(p))
     for k, (_, posed, value, union) in enumerate(m):
         inside = _inside(posed, p if k == 0 else image, width)
-        weight = 1.0 + balance * np.sign(m[1 - k][2] - value)  # the worse figure counts more
+        weight = weights[k] + balance * np.sign(m[1 - k][2] - value)  # the worse figure counts more
         dvalue = ds * (inside / union - (1.0 - inside) * value / union)
         g += weight * (dvalue if k == 0 else -dvalue)
     return g, normal
-
-
-def _swap_offsets(anchors, corners: np.ndarray, n: int) -> np.ndarray:
-    """``(N, 2)``: a point of T1's edge k plus its row is the same point on T2 (see ``swap_edge_curves``)."""
-    c = np.asarray(corners, float)
-    u, v = c[1] - c[0], c[3] - c[0]
-    offsets = np.empty((n, 2))
-    for k, shift in enumerate((v, -u, -v, u)):
-        a, b = anchors[k], anchors[(k + 1) % 4]
-        offsets[np.arange(a, a + (b - a) % n) % n] = shift
-    return offsets
 
 
 def _hold_fold(trial: np.ndarray, image: np.ndarray, t2: np.ndarray, hold: np.ndarray) -> bool:
@@ -212,7 +244,7 @@ def _smoothed(d: np.ndarray, hold: np.ndarray, passes: int = 3) -> np.ndarray:
 
 
 def fit_to_inputs(points: np.ndarray, anchors, corners: np.ndarray, s1: np.ndarray, s2: np.ndarray, *,
-                  count: int | None = None, balance: float | None = None, steps: int | None = None) -> FitResult:
+                  count: int | None = None, terms: FitTerms | None = None, steps: int | None = None) -> FitResult:
     """Move T1's contour towards the inputs until F (see the module) stops rising.
 
     Parameters
@@ -226,8 +258,9 @@ def fit_to_inputs(points: np.ndarray, anchors, corners: np.ndarray, s1: np.ndarr
         Resample T1 to this many points first (each edge in proportion to
         its length): an input's features need finer points than the
         merge's comparison of edges does.
-    balance : float, optional
-        Weight of the gap between the two IoUs in F (default :data:`BALANCE`).
+    terms : FitTerms, optional
+        How the two IoUs count in F (default: equally, less :data:`BALANCE`
+        times their gap).
     steps : int, optional
         Steps tried at most (default :data:`STEPS`).
 
@@ -244,13 +277,14 @@ def fit_to_inputs(points: np.ndarray, anchors, corners: np.ndarray, s1: np.ndarr
     (True, (0, 10, 20, 30))
     """
     p, anchors = _start(points, anchors, count)
-    balance = BALANCE if balance is None else float(balance)
+    terms = FitTerms() if terms is None else terms
+    balance, weights = float(terms.balance), terms.weights
     steps = STEPS if steps is None else int(steps)
     corners = np.asarray(corners, float)
     poses = _Poses(np.asarray(s1, float), np.asarray(s2, float), anchors, corners)
     m = poses.measure(p, refit=True)
     before = (m[0][2], m[1][2])
-    offsets = _swap_offsets(anchors, corners, len(p))
+    offsets = swap_offsets(anchors, corners, len(p))
     base = _taper(anchors, len(p))
     hold = base.copy()
     h = np.sqrt(abs(m[0][0].area)) / 40.0  # the largest step: a fortieth of the tile's size
@@ -258,14 +292,14 @@ def fit_to_inputs(points: np.ndarray, anchors, corners: np.ndarray, s1: np.ndarr
     for _ in range(steps):
         if eta < STEP_FLOOR:
             break
-        g, normal = _gradient(p, m, p + offsets, 0.3 * h, balance)
+        g, normal = _gradient(p, m, p + offsets, 0.3 * h, balance, weights)
         d = _smoothed(g / max(float(np.max(np.abs(g))), 1e-300), hold)
         trial = p + (eta * h) * d[:, None] * normal
         if holds < 60 and _hold_fold(trial, trial + offsets, t2_contour(trial, anchors, corners), hold):
             holds += 1  # the same step again, without the points that folded
             continue
         mt = poses.measure(trial) if tiling_is_valid(trial, anchors, corners) else None
-        if mt is None or _objective(mt, balance) <= _objective(m, balance):
+        if mt is None or _objective(mt, balance, weights) <= _objective(m, balance, weights):
             eta *= 0.5
             continue
         p, m, eta, kept = trial, mt, min(1.3 * eta, 4.0), kept + 1

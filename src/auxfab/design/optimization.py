@@ -14,7 +14,7 @@ Steps, each a pure function:
    increasing along every edge with the least radial change, keeping T1 and
    T2 simple and the closed tiling free of overlaps;
 6. fit (:func:`auxfab.design.fit.fit_to_inputs`, ``fit="auto"`` when the figures are
-   known, :func:`silhouettes`: ``tessellate``'s pairs, from their files too):
+   known, :func:`silhouettes`: ``tessellate``'s pairs and single figures, from their files too):
    T1's contour moved up the gradient of the two tiles'
    silhouette IoUs with the figures, where the merge cut into both;
    then step 5 again.  Not in the paper: its λ blend leaves the pairs of
@@ -333,7 +333,9 @@ def _contour_and_fit(merged: np.ndarray, anchors, contour: tuple, inputs: tuple 
         corners = contour[1]
         unfitted = (final, anchors)
         count = FIT_POINTS_FACTOR * len(merged)
-        moved = fit_to_inputs(final, anchors, corners, inputs[2][0], inputs[2][1], count=count)
+        figures = inputs[2]
+        second = figures[1] if figures[1] is not None else t2_contour(final, anchors, corners)  # a single's dual
+        moved = fit_to_inputs(final, anchors, corners, figures[0], second, count=count, terms=inputs[3])
         anchors = moved.anchors
         blended = _rescored(blended, inputs[0], inputs[1], moved.points, anchors, corners)
         heur, iterations, final, blend = _deployable(moved.points, anchors, *contour)
@@ -404,33 +406,49 @@ FIT_POINTS_FACTOR = 2
 
 
 def _figures(fit: str, tess: Tessellation, s1: Shape, s2: Shape) -> tuple[tuple[np.ndarray, np.ndarray], tuple | None]:
-    """The figures T1 and T2 should read as (the silhouettes when known, else the shapes ``s1``, ``s2``
-    given), and what the fit takes, ``(s1, s2, figures)``, when optimize fits (``fit="auto"``: when the
-    figures are known), else None."""
-    from .fit import check_fit
+    """The figures T1 and T2 are measured against (the silhouettes when known, a single figure's dual
+    ``s2``, else the shapes ``s1``, ``s2`` given), and what the fit takes, ``(s1, s2, figures,
+    FitTerms)`` (a single figure's second figure None: T2 is held near its unfitted self), when optimize
+    fits (``fit="auto"``: when the figures are known), else None."""
+    from .fit import FitTerms, check_fit
 
     check_fit(fit)  # before the deformation, the merge and the fit (the steps that take the time)
     known = silhouettes(tess)
-    figures = known if known is not None else (s1.points, s2.points)
+    target: tuple[np.ndarray, np.ndarray | None]
+    if known is None:
+        figures, target, terms = (s1.points, s2.points), (s1.points, s2.points), FitTerms()
+    elif known[1] is None:  # a single figure: its dual is only the swap of its outline
+        figures, target, terms = (known[0], s2.points), known, FitTerms.single()
+    else:  # a library partner counts below the user's figure
+        figures = target = (known[0], known[1])
+        terms = FitTerms.partnered() if _partnered(tess.metadata) else FitTerms()
     fitted = fit == "inputs" or (fit == "auto" and known is not None)
-    return figures, ((s1, s2, figures) if fitted else None)
+    return figures, ((s1, s2, target, terms) if fitted else None)
 
 
-def silhouettes(tess: Tessellation) -> tuple[np.ndarray, np.ndarray] | None:
-    """The two figures ``tess`` should read as, when known; ``fit="auto"`` fits to them.
+def silhouettes(tess: Tessellation) -> tuple[np.ndarray, np.ndarray | None] | None:
+    """The figures ``tess`` should read as, when known; ``fit="auto"`` fits to them.
 
     Recorded by ``tessellate`` (``metadata["silhouettes"]``, also read from
-    a tessellation file), or an anchor-search candidate's own two shapes
-    (the silhouettes, anchors labelled).  None for a drawn tessellation and
-    for a single shape's dual, whose S2 is only its swap, not a figure.
+    a tessellation file), or an anchor-search candidate's own shapes (the
+    silhouettes, anchors labelled).  A single figure's second is None: its
+    S2 is only the swap of its outline, not a figure.  None for a drawn
+    tessellation.
     """
     recorded = _provenance(tess.metadata).get("silhouettes")
-    if recorded is not None and len(recorded) == 2:
-        return np.asarray(recorded[0], float), np.asarray(recorded[1], float)
+    if recorded is not None and len(recorded) in (1, 2):
+        first = np.asarray(recorded[0], float)
+        return first, (np.asarray(recorded[1], float) if len(recorded) == 2 else None)
     figures = tess.metadata.get("source")
-    if _labelled(tess.metadata) and isinstance(figures, list) and len(figures) == 2:
-        return tess.t1.points, tess.t2.points
+    if _labelled(tess.metadata) and isinstance(figures, list) and len(figures) in (1, 2):
+        return tess.t1.points, (tess.t2.points if len(figures) == 2 else None)
     return None
+
+
+def _partnered(metadata) -> bool:
+    """True when T2's figure is a library partner (``tessellate``'s single figure paired), not the user's."""
+    info = _provenance(metadata).get("tessellate") or {}
+    return bool(metadata.get("partner") or info.get("partner"))
 
 
 def _rescored(blended, s1: Shape, s2: Shape, points: np.ndarray, anchors, corners: np.ndarray):

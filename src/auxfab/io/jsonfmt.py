@@ -1,7 +1,8 @@
 """The ``auxfab.tessellation/1`` JSON format (read and write, round-trip exact).
 
 A tessellation that ``tessellate`` built also carries ``"silhouettes"``: the
-two figures it should read as, ``[{"name": ..., "points": [[x, y], ...]}, ...]``
+figures it should read as (two, or one for a single shape and its dual),
+``[{"name": ..., "points": [[x, y], ...]}, ...]``
 (``metadata["silhouettes"]`` in memory), so that optimizing the file fits it
 to them.  The key is optional: files without it (older ones, drawn
 tessellations) read as before, and readers that do not know it ignore it.
@@ -98,8 +99,9 @@ def _report(value: Any, source: str) -> dict:
     return value
 
 
-def _silhouettes(doc: Any, source: str) -> tuple[np.ndarray, np.ndarray]:
-    """The two silhouettes of a document, checked as untrusted input: ``((K1, 2), (K2, 2))`` read-only.
+def _silhouettes(doc: Any, source: str) -> tuple[np.ndarray, ...]:
+    """The silhouettes of a document, checked as untrusted input: ``((K1, 2), (K2, 2))`` read-only, or
+    ``((K1, 2),)`` for a single figure (T2 its dual).
 
     Each needs 3 to :data:`limits.MAX_READ_POINTS` finite points within the
     coordinate range, enclosing area without crossing itself; one of more
@@ -109,8 +111,9 @@ def _silhouettes(doc: Any, source: str) -> tuple[np.ndarray, np.ndarray]:
     from ..core.model import MAX_COORDINATE
 
     fix = "fix it, or delete 'silhouettes' (optimize then fits only with --fit inputs)"
-    if not isinstance(doc, list) or len(doc) != 2:
-        raise InputFormatError(f"{source}: 'silhouettes' must list two figures (S1's and S2's); {fix}")
+    if not isinstance(doc, list) or len(doc) not in (1, 2):
+        raise InputFormatError(f"{source}: 'silhouettes' must list one figure (S1's) or two (S1's and S2's); "
+                               f"{fix}")
     out = []
     for i, item in enumerate(doc):
         pts = item.get("points") if isinstance(item, dict) else None
@@ -131,7 +134,7 @@ def _silhouettes(doc: Any, source: str) -> tuple[np.ndarray, np.ndarray]:
             p = resample_polyline(np.vstack([p, p[:1]]), limits.MAX_POINTS + 1)[:-1]
         p.setflags(write=False)
         out.append(p)
-    return out[0], out[1]
+    return tuple(out)
 
 
 class _NumberError(Exception):

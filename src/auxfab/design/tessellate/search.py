@@ -298,6 +298,8 @@ def _optimize_one(c: _Candidate, frame: str, merge: str = "scalar", fit: str = "
     from ..optimization import optimize_stages
 
     tess, raw = c.built
+    if c.partner is not None:  # the fit weighs a library partner below the user's figure
+        tess = tess.replace(metadata={**tess.metadata, "partner": c.partner.name})
     try:
         options = OptimizeOptions(frame=frame, rotation=tess.rotation, points=OPTIMIZE_POINTS, merge=merge, fit=fit)
         c.result = optimize_stages(tess, options)
