@@ -293,7 +293,7 @@ def turn_ends(points: np.ndarray, anchors, turns: np.ndarray, arc: float, region
 TURN_REGION = 0.3
 #: Each round raises the least angle of a corner still short of its limits by this many degrees.
 ANGLE_STEP = 8.0
-ROUNDS = 6
+ROUNDS = 8
 
 
 @dataclass(frozen=True)
@@ -428,7 +428,9 @@ def open_corners(points: np.ndarray, anchors, corners: np.ndarray, rotation: str
     a corner short of its angle asks for :data:`ANGLE_STEP` more degrees in
     the next round, one short of its hinge neighbourhood (a stalk at the
     anchor, which a wider angle does not widen) for its sides to move apart
-    by the shortfall.  A round whose result is not a valid tiling is tried
+    by the shortfall (and, once a round's swell did not widen it, for the tile
+    to be pushed out about its hinge disc, :func:`thicken`).  A round whose
+    result is not a valid tiling is tried
     with half the changes, then dropped; the round closest to the limits is kept.
 
     Returns
@@ -448,6 +450,11 @@ def open_corners(points: np.ndarray, anchors, corners: np.ndarray, rotation: str
     least = {(t, k): np.radians(limits.angle + 1.0) for t in (1, 2) for k in range(4)}
     swell = {(t, k): 0.0 for t in (1, 2) for k in range(4)}
     best, best_short, best_score, turned = p0, short, score, 0.0
+    # the corners a swell of their edge ends did not widen (a beak): thickened about their disc as well, and
+    # only they, since moving a tile near its hinge narrows the gap its neighbour passes when the patch opens
+    stuck: set = set()
+    bulge: dict = {}
+    seen = {key: radius for key, (_, radius) in short.items()}
     for _ in range(ROUNDS):
         for key, (angle, radius) in short.items():
             if angle < limits.angle or angle < 45.0:
@@ -455,11 +462,18 @@ def open_corners(points: np.ndarray, anchors, corners: np.ndarray, rotation: str
             # a stalk (a wide angle, a thin neighbourhood) is swelled; a needle is opened first (a swell beyond
             # its tip would hang a bulb on it, and a bridge's neck root sits at the tip)
             if radius < limits.radius and angle >= limits.angle + ANGLE_STEP:
+                before = seen.get(key, radius)
+                if swell[key] > 0.0 and radius - before < STUCK * (limits.radius - before):
+                    stuck.add(key)
                 swell[key] += SWELL_GAIN * (limits.radius - radius) * root
+                if key in stuck:
+                    bulge[key] = bulge.get(key, 0.0) + SWELL_GAIN * (limits.radius - radius) * root
+            seen[key] = radius
         turns = _turns(ray_angles(p0, anchors, arc), least, rotation)
-        bulges = _bulges(p0, anchors, corners, swell, root)
+        bulges = _bulges(p0, anchors, corners, bulge, root)
         p = _round(p0, anchors, corners, rotation, (turns, _swells(swell, rotation), bulges, arc, root))
         if p is None:
+            seen = {}  # nothing was measured: the next round does not judge the swell
             continue
         short, score = shortfalls(p, anchors, corners, limits)
         if score < best_score:
@@ -472,6 +486,9 @@ def open_corners(points: np.ndarray, anchors, corners: np.ndarray, rotation: str
 
 #: How much of a hinge neighbourhood's shortfall each round moves a stalk's sides apart by.
 SWELL_GAIN = 1.25
+#: A swell that closed less than this share of a corner's shortfall in a round did not widen it: the corner
+#: is thickened about its hinge disc from the next round on (:func:`thicken`).
+STUCK = 0.25
 
 
 def _bulges(p: np.ndarray, anchors, corners: np.ndarray, swell: dict, root: float) -> list:
