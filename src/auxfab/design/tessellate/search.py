@@ -265,7 +265,7 @@ def _choose(finalists: list[_Candidate], outlines: list[Outline], n: int, frame:
 #: Steps of the short fit that screens the optimized candidates of two figures (the full fit takes up to
 #: 200, on twice the points).  On the bench's pairs the finalist the full fit takes furthest ranked
 #: anywhere from 1st to 8th of 10 by the merge's IoU, and the short fit found it or one within 0.01 of it.
-SCREEN_STEPS = 20
+SCREEN_STEPS = 30
 #: Only the candidates whose worse unfitted IoU is within this of the best's are screened: on the bench's
 #: pairs the fit never lifted one from further behind to the top.
 SCREEN_REACH = 0.06
