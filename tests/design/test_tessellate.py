@@ -187,37 +187,3 @@ def test_issue_11_no_candidate_message_names_only_accepted_options(frame, rotati
         # without a partner figure: a library partner would pair the disc (the default, --partner auto)
         tessellate([str(disc)], SearchOptions(frame=frame, rotation=rotation, partner="none"))
     assert str(info.value).endswith(hint) and "auto" not in str(info.value)
-
-
-def test_the_screen_picks_what_a_short_fit_reaches_not_the_merges_ranking(monkeypatch):
-    """Two figures: of the candidates within SCREEN_REACH of the best unfitted IoU, the one whose short
-    fit scores highest wins; one further behind is not screened; when no fit succeeds the ranking stands."""
-    from types import SimpleNamespace
-
-    import auxfab.design.tessellate.search as search
-
-    def cand(ious, screen):
-        return SimpleNamespace(final_iou=ious, e_sim=1.0, screen=screen)
-
-    ranked = cand((0.72, 0.70), 1.40)
-    better = cand((0.80, 0.66), 1.55)  # behind by 0.04 unfitted, ahead once fitted
-    far = cand((0.80, 0.60), 1.90)  # behind by 0.10: never screened
-    monkeypatch.setattr(search, "_screen", lambda c: c.screen)
-    assert search._screened([ranked, better, far], ranked) is better
-    assert search.SCREEN_REACH < 0.1
-    failed = [cand((0.72, 0.70), -np.inf), cand((0.70, 0.70), -np.inf)]
-    assert search._screened(failed, failed[1]) is failed[1]
-    assert search._screened([], ranked) is ranked
-
-
-@pytest.mark.slow
-def test_a_screened_pair_reads_better_than_the_merges_pick(monkeypatch):
-    """fish+boat (the benchmark's pair): the unfitted ranking picks a candidate the fit takes to 0.77 / 0.73;
-    the screen picks one the fit takes past 0.79 for both figures."""
-    import auxfab.design.tessellate.search as search
-
-    specs = ["glyph:🐟@Noto Sans Symbols2", "glyph:⛵@Noto Sans Symbols"]
-    screened = tessellate(specs, SearchOptions()).optimized.tessellation.metadata["report"]["iou"]
-    monkeypatch.setattr(search, "_screened", lambda scored, best: best)
-    ranked = tessellate(specs, SearchOptions()).optimized.tessellation.metadata["report"]["iou"]
-    assert min(screened) > min(ranked) + 0.03, (screened, ranked)

@@ -40,7 +40,7 @@ from ..core.geometry import is_simple, resample_polyline
 from ..core.tiling import swap_offsets, t2_contour, tiling_is_valid
 from .similarity import align, valid_polygon
 
-__all__ = ["FitBudget", "FitResult", "FitTerms", "fit_to_inputs", "FITS", "check_fit"]
+__all__ = ["FitResult", "FitTerms", "fit_to_inputs", "FITS", "check_fit"]
 
 #: ``fit`` options of :func:`auxfab.design.optimization.optimize`: ``auto`` fits when the figures are known (the pairs
 #: that ``tessellate`` built, which record them, :func:`auxfab.design.optimization.silhouettes`), and leaves a drawn
@@ -106,25 +106,6 @@ STEPS = 200
 STEP_FLOOR = 0.004
 #: Re-pose the inputs on the tiles every REFIT evaluations (in between, the poses are held).
 REFIT = 8
-
-
-@dataclass(frozen=True)
-class FitBudget:
-    """How much work the fit may do, counted in steps (never in seconds).
-
-    Attributes
-    ----------
-    steps : int
-        Steps tried at most (:data:`STEPS`).
-    refit : int
-        The inputs are re-posed on the tiles every ``refit`` evaluations
-        (:data:`REFIT`); a short screening fit holds its first poses.
-    """
-
-    steps: int = STEPS
-    refit: int = REFIT
-
-
 #: Even out the spacing along each edge every REDISTRIBUTE kept steps.
 REDISTRIBUTE = 10
 
@@ -153,10 +134,10 @@ class FitResult:
 
 
 class _Poses:
-    """The inputs posed on the current tiles, re-posed every ``every`` evaluations."""
+    """The inputs posed on the current tiles, re-posed every :data:`REFIT` evaluations."""
 
-    def __init__(self, s1: np.ndarray, s2: np.ndarray, anchors, corners: np.ndarray, every: int = REFIT):
-        self.inputs, self.anchors, self.corners, self.every = (s1, s2), anchors, corners, every
+    def __init__(self, s1: np.ndarray, s2: np.ndarray, anchors, corners: np.ndarray):
+        self.inputs, self.anchors, self.corners = (s1, s2), anchors, corners
         self.poses: list = [None, None]
         self.placed: list = [None, None]
         self.count = 0
@@ -165,7 +146,7 @@ class _Poses:
         """``((tile, posed input, iou, union area) for T1, the same for T2)`` of T1's contour ``p (N, 2)``."""
         contours = (p, t2_contour(p, self.anchors, self.corners))
         self.count += 1
-        if refit or self.placed[0] is None or self.count % self.every == 0:
+        if refit or self.placed[0] is None or self.count % REFIT == 0:
             for k in range(2):
                 placed, self.poses[k], _ = align(self.inputs[k], contours[k], self.poses[k])
                 self.placed[k] = valid_polygon(placed)
@@ -263,8 +244,7 @@ def _smoothed(d: np.ndarray, hold: np.ndarray, passes: int = 3) -> np.ndarray:
 
 
 def fit_to_inputs(points: np.ndarray, anchors, corners: np.ndarray, s1: np.ndarray, s2: np.ndarray, *,
-                  count: int | None = None, terms: FitTerms | None = None,
-                  budget: FitBudget = FitBudget()) -> FitResult:
+                  count: int | None = None, terms: FitTerms | None = None, steps: int | None = None) -> FitResult:
     """Move T1's contour towards the inputs until F (see the module) stops rising.
 
     Parameters
@@ -281,8 +261,8 @@ def fit_to_inputs(points: np.ndarray, anchors, corners: np.ndarray, s1: np.ndarr
     terms : FitTerms, optional
         How the two IoUs count in F (default: equally, less :data:`BALANCE`
         times their gap).
-    budget : FitBudget
-        Steps tried at most and how often the inputs are re-posed.
+    steps : int, optional
+        Steps tried at most (default :data:`STEPS`).
 
     Examples
     --------
@@ -299,8 +279,9 @@ def fit_to_inputs(points: np.ndarray, anchors, corners: np.ndarray, s1: np.ndarr
     p, anchors = _start(points, anchors, count)
     terms = FitTerms() if terms is None else terms
     balance, weights = float(terms.balance), terms.weights
+    steps = STEPS if steps is None else int(steps)
     corners = np.asarray(corners, float)
-    poses = _Poses(np.asarray(s1, float), np.asarray(s2, float), anchors, corners, budget.refit)
+    poses = _Poses(np.asarray(s1, float), np.asarray(s2, float), anchors, corners)
     m = poses.measure(p, refit=True)
     before = (m[0][2], m[1][2])
     offsets = swap_offsets(anchors, corners, len(p))
@@ -308,7 +289,7 @@ def fit_to_inputs(points: np.ndarray, anchors, corners: np.ndarray, s1: np.ndarr
     hold = base.copy()
     h = np.sqrt(abs(m[0][0].area)) / 40.0  # the largest step: a fortieth of the tile's size
     eta, kept, holds = 1.0, 0, 0
-    for _ in range(budget.steps):
+    for _ in range(steps):
         if eta < STEP_FLOOR:
             break
         g, normal = _gradient(p, m, p + offsets, 0.3 * h, balance, weights)

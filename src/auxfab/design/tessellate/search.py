@@ -252,55 +252,11 @@ def _choose(finalists: list[_Candidate], outlines: list[Outline], n: int, frame:
     best, spent = _best_optimized(finalists, frame, outlines, merge=merge)
     left = round(share * (BUDGET + REFINE)) - spent
     best, nudged = _refine_placement(best, outlines, n, frame, budget=left, merge=merge)
-    # for two figures the merge's IoU is a poor guide to what the fit reaches: the candidates optimized are
-    # screened by a short fit (a single figure's fit from its best-ranked candidate did as well, for less),
-    # and the best is fitted to its inputs (auxfab.design.fit) as optimize with its default fit="auto" fits it
-    if len(outlines) == 2:
-        best = _screened([c for c in finalists + nudged if c.e_sim is not None and np.isfinite(c.e_sim)], best)
+    # ranked as the merge leaves them (a fit for every finalist would cost their budget twice over), the
+    # winner is fitted to its inputs (auxfab.design.fit), as optimize with its default fit="auto" fits it
     if _optimize_one(best, frame, merge, fit="auto") is not None:
         _optimize_one(best, frame, merge)  # pragma: no cover - the fit keeps a valid tiling; the unfitted stands
     return best, finalists + nudged
-
-
-#: Steps of the short fit that screens the optimized candidates of two figures (the full fit takes up to
-#: 200, on twice the points).  On the bench's pairs the finalist the full fit takes furthest ranked
-#: anywhere from 1st to 8th of 10 by the merge's IoU, and the short fit found it or one within 0.01 of it.
-SCREEN_STEPS = 30
-#: Only the candidates whose worse unfitted IoU is within this of the best's are screened: on the bench's
-#: pairs the fit never lifted one from further behind to the top.
-SCREEN_REACH = 0.06
-
-
-def _screened(scored: list[_Candidate], best: _Candidate) -> _Candidate:
-    """The candidate of ``scored`` (optimized, unfitted; those within :data:`SCREEN_REACH` of the best
-    unfitted IoU) whose short fit reaches the highest F (the fit's own objective); ``best`` (the unfitted
-    ranking's) when none succeeds."""
-    lead = max((min(c.final_iou) for c in scored if c.final_iou), default=0.0)
-    scores = [(_screen(c), _rank(c), i) for i, c in enumerate(scored)
-              if c.final_iou and min(c.final_iou) >= lead - SCREEN_REACH]
-    top = max(scores, default=None)
-    return best if top is None or not np.isfinite(top[0]) else scored[top[2]]
-
-
-def _screen(c: _Candidate) -> float:
-    """F of :mod:`auxfab.design.fit` after :data:`SCREEN_STEPS` steps of the fit from ``c``'s optimized T1."""
-    from shapely.errors import GEOSException
-
-    from ..fit import FitBudget, FitTerms, fit_to_inputs
-
-    assert c.result is not None
-    tess, out = c.built[0], c.result.tessellation
-    if c.raw2 is None:  # a single figure: T2 held near its unfitted dual
-        terms, second = FitTerms.single(), out.t2.points
-    else:
-        terms, second = (FitTerms.partnered() if c.partner is not None else FitTerms()), tess.t2.points
-    try:
-        fitted = fit_to_inputs(out.t1.points, out.t1.anchors, c.result.corners, tess.t1.points, second,
-                               terms=terms, budget=FitBudget(SCREEN_STEPS))
-    except (AuxfabError, GEOSException):  # a candidate the fit cannot start from ranks last
-        return -np.inf
-    i1, i2 = fitted.iou_after
-    return terms.weights[0] * i1 + terms.weights[1] * i2 - terms.balance * abs(i1 - i2)
 
 
 def _best_optimized(finalists: list[_Candidate], frame: str, outlines: list[Outline],
