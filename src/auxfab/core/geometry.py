@@ -12,6 +12,7 @@ __all__ = [
     "perimeter",
     "rotation_matrix",
     "turn_about",
+    "contour_normals",
     "resample_polyline",
     "polygon_area",
     "ring_area",
@@ -89,6 +90,21 @@ def turn_about(points: np.ndarray, centre: np.ndarray, angles) -> np.ndarray:
     d = np.asarray(points, float) - centre
     cs, sn = np.cos(angles), np.sin(angles)
     return centre + np.stack([cs * d[:, 0] - sn * d[:, 1], sn * d[:, 0] + cs * d[:, 1]], axis=1)
+
+
+def contour_normals(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(normals (N, 2), spans (N,))`` of the closed contour ``points (N, 2)``: each point's unit outward normal
+    (whichever way the contour runs) from the chord between its two neighbours, and that chord's length.
+
+    >>> n, s = contour_normals(np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float))
+    >>> n.round(3).tolist()[0], s.round(3).tolist()
+    ([-0.707, -0.707], [1.414, 1.414, 1.414, 1.414])
+    """
+    p = np.asarray(points, float)
+    tangent = np.roll(p, -1, axis=0) - np.roll(p, 1, axis=0)
+    spans = np.maximum(np.hypot(*tangent.T), 1e-300)
+    ccw = np.sign(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
+    return ccw * np.stack([tangent[:, 1], -tangent[:, 0]], axis=1) / spans[:, None], spans
 
 
 def resample_polyline(points: np.ndarray, count: int) -> np.ndarray:

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.geometry import turn_about
+from ..core.geometry import contour_normals, turn_about
 from ..core.options import CornerLimits
 
 __all__ = [
@@ -401,10 +401,7 @@ def thicken(points: np.ndarray, anchors, corners: np.ndarray, bulges: list[tuple
     from ..core.tiling import swap_offsets
 
     p = np.asarray(points, float)
-    tangent = np.roll(p, -1, axis=0) - np.roll(p, 1, axis=0)
-    ccw = np.sign(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
-    normal = ccw * np.stack([tangent[:, 1], -tangent[:, 0]], axis=1)
-    normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+    normal, _ = contour_normals(p)
     offsets = swap_offsets(anchors, corners, len(p))
     near = np.min(np.linalg.norm(p[:, None, :] - p[list(anchors)][None, :, :], axis=2), axis=1)
     taper = np.clip(near / (SWELL_START * root), 0.0, 1.0) ** 2
@@ -454,6 +451,7 @@ def open_corners(points: np.ndarray, anchors, corners: np.ndarray, rotation: str
     # only they, since moving a tile near its hinge narrows the gap its neighbour passes when the patch opens
     stuck: set = set()
     bulge: dict = {}
+    centres: dict = {}  # each stuck corner's hinge disc on p0, which every round starts from
     seen = {key: radius for key, (_, radius) in short.items()}
     for _ in range(ROUNDS):
         for key, (angle, radius) in short.items():
@@ -470,7 +468,8 @@ def open_corners(points: np.ndarray, anchors, corners: np.ndarray, rotation: str
                     bulge[key] = bulge.get(key, 0.0) + SWELL_GAIN * (limits.radius - radius) * root
             seen[key] = radius
         turns = _turns(ray_angles(p0, anchors, arc), least, rotation)
-        bulges = _bulges(p0, anchors, corners, bulge, root)
+        centres.update(_disc_centres(p0, anchors, corners, set(bulge) - set(centres), root))
+        bulges = [(key[0], centres[key], amount) for key, amount in bulge.items()]
         p = _round(p0, anchors, corners, rotation, (turns, _swells(swell, rotation), bulges, arc, root))
         if p is None:
             seen = {}  # nothing was measured: the next round does not judge the swell
@@ -491,19 +490,19 @@ SWELL_GAIN = 1.25
 STUCK = 0.25
 
 
-def _bulges(p: np.ndarray, anchors, corners: np.ndarray, swell: dict, root: float) -> list:
-    """``(tile, disc centre, amount)`` for :func:`thicken` of each corner with a ``swell``: all of it about the
-    centre of its hinge neighbourhood on T1 ``p (N, 2)`` or on its swap."""
+def _disc_centres(p: np.ndarray, anchors, corners: np.ndarray, keys: set, root: float) -> dict:
+    """``{(tile, k): centre (2,)}``: the centre of each corner's hinge neighbourhood (:func:`hinge_disc`) on T1
+    ``p (N, 2)`` or its swap, in that tile's coordinates (what :func:`thicken` pushes the tile out about)."""
     from ..core.tiling import t2_contour
 
+    if not keys:
+        return {}
     t2 = t2_contour(p, anchors, corners)
     t2_anchors = _t2_anchors(anchors, len(p))
-    out = []
-    for (tile, k), amount in swell.items():
-        if amount > 0.0:
-            q, a = (p, anchors) if tile == 1 else (t2, t2_anchors)
-            centre, _ = hinge_disc(q, q[a[k]], HINGE_REACH * root)
-            out.append((tile, centre, amount))
+    out = {}
+    for tile, k in sorted(keys):
+        q, a = (p, anchors) if tile == 1 else (t2, t2_anchors)
+        out[(tile, k)] = hinge_disc(q, q[a[k]], HINGE_REACH * root)[0]
     return out
 
 

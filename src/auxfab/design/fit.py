@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.errors import InvalidTessellation, internal
-from ..core.geometry import is_simple, resample_polyline
+from ..core.geometry import contour_normals, is_simple, resample_polyline
 from ..core.tiling import swap_offsets, t2_contour, tiling_is_valid
 from .similarity import align, valid_polygon
 
@@ -158,9 +158,9 @@ class _Poses:
         return out[0], out[1]
 
 
-def _objective(m: tuple, balance: float, weights: tuple[float, float] = (1.0, 1.0)) -> float:
+def _objective(m: tuple, terms: FitTerms) -> float:
     i1, i2 = m[0][2], m[1][2]
-    return weights[0] * i1 + weights[1] * i2 - balance * abs(i1 - i2)
+    return terms.weights[0] * i1 + terms.weights[1] * i2 - terms.balance * abs(i1 - i2)
 
 
 def _inside(posed, q: np.ndarray, width: float) -> np.ndarray:
@@ -172,21 +172,18 @@ def _inside(posed, q: np.ndarray, width: float) -> np.ndarray:
     return 0.5 * (1.0 + np.tanh(signed / (2.0 * width)))
 
 
-def _gradient(p: np.ndarray, m: tuple, image: np.ndarray, width: float, balance: float,
-              weights: tuple[float, float] = (1.0, 1.0)) -> tuple[np.ndarray, np.ndarray]:
+def _gradient(p: np.ndarray, m: tuple, image: np.ndarray, width: float,
+              terms: FitTerms) -> tuple[np.ndarray, np.ndarray]:
     """``(dF/dδ (N,), outward normals (N, 2))`` of T1's contour ``p (N, 2)`` (``m``: :meth:`_Poses.measure`).
 
     ``image (N, 2)``: each point of T1 as a point of T2 (T1 outward is T2 inward there).
     """
-    tangent = np.roll(p, -1, axis=0) - np.roll(p, 1, axis=0)
-    length = np.maximum(np.hypot(*tangent.T), 1e-300)
-    ccw = np.sign(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
-    normal = ccw * np.stack([tangent[:, 1], -tangent[:, 0]], axis=1) / length[:, None]
-    ds = 0.5 * length
+    normal, span = contour_normals(p)
+    ds = 0.5 * span
     g = np.zeros(len(p))
     for k, (_, posed, value, union) in enumerate(m):
         inside = _inside(posed, p if k == 0 else image, width)
-        weight = weights[k] + balance * np.sign(m[1 - k][2] - value)  # the worse figure counts more
+        weight = terms.weights[k] + terms.balance * np.sign(m[1 - k][2] - value)  # the worse figure counts more
         dvalue = ds * (inside / union - (1.0 - inside) * value / union)
         g += weight * (dvalue if k == 0 else -dvalue)
     return g, normal
@@ -278,7 +275,6 @@ def fit_to_inputs(points: np.ndarray, anchors, corners: np.ndarray, s1: np.ndarr
     """
     p, anchors = _start(points, anchors, count)
     terms = FitTerms() if terms is None else terms
-    balance, weights = float(terms.balance), terms.weights
     steps = STEPS if steps is None else int(steps)
     corners = np.asarray(corners, float)
     poses = _Poses(np.asarray(s1, float), np.asarray(s2, float), anchors, corners)
@@ -292,14 +288,14 @@ def fit_to_inputs(points: np.ndarray, anchors, corners: np.ndarray, s1: np.ndarr
     for _ in range(steps):
         if eta < STEP_FLOOR:
             break
-        g, normal = _gradient(p, m, p + offsets, 0.3 * h, balance, weights)
+        g, normal = _gradient(p, m, p + offsets, 0.3 * h, terms)
         d = _smoothed(g / max(float(np.max(np.abs(g))), 1e-300), hold)
         trial = p + (eta * h) * d[:, None] * normal
         if holds < 60 and _hold_fold(trial, trial + offsets, t2_contour(trial, anchors, corners), hold):
             holds += 1  # the same step again, without the points that folded
             continue
         mt = poses.measure(trial) if tiling_is_valid(trial, anchors, corners) else None
-        if mt is None or _objective(mt, balance, weights) <= _objective(m, balance, weights):
+        if mt is None or _objective(mt, terms) <= _objective(m, terms):
             eta *= 0.5
             continue
         p, m, eta, kept = trial, mt, min(1.3 * eta, 4.0), kept + 1
